@@ -1,0 +1,53 @@
+"""The ``securezone`` command line: one thin layer over the library.
+
+Every command turns :class:`securezone.errors.InputError` into a one-line message
+on stderr and exit status 2, and writes its outputs atomically.
+"""
+
+from __future__ import annotations
+
+import sys
+
+import typer
+
+from .errors import InputError
+
+app = typer.Typer(
+    add_completion=False,
+    no_args_is_help=True,
+    help=(
+        "Prove which part of a sea a fleet of robots has cleared of intruders, and steer "
+        "the fleet to clear more (Vencatasamy, Jaulin & Zerr, 'Secure the zone')."
+    ),
+)
+
+# Commands live in securezone/commands/*.py and register themselves on `app`.
+from .commands import register_all  # noqa: E402
+
+register_all(app)
+
+
+def main(argv: list[str] | None = None) -> int:
+    """Entry point of the ``securezone`` console script."""
+    try:
+        app(args=argv, standalone_mode=False)
+    except InputError as e:
+        typer.echo(f"securezone: error: {e}", err=True)
+        return 2
+    except typer.Exit as e:
+        return e.exit_code
+    except (typer.Abort, KeyboardInterrupt):
+        typer.echo("securezone: interrupted", err=True)
+        return 130
+    except Exception as e:  # click usage errors
+        import click
+
+        if isinstance(e, click.exceptions.ClickException):
+            e.show()
+            return e.exit_code
+        raise
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())

@@ -1,0 +1,333 @@
+"""Regular grids over a metric world, and exact (safe-side) rasterization.
+
+Border rule, used everywhere in securezone: cell ``(i, j)`` is the closed square
+``[x0 + j h, x0 + (j+1) h] x [y0 + i h, y0 + (i+1) h]``; row ``i`` grows with
+``y`` (draw with ``origin="lower"``). Everything outside the grid is outside the
+world O, so no intruder can be there; grids made by :meth:`Grid.covering` keep a
+margin of at least one cell that does not touch O.
+"""
+
+from __future__ import annotations
+
+import math
+import os
+from dataclasses import dataclass
+
+import numpy as np
+import shapely
+from shapely.geometry.base import BaseGeometry
+
+from .errors import InputError
+
+#: Bytes of memory one cell costs in the observer (two float32 bounds, masks and
+#: temporaries); used to refuse grids that would not fit.
+BYTES_PER_CELL = 24
+
+
+@dataclass(frozen=True)
+class Grid:
+    """A regular grid of square cells.
+
+    Parameters
+    ----------
+    x0, y0
+        Lower-left corner of cell ``(0, 0)`` (metres).
+    h
+        Cell side (metres).
+    ny, nx
+        Number of rows (along y) and columns (along x).
+    """
+
+    x0: float
+    y0: float
+    h: float
+    ny: int
+    nx: int
+
+    @property
+    def shape(self) -> tuple[int, int]:
+        return (self.ny, self.nx)
+
+    @property
+    def cell_area(self) -> float:
+        return self.h * self.h
+
+    @property
+    def bounds(self) -> tuple[float, float, float, float]:
+        return (self.x0, self.y0, self.x0 + self.nx * self.h, self.y0 + self.ny * self.h)
+
+    @property
+    def extent(self) -> tuple[float, float, float, float]:
+        """``(left, right, bottom, top)`` for ``matplotlib.imshow(origin="lower")``."""
+        x0, y0, x1, y1 = self.bounds
+        return (x0, x1, y0, y1)
+
+    @classmethod
+    def covering(
+        cls,
+        bounds: tuple[float, float, float, float],
+        h: float,
+        pad: int = 2,
+        *,
+        max_cells: int | None = None,
+        what: str = "world",
+    ) -> Grid:
+        """The grid of cell side ``h`` aligned on multiples of ``h`` covering ``bounds``.
+
+        ``pad`` cells are added on each side so that the border cells do not touch
+        the world. Raises :class:`InputError` when the grid would not fit in memory.
+        """
+        if not (h > 0 and math.isfinite(h)):
+            raise InputError(f"cell size must be a positive number of metres, got {h!r}")
+        xmin, ymin, xmax, ymax = bounds
+        if not all(math.isfinite(v) for v in bounds) or xmax < xmin or ymax < ymin:
+            raise InputError(f"{what} bounds {bounds!r} are not a valid box")
+        i0 = math.floor(xmin / h) - pad
+        j0 = math.floor(ymin / h) - pad
+        nx = math.ceil(xmax / h) + pad - i0
+        ny = math.ceil(ymax / h) + pad - j0
+        grid = cls(x0=i0 * h, y0=j0 * h, h=float(h), ny=int(ny), nx=int(nx))
+        grid.check_memory(max_cells=max_cells)
+        return grid
+
+    def check_memory(self, *, max_cells: int | None = None, bytes_per_cell: int = BYTES_PER_CELL):
+        """Refuse a grid that would need more memory than this machine has."""
+        n = self.ny * self.nx
+        need = n * bytes_per_cell
+        avail = available_memory()
+        if (max_cells is not None and n > max_cells) or need > 0.8 * avail:
+            raise InputError(
+                f"a {self.ny} x {self.nx} grid of {self.h:g} m cells needs about "
+                f"{need / 2**30:.1f} GiB but {avail / 2**30:.1f} GiB is available; "
+                f"use a larger --cell (at least {self.h * math.sqrt(need / (0.5 * avail)):.0f} m)"
+            )
+
+    # --- coordinates -------------------------------------------------------------
+    def centers(self) -> tuple[np.ndarray, np.ndarray]:
+        """1-D arrays of cell-centre coordinates ``(xc[nx], yc[ny])``."""
+        xc = self.x0 + (np.arange(self.nx) + 0.5) * self.h
+        yc = self.y0 + (np.arange(self.ny) + 0.5) * self.h
+        return xc, yc
+
+    def cell_of(self, x, y) -> tuple[np.ndarray, np.ndarray]:
+        """Row and column of the cell holding each point (may be out of range)."""
+        j = np.floor((np.asarray(x, float) - self.x0) / self.h).astype(np.int64)
+        i = np.floor((np.asarray(y, float) - self.y0) / self.h).astype(np.int64)
+        return i, j
+
+    def cell_box(self, i: int, j: int) -> BaseGeometry:
+        return shapely.box(
+            self.x0 + j * self.h,
+            self.y0 + i * self.h,
+            self.x0 + (j + 1) * self.h,
+            self.y0 + (i + 1) * self.h,
+        )
+
+
+def available_memory() -> int:
+    """Bytes of memory available now (``MemAvailable``), or 8 GiB if unknown."""
+    try:
+        with open("/proc/meminfo") as f:
+            for line in f:
+                if line.startswith("MemAvailable:"):
+                    return int(line.split()[1]) * 1024
+    except OSError:
+        pass
+    try:
+        return os.sysconf("SC_AVPHYS_PAGES") * os.sysconf("SC_PAGE_SIZE")
+    except (ValueError, OSError, AttributeError):
+        return 8 * 2**30
+
+
+# --- exact rasterization -----------------------------------------------------------
+def _rings(geom: BaseGeometry) -> list[np.ndarray]:
+    rings = []
+    for poly in getattr(geom, "geoms", [geom]):
+        if poly.is_empty:
+            continue
+        if poly.geom_type != "Polygon":
+            rings.extend(_rings(poly))
+            continue
+        rings.append(np.asarray(poly.exterior.coords)[:, :2])
+        rings.extend(np.asarray(r.coords)[:, :2] for r in poly.interiors)
+    return rings
+
+
+def boundary_cells(grid: Grid, geom: BaseGeometry) -> np.ndarray:
+    """Boolean mask of the cells whose closed square meets the boundary of ``geom``.
+
+    A segment meets exactly the cells holding its end points and the two cells on
+    either side of each grid line it crosses; coordinates within a relative 1e-9
+    of a grid line count on both sides, so the mask can only be too large (safe).
+    """
+    mask = np.zeros(grid.shape, dtype=bool)
+    h = grid.h
+    eps = 1e-9
+    for ring in _rings(geom):
+        u = (ring[:, 0] - grid.x0) / h  # column coordinate
+        v = (ring[:, 1] - grid.y0) / h  # row coordinate
+        pu, pv = u[:-1], v[:-1]
+        qu, qv = u[1:], v[1:]
+        pts_i: list[np.ndarray] = []
+        pts_j: list[np.ndarray] = []
+        for a, b in ((np.floor(pv - eps), np.floor(pu - eps)), (np.floor(pv + eps), np.floor(pu + eps))):
+            pts_i.append(a)
+            pts_j.append(b)
+        for s_along, t_along, s0, s1, t0, t1, vertical in (
+            (pu, pv, pu, qu, pv, qv, True),
+            (pv, pu, pv, qv, pu, qu, False),
+        ):
+            lo = np.minimum(s0, s1)
+            hi = np.maximum(s0, s1)
+            k0 = np.ceil(lo - eps).astype(np.int64)
+            k1 = np.floor(hi + eps).astype(np.int64)
+            cnt = np.maximum(k1 - k0 + 1, 0)
+            if cnt.sum() == 0:
+                continue
+            seg = np.repeat(np.arange(len(s0)), cnt)
+            off = np.arange(cnt.sum()) - np.repeat(np.cumsum(cnt) - cnt, cnt)
+            k = k0[seg] + off
+            ds = s1[seg] - s0[seg]
+            with np.errstate(divide="ignore", invalid="ignore"):
+                w = np.where(ds != 0, (k - s0[seg]) / ds, 0.0)
+            w = np.clip(w, 0.0, 1.0)
+            t = t0[seg] + w * (t1[seg] - t0[seg])
+            for line_side in (k - 1, k):
+                for tt in (np.floor(t - eps), np.floor(t + eps)):
+                    if vertical:
+                        pts_i.append(tt)
+                        pts_j.append(line_side.astype(float))
+                    else:
+                        pts_i.append(line_side.astype(float))
+                        pts_j.append(tt)
+        ii = np.concatenate(pts_i).astype(np.int64)
+        jj = np.concatenate(pts_j).astype(np.int64)
+        ok = (ii >= 0) & (ii < grid.ny) & (jj >= 0) & (jj < grid.nx)
+        mask[ii[ok], jj[ok]] = True
+    return mask
+
+
+def _center_fill(grid: Grid, geom: BaseGeometry) -> np.ndarray:
+    """Cells whose centre lies inside ``geom`` (even-odd over all rings)."""
+    from skimage.draw import polygon as draw_polygon
+
+    mask = np.zeros(grid.shape, dtype=bool)
+    for ring in _rings(geom):
+        r = (ring[:, 1] - grid.y0) / grid.h - 0.5
+        c = (ring[:, 0] - grid.x0) / grid.h - 0.5
+        rr, cc = draw_polygon(r, c, shape=grid.shape)
+        ring_mask = np.zeros(grid.shape, dtype=bool)
+        ring_mask[rr, cc] = True
+        mask ^= ring_mask
+    return mask
+
+
+@dataclass(frozen=True)
+class WorldRaster:
+    """The world O on a grid, rounded both ways.
+
+    Attributes
+    ----------
+    inner
+        Cells entirely inside O (closed squares inside the closed set O).
+    outer
+        Cells that touch O.
+    fraction
+        Area of ``cell ∩ O`` divided by the cell area (exact, from shapely).
+    """
+
+    grid: Grid
+    inner: np.ndarray
+    outer: np.ndarray
+    fraction: np.ndarray
+
+    @property
+    def area(self) -> float:
+        """Area of O in m² (exact up to floating point)."""
+        return float(self.fraction.sum(dtype=np.float64) * self.grid.cell_area)
+
+    def area_of(self, mask: np.ndarray) -> float:
+        """Area in m² of ``O ∩ union(cells in mask)``."""
+        return float(self.fraction[mask].sum(dtype=np.float64) * self.grid.cell_area)
+
+
+def rasterize(grid: Grid, geom: BaseGeometry, tile: int = 64) -> WorldRaster:
+    """Exact inner and outer rasters of ``geom`` on ``grid`` (no centre sampling).
+
+    Cells not met by the boundary are wholly inside or wholly outside, so their
+    centre decides; cells met by the boundary touch O (outer) and are not wholly
+    inside it (inner). Partial-cell areas are computed with shapely on the boundary
+    cells only, against the polygon clipped to ``tile``-cell blocks.
+    """
+    crossed = boundary_cells(grid, geom)
+    inside = _center_fill(grid, geom)
+    inner = inside & ~crossed
+    outer = inside | crossed
+    fraction = inner.astype(np.float32)
+    ii, jj = np.nonzero(crossed)
+    if len(ii):
+        shapely.prepare(geom)
+        order = np.lexsort((jj // tile, ii // tile))
+        ii, jj = ii[order], jj[order]
+        bi, bj = ii // tile, jj // tile
+        starts = np.flatnonzero(np.r_[True, (bi[1:] != bi[:-1]) | (bj[1:] != bj[:-1])])
+        ends = np.r_[starts[1:], len(ii)]
+        h = grid.h
+        for s, e in zip(starts, ends, strict=True):
+            ti, tj = bi[s], bj[s]
+            piece = shapely.clip_by_rect(
+                geom,
+                grid.x0 + tj * tile * h,
+                grid.y0 + ti * tile * h,
+                grid.x0 + (tj + 1) * tile * h,
+                grid.y0 + (ti + 1) * tile * h,
+            )
+            ci, cj = ii[s:e], jj[s:e]
+            boxes = shapely.box(
+                grid.x0 + cj * h, grid.y0 + ci * h, grid.x0 + (cj + 1) * h, grid.y0 + (ci + 1) * h
+            )
+            fraction[ci, cj] = shapely.area(shapely.intersection(boxes, piece)) / (h * h)
+    return WorldRaster(grid=grid, inner=inner, outer=outer, fraction=fraction)
+
+
+# --- from cells back to vector geometry ----------------------------------------------
+def mask_to_geometry(grid: Grid, mask: np.ndarray) -> BaseGeometry:
+    """The exact union of the cell squares in ``mask`` as a (Multi)Polygon.
+
+    Runs of cells along each row are merged with identical runs of the rows above,
+    and the resulting rectangles are unioned by GEOS.
+    """
+    mask = np.asarray(mask, dtype=bool)
+    if not mask.any():
+        return shapely.MultiPolygon()
+    padded = np.zeros((mask.shape[0], mask.shape[1] + 2), dtype=np.int8)
+    padded[:, 1:-1] = mask
+    diff = np.diff(padded, axis=1)
+    ri, rs = np.nonzero(diff == 1)
+    _, re_ = np.nonzero(diff == -1)
+    # runs (row, start, end) sorted by row then start; merge identical runs vertically
+    runs: dict[tuple[int, int], int] = {}
+    rects: list[tuple[int, int, int, int]] = []  # (row0, row1, c0, c1)
+    open_runs: dict[tuple[int, int], int] = {}
+    row_prev = -2
+    for r, a, b in zip(ri.tolist(), rs.tolist(), re_.tolist(), strict=True):
+        if r != row_prev:
+            if r != row_prev + 1:
+                open_runs = {}
+            runs, open_runs = open_runs, {}
+            row_prev = r
+        key = (a, b)
+        if key in runs:
+            idx = runs.pop(key)
+            r0, _, c0, c1 = rects[idx]
+            rects[idx] = (r0, r + 1, c0, c1)
+        else:
+            idx = len(rects)
+            rects.append((r, r + 1, a, b))
+        open_runs[key] = idx
+    arr = np.asarray(rects, dtype=np.float64)
+    h = grid.h
+    boxes = shapely.box(
+        grid.x0 + arr[:, 2] * h, grid.y0 + arr[:, 0] * h, grid.x0 + arr[:, 3] * h, grid.y0 + arr[:, 1] * h
+    )
+    return shapely.union_all(boxes, grid_size=None)

@@ -1,0 +1,210 @@
+"""Reading tracks and writing results, atomically.
+
+Every output goes to a temporary name in the same folder and is renamed into place
+(:func:`atomic_path`), so an interrupted or failed run never leaves a half-written
+file under the final name.
+"""
+
+from __future__ import annotations
+
+import contextlib
+import csv
+import json
+import math
+import os
+import tempfile
+from collections.abc import Iterator
+from dataclasses import dataclass
+from pathlib import Path
+
+import numpy as np
+import shapely
+from shapely.geometry import mapping
+from shapely.geometry.base import BaseGeometry
+
+from .errors import InputError
+
+
+@contextlib.contextmanager
+def atomic_path(path: str | Path) -> Iterator[Path]:
+    """Yield a temporary path next to ``path``; rename it to ``path`` on success."""
+    path = Path(path)
+    path.parent.mkdir(parents=True, exist_ok=True)
+    fd, tmp = tempfile.mkstemp(prefix=f".{path.name}.", suffix=path.suffix or ".tmp", dir=path.parent)
+    os.close(fd)
+    tmp_path = Path(tmp)
+    try:
+        yield tmp_path
+        os.replace(tmp_path, path)
+    finally:
+        if tmp_path.exists():
+            tmp_path.unlink()
+
+
+def write_text(path: str | Path, text: str) -> None:
+    with atomic_path(path) as tmp:
+        tmp.write_text(text)
+
+
+def write_json(path: str | Path, obj) -> None:
+    write_text(path, json.dumps(obj, indent=2, allow_nan=False) + "\n")
+
+
+def write_npz(path: str | Path, **arrays) -> None:
+    with atomic_path(path) as tmp:
+        with open(tmp, "wb") as f:
+            np.savez_compressed(f, **arrays)
+
+
+def orient_rfc7946(geom: BaseGeometry) -> BaseGeometry:
+    """Exterior rings counter-clockwise, holes clockwise (RFC 7946 section 3.1.6)."""
+    if geom.is_empty:
+        return geom
+    if geom.geom_type == "Polygon":
+        return shapely.geometry.polygon.orient(geom, 1.0)
+    if geom.geom_type == "MultiPolygon":
+        return shapely.MultiPolygon([shapely.geometry.polygon.orient(p, 1.0) for p in geom.geoms])
+    return geom
+
+
+def feature_collection(features: list[tuple[BaseGeometry, dict]]) -> dict:
+    return {
+        "type": "FeatureCollection",
+        "features": [
+            {"type": "Feature", "properties": props, "geometry": mapping(orient_rfc7946(g))}
+            for g, props in features
+        ],
+    }
+
+
+def write_geojson(path: str | Path, features: list[tuple[BaseGeometry, dict]]) -> None:
+    write_json(path, feature_collection(features))
+
+
+# --- tracks ---------------------------------------------------------------------
+@dataclass(frozen=True)
+class Tracks:
+    """Logged robot positions.
+
+    Attributes
+    ----------
+    t, robot, x, y
+        One entry per CSV row, in file order; ``x, y`` are metres, or lon/lat when
+        ``geographic``.
+    geographic
+        True when the file had ``lon,lat`` columns (WGS 84).
+    path
+        The file read.
+    """
+
+    t: np.ndarray
+    robot: np.ndarray
+    x: np.ndarray
+    y: np.ndarray
+    geographic: bool
+    path: str = "<memory>"
+    lines: np.ndarray | None = None
+
+    @property
+    def times(self) -> np.ndarray:
+        """Sample times: the sorted distinct values of ``t``."""
+        return np.unique(self.t)
+
+    def positions_by_time(self, x=None, y=None) -> list[np.ndarray]:
+        """For each sample time, the ``(n_k, 2)`` positions of the robots sampled then."""
+        x = self.x if x is None else x
+        y = self.y if y is None else y
+        times, inv = np.unique(self.t, return_inverse=True)
+        order = np.argsort(inv, kind="stable")
+        counts = np.bincount(inv, minlength=len(times))
+        pts = np.column_stack([x, y])[order]
+        return np.split(pts, np.cumsum(counts)[:-1])
+
+
+def read_tracks(path: str | Path) -> Tracks:
+    """Read a tracks CSV with columns ``t,robot,x,y`` or ``t,robot,lon,lat``.
+
+    Raises :class:`InputError` naming the file and line for a missing column, a
+    non-numeric, NaN or infinite value, a duplicate (t, robot) or an empty file.
+    """
+    path = Path(path)
+    name = str(path)
+    try:
+        f = open(path, newline="")
+    except FileNotFoundError:
+        raise InputError("tracks file not found", name) from None
+    with f:
+        reader = csv.reader(f)
+        try:
+            header = next(reader)
+        except StopIteration:
+            raise InputError("empty file: expected a header t,robot,x,y or t,robot,lon,lat", name, 1) from None
+        cols = [c.strip().lower() for c in header]
+        if "t" not in cols or "robot" not in cols:
+            raise InputError(f"header {header!r} lacks column 't' or 'robot' (expected t,robot,x,y)", name, 1)
+        if "x" in cols and "y" in cols:
+            geographic, cx, cy = False, cols.index("x"), cols.index("y")
+        elif "lon" in cols and "lat" in cols:
+            geographic, cx, cy = True, cols.index("lon"), cols.index("lat")
+        else:
+            raise InputError(
+                f"header {header!r} needs columns x,y (metres) or lon,lat (WGS 84)", name, 1
+            )
+        ct, cr = cols.index("t"), cols.index("robot")
+        ts, rs, xs, ys, ls = [], [], [], [], []
+        for row in reader:
+            line = reader.line_num
+            if not row or all(not c.strip() for c in row):
+                continue
+            if len(row) < len(cols):
+                raise InputError(f"expected {len(cols)} fields, found {len(row)}", name, line)
+            vals = []
+            for c, label in ((ct, "t"), (cx, cols[cx]), (cy, cols[cy])):
+                s = row[c].strip()
+                try:
+                    v = float(s)
+                except ValueError:
+                    raise InputError(f"column {label}: {s!r} is not a number", name, line) from None
+                if not math.isfinite(v):
+                    raise InputError(f"column {label}: {s!r} is not a finite number", name, line)
+                vals.append(v)
+            if geographic and not (-180 <= vals[1] <= 180 and -90 <= vals[2] <= 90):
+                raise InputError(f"lon,lat {vals[1]},{vals[2]} out of range", name, line)
+            r = row[cr].strip()
+            if not r:
+                raise InputError("column robot is empty", name, line)
+            ts.append(vals[0])
+            rs.append(r)
+            xs.append(vals[1])
+            ys.append(vals[2])
+            ls.append(line)
+    if not ts:
+        raise InputError("no data rows after the header", name, 2)
+    t = np.asarray(ts)
+    robot = np.asarray(rs)
+    lines = np.asarray(ls)
+    # duplicate (t, robot) pairs are ambiguous: refuse them
+    key = np.rec.fromarrays([t, robot])
+    _, first, counts = np.unique(key, return_index=True, return_counts=True)
+    if (counts > 1).any():
+        dup = first[np.argmax(counts > 1)]
+        later = np.flatnonzero((t == t[dup]) & (robot == robot[dup]))[1]
+        raise InputError(
+            f"robot {robot[dup]} has two rows at t={t[dup]:g} (first on line {lines[dup]})",
+            name,
+            int(lines[later]),
+        )
+    return Tracks(t=t, robot=robot, x=np.asarray(xs), y=np.asarray(ys), geographic=geographic, path=name, lines=lines)
+
+
+def write_tracks(path: str | Path, t, robot, x, y, *, geographic: bool) -> None:
+    """Write ``t,robot,x,y`` (or ``t,robot,lon,lat``) atomically, sorted by time then robot."""
+    t = np.asarray(t, float)
+    order = np.lexsort((np.asarray(robot), t))
+    cols = "lon,lat" if geographic else "x,y"
+    fmt = "{:.7f}" if geographic else "{:.3f}"
+    with atomic_path(path) as tmp:
+        with open(tmp, "w", newline="") as f:
+            f.write(f"t,robot,{cols}\n")
+            for k in order:
+                f.write(f"{t[k]:.6g},{robot[k]},{fmt.format(x[k])},{fmt.format(y[k])}\n")
