@@ -21,6 +21,13 @@ app = typer.Typer(
     ),
 )
 
+
+
+@app.callback()
+def _root() -> None:
+    """securezone: guaranteed secure zones for fleets of robots."""
+
+
 # Commands live in securezone/commands/*.py and register themselves on `app`.
 from .commands import register_all  # noqa: E402
 
