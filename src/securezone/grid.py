@@ -154,11 +154,13 @@ def _rings(geom: BaseGeometry) -> list[np.ndarray]:
 
 
 def boundary_cells(grid: Grid, geom: BaseGeometry) -> np.ndarray:
-    """Boolean mask of the cells whose closed square meets the boundary of ``geom``.
+    """Boolean mask of the cells whose interior may meet the boundary of ``geom``.
 
-    A segment meets exactly the cells holding its end points and the two cells on
-    either side of each grid line it crosses; coordinates within a relative 1e-9
-    of a grid line count on both sides, so the mask can only be too large (safe).
+    A segment meets the cells holding its end points and the two cells on either
+    side of each grid line it crosses; coordinates within 1e-9 cell of a grid line
+    count on both sides, so the mask can only be too large (safe), except that a
+    segment lying along a grid line (within 1e-9 cell) marks nothing: it meets no
+    cell's interior, and the centre test decides the cells on both sides.
     """
     mask = np.zeros(grid.shape, dtype=bool)
     h = grid.h
@@ -168,6 +170,13 @@ def boundary_cells(grid: Grid, geom: BaseGeometry) -> np.ndarray:
         v = (ring[:, 1] - grid.y0) / h  # row coordinate
         pu, pv = u[:-1], v[:-1]
         qu, qv = u[1:], v[1:]
+        # A segment lying along a grid line meets no cell's interior: the cells on
+        # either side are decided by their centres (their closed squares are inside
+        # or outside the closed set on each side).
+        along = ((np.abs(pu - qu) < eps) & (np.abs(pu - np.round(pu)) < eps)) | (
+            (np.abs(pv - qv) < eps) & (np.abs(pv - np.round(pv)) < eps)
+        )
+        pu, pv, qu, qv = pu[~along], pv[~along], qu[~along], qv[~along]
         pts_i: list[np.ndarray] = []
         pts_j: list[np.ndarray] = []
         for a, b in ((np.floor(pv - eps), np.floor(pu - eps)), (np.floor(pv + eps), np.floor(pu + eps))):

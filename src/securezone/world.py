@@ -10,6 +10,9 @@ speed times ``scale_max``).
 
 from __future__ import annotations
 
+import dataclasses
+import functools
+import importlib.resources
 import json
 import math
 from dataclasses import dataclass, field
@@ -178,3 +181,73 @@ class World:
                 mouth=frame.geometry_to_metric(mouth) if mouth is not None else None,
             )
         return cls(geometry=geom, name=path.stem, mouth=mouth)
+
+
+# --- built-in worlds ------------------------------------------------------------------
+#: Built-in worlds: name -> GeoJSON file in the package's ``data`` folder. Each file
+#: records its source, licence and area in its properties; see docs/world.md.
+BUILTIN_WORLDS: dict[str, str] = {
+    "biscay": "biscay.geojson",
+}
+
+
+@functools.lru_cache(maxsize=8)
+def builtin_world(name: str) -> World:
+    """A world shipped with securezone, projected to its local metric frame.
+
+    Parameters
+    ----------
+    name
+        A key of :data:`BUILTIN_WORLDS`, e.g. ``"biscay"``: the sea of the Bay
+        of Biscay east of the Cape Ortegal - Penmarc'h Point geodesic and south of
+        48°N, islands as holes, from GSHHS high (about 176,300 km²; the paper's
+        "about 220,000 km²" uses wider limits), with its mouth line.
+
+    Returns
+    -------
+    World
+        Metric (local Lambert azimuthal equal-area) world, with ``mouth`` set
+        when the file has a ``"mouth": true`` line. Cached: the same object is
+        returned for the same name (worlds are immutable).
+
+    Raises
+    ------
+    InputError
+        If ``name`` is not a built-in world.
+    """
+    try:
+        filename = BUILTIN_WORLDS[name]
+    except KeyError:
+        raise InputError(
+            f"unknown built-in world {name!r}: choose one of {', '.join(sorted(BUILTIN_WORLDS))}"
+        ) from None
+    resource = importlib.resources.files("securezone") / "data" / filename
+    with importlib.resources.as_file(resource) as path:
+        world = World.from_geojson(path, geographic=True)
+    return dataclasses.replace(world, name=name)
+
+
+def load_world(spec: str | Path) -> World:
+    """A world from a built-in name or a GeoJSON path.
+
+    Parameters
+    ----------
+    spec
+        A name in :data:`BUILTIN_WORLDS` (built-in names win: write
+        ``./biscay`` for a file of that name), or the path of a GeoJSON file read
+        with :meth:`World.from_geojson`.
+
+    Raises
+    ------
+    InputError
+        If ``spec`` is neither a built-in name nor an existing file.
+    """
+    if isinstance(spec, str) and spec in BUILTIN_WORLDS:
+        return builtin_world(spec)
+    path = Path(spec)
+    if not path.is_file():
+        raise InputError(
+            f"world {str(spec)!r} is neither a built-in world "
+            f"({', '.join(sorted(BUILTIN_WORLDS))}) nor an existing GeoJSON file"
+        )
+    return World.from_geojson(path)

@@ -1,0 +1,532 @@
+r"""The guaranteed set-membership observer of the paper's equation (2), on a raster.
+
+The paper's observer is
+
+.. math:: X(t_k) = O \cap \big(X(t_{k-1}) + \bar v\,(t_k - t_{k-1})\,\mathbb D\big)
+          \cap \bigcap_i g_{a_i(t_k)}^{-1}([d, \infty]),\qquad X(t_0) = O \setminus \bigcup_i D(a_i(t_0), d)
+
+(eq. 2 with F = D(0, vbar), eq. 11 and 12), and the secure zone is S = O \ X (eq. 3).
+
+Inner approximation of S (guaranteed)
+-------------------------------------
+Per cell c (a closed square) we keep ``T(c) <= dist(c, X)``, exact in the continuum:
+
+1. dilation by ``r = vbar dt`` (eq. 2): ``dist(c, X + rD) = max(dist(c, X) - r, 0)``,
+   so ``T <- T - r`` loses nothing and does not depend on the grid: the front moves
+   at exactly vbar for any ``r`` (0.1 cell or 3.7 cells) and in every direction;
+2. detection disks: a cell wholly inside a disk of radius ``d`` centred at ``a`` is
+   at least ``d - max_{p in c} |p - a|`` from the unseen part, so
+   ``T <- max(T, d - farthest corner)``;
+3. re-tightening: X lies in the union of the cells with ``T = 0``, so ``T`` is at
+   least the gap between the cell and the nearest such cell (this picks up the
+   thickness of a barrier of overlapping disks and of cleared regions);
+4. O: cells that do not touch O are never in X (``T = +inf``); cells that touch it
+   are treated as sea (outer raster of O).
+
+A cell is reported secure when ``T > 0``. Step 3 runs lazily: only on cells whose
+``T`` would reach 0 in the current step (``0 < T < r``), searched exactly in order of
+gap, with a tile-level bound for cells far from X, so the step costs what the front
+of X costs, not what the grid costs.
+
+Outer approximation of S
+------------------------
+Per cell centre p we keep ``U(p) >= sd(p, X)``, the signed distance (negative inside
+X), clamped at ``-Kp`` (a lower bound of the centre's distance to the outside of O):
+``U <- U - r`` for the dilation, ``U <- +inf`` inside an outer disk of radius
+``d + E`` and ``U >= -dist(p, disk)`` around it, and the 1-Lipschitz relaxation
+``U(p) <= U(q) + |p - q|``. A cell whose centre has ``U < -h / sqrt(2)`` is wholly
+inside X; every other cell of O belongs to the outer approximation of S.
+
+Both fields are stored against the cumulative reach ``R = sum r`` (see
+:mod:`securezone.observer.kernels`), so the dilation costs nothing.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass, field, replace
+
+import numpy as np
+from scipy import ndimage
+
+from ..errors import InputError
+from ..grid import Grid, WorldRaster, boundary_cells
+from . import kernels as K
+from .kernels import TILE
+
+
+@dataclass(frozen=True)
+class ObserverSettings:
+    """Settings of the guaranteed observer.
+
+    Parameters
+    ----------
+    range
+        Detection range ``d`` of each robot (metres, eq. 11).
+    intruder_speed
+        Maximum intruder speed ``vbar`` (m/s, eq. 13).
+    position_error
+        Bound ``E`` on each robot's position error (metres): what a robot is known to
+        have seen shrinks to a disk of radius ``d - E``; for the outer approximation
+        it may have seen up to ``d + E``.
+    scale_min, scale_max
+        Bounds of the map projection's linear scale factor over the world (1 in a
+        metric frame): ranges are multiplied by ``scale_min`` and speeds by
+        ``scale_max`` for the inner approximation, and the other way round for the
+        outer one.
+    open_boundary
+        Optional line (metric frame) through which intruders may enter at any time.
+    search_cells
+        Radius (cells) of the exact re-tightening search.
+    """
+
+    range: float
+    intruder_speed: float
+    position_error: float = 0.0
+    scale_min: float = 1.0
+    scale_max: float = 1.0
+    open_boundary: object | None = None
+    search_cells: int = 64
+
+    def __post_init__(self):
+        if not (math.isfinite(self.range) and self.range > 0):
+            raise InputError(f"detection range must be a positive number of metres, got {self.range!r}")
+        if not (math.isfinite(self.intruder_speed) and self.intruder_speed >= 0):
+            raise InputError(f"intruder speed must be >= 0 m/s, got {self.intruder_speed!r}")
+        if not (math.isfinite(self.position_error) and 0 <= self.position_error):
+            raise InputError(f"position error must be >= 0 m, got {self.position_error!r}")
+        if not (0 < self.scale_min <= 1 <= self.scale_max):
+            raise InputError("projection scale factors must satisfy 0 < scale_min <= 1 <= scale_max")
+
+    @property
+    def inner_range(self) -> float:
+        return max(self.range - self.position_error, 0.0) * self.scale_min
+
+    @property
+    def outer_range(self) -> float:
+        return (self.range + self.position_error) * self.scale_max
+
+    @property
+    def inner_speed(self) -> float:
+        return self.intruder_speed * self.scale_max
+
+    @property
+    def outer_speed(self) -> float:
+        return self.intruder_speed * self.scale_min
+
+
+@dataclass(frozen=True)
+class ObserverModel:
+    """Static data of one world and settings (the parts of the problem that do not move)."""
+
+    world: WorldRaster
+    settings: ObserverSettings
+    Kp: np.ndarray  # float32, lower bound of centre-to-outside-of-O distance, clamp K
+    K: float
+    thr: float
+    tiles_i: np.ndarray
+    tiles_j: np.ndarray
+    ntiles: tuple[int, int]
+    off_di: np.ndarray
+    off_dj: np.ndarray
+    off_g: np.ndarray
+    off_complete: float
+    mouth_i: np.ndarray
+    mouth_j: np.ndarray
+    mouth_pts: np.ndarray  # (m, 2) sample points of the open boundary
+
+    @property
+    def grid(self) -> Grid:
+        return self.world.grid
+
+    @classmethod
+    def build(cls, world: WorldRaster, settings: ObserverSettings) -> ObserverModel:
+        grid = world.grid
+        h = grid.h
+        inner = world.inner.astype(np.uint8)
+        import cv2
+
+        e3 = cv2.erode(inner, np.ones((3, 3), np.uint8), borderValue=0).astype(bool)
+        e5 = cv2.erode(inner, np.ones((5, 5), np.uint8), borderValue=0).astype(bool)
+        Kp = np.zeros(grid.shape, np.float32)
+        Kp[world.inner] = 0.5 * h
+        Kp[e3] = 1.5 * h
+        Kp[e5] = 2.5 * h
+        nti = -(-grid.ny // TILE)
+        ntj = -(-grid.nx // TILE)
+        ti, tj = np.mgrid[0:nti, 0:ntj]
+        di, dj, g, complete = K.gap_offsets(settings.search_cells)
+        mi = mj = np.zeros(0, np.int64)
+        pts = np.zeros((0, 2))
+        if settings.open_boundary is not None:
+            ob = settings.open_boundary
+            mask = boundary_cells(grid, ob.buffer(1e-6 * h)) & world.outer
+            mi, mj = np.nonzero(mask)
+            # sample points of the line (on the boundary of O, so in the closed O), h/4 apart
+            import shapely
+
+            n = max(int(math.ceil(ob.length / (h / 4))), 2)
+            p = shapely.line_interpolate_point(ob, np.linspace(0, ob.length, n))
+            pts = shapely.get_coordinates(p).reshape(-1, 2)
+            pi, pj = grid.cell_of(pts[:, 0], pts[:, 1])
+            ok = (pi >= 0) & (pi < grid.ny) & (pj >= 0) & (pj < grid.nx)
+            ok[ok] = world.outer[pi[ok], pj[ok]]
+            pts = pts[ok]
+        return cls(
+            world=world,
+            settings=settings,
+            Kp=Kp,
+            K=2.5 * h,
+            thr=h / math.sqrt(2.0) * (1 + 1e-9),
+            tiles_i=ti.ravel().astype(np.int64),
+            tiles_j=tj.ravel().astype(np.int64),
+            ntiles=(nti, ntj),
+            off_di=di,
+            off_dj=dj,
+            off_g=g,
+            off_complete=complete,
+            mouth_i=mi.astype(np.int64),
+            mouth_j=mj.astype(np.int64),
+            mouth_pts=pts,
+        )
+
+
+@dataclass
+class ObserverState:
+    """The observer's state after the sample at time ``t`` (index ``k``).
+
+    ``E``, ``F`` and the tile summaries are owned by the state; :func:`step` copies
+    them unless told to work in place.
+    """
+
+    t: float
+    k: int
+    R: float  # cumulative inner reach (metres)
+    Ro: float  # cumulative outer reach (metres)
+    ro_last: float  # outer reach of the last step (the Y-clamp of the Xin test)
+    E: np.ndarray
+    F: np.ndarray
+    tmin: np.ndarray
+    tmax: np.ndarray
+    area_in: np.ndarray
+    fmin: np.ndarray
+    area_out: np.ndarray
+    dirty: np.ndarray
+    stats: dict = field(default_factory=dict)
+
+    def copy(self) -> ObserverState:
+        return replace(
+            self,
+            E=self.E.copy(),
+            F=self.F.copy(),
+            tmin=self.tmin.copy(),
+            tmax=self.tmax.copy(),
+            area_in=self.area_in.copy(),
+            fmin=self.fmin.copy(),
+            area_out=self.area_out.copy(),
+            dirty=self.dirty.copy(),
+            stats=dict(self.stats),
+        )
+
+
+def _positions(positions) -> tuple[np.ndarray, np.ndarray]:
+    p = np.asarray(positions, dtype=np.float64).reshape(-1, 2)
+    if not np.isfinite(p).all():
+        raise InputError("robot positions must be finite numbers")
+    return np.ascontiguousarray(p[:, 0]), np.ascontiguousarray(p[:, 1])
+
+
+def _tiles(mask: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    ti, tj = np.nonzero(mask)
+    return ti.astype(np.int64), tj.astype(np.int64)
+
+
+def _mouth_caps(model: ObserverModel) -> tuple[np.ndarray, np.ndarray]:
+    # The open boundary is a permanent source of X for the inner bound (an intruder
+    # may arrive there at any step): never raised, and it caps every raise.
+    return model.mouth_i, model.mouth_j
+
+
+def _outer_sources(model: ObserverModel, state: ObserverState, px, py, dirty) -> None:
+    pts = model.mouth_pts
+    if len(pts) == 0:
+        return
+    d_out = model.settings.outer_range
+    if len(px):
+        dd = np.min(np.hypot(pts[:, :1] - px[None, :], pts[:, 1:] - py[None, :]), axis=1)
+        pts = pts[dd > d_out]
+    if len(pts):
+        g = model.grid
+        K.outer_sources(state.F, model.Kp, state.Ro, np.ascontiguousarray(pts[:, 0]),
+                        np.ascontiguousarray(pts[:, 1]), g.x0, g.y0, g.h, dirty)
+
+
+def _observe_disks(model: ObserverModel, state: ObserverState, px, py, footprints) -> tuple[np.ndarray, np.ndarray]:
+    """Apply the detections of one sample to both bounds; return touched tile masks."""
+    g = model.grid
+    s = model.settings
+    touched = np.zeros(model.ntiles, dtype=bool)
+    dirty = np.zeros(model.ntiles, dtype=bool)
+    ci, cj = _mouth_caps(model)
+    if len(ci):
+        K.apply_sources(state.E, state.R, ci, cj, touched)
+    if len(px) and s.inner_range > 0:
+        K.seen_raise(state.E, state.R, px, py, s.inner_range, g.x0, g.y0, g.h, touched, ci, cj)
+    _outer_sources(model, state, px, py, dirty)
+    if len(px):
+        K.outer_cut(state.F, model.Kp, state.Ro, px, py, s.outer_range, model.K, g.x0, g.y0, g.h, dirty)
+    for fp in footprints or ():
+        _apply_footprint(model, state, fp, touched, dirty)
+    return touched, dirty
+
+
+def _apply_footprint(model: ObserverModel, state: ObserverState, fp, touched, dirty) -> None:
+    """A non-disk sensor given by its cells: ``inside`` (certainly seen) and ``touch``.
+
+    Inside cells are raised by their gap to the nearest cell not certainly seen
+    (outside the window counts as not seen); touched centres get ``U = +inf`` and
+    the centres around them ``U >= -(distance to the touched cells' squares)``.
+    """
+    g = model.grid
+    i0, j0, inside, touch = fp.cells(g)
+    inside = np.asarray(inside, bool)
+    touch = np.asarray(touch, bool) | inside
+    a, b = inside.shape
+    i0, j0 = int(i0), int(j0)
+    # clip to the grid
+    ia, ja = max(i0, 0), max(j0, 0)
+    ib, jb = min(i0 + a, g.ny), min(j0 + b, g.nx)
+    if ia >= ib or ja >= jb:
+        return
+    ins = inside[ia - i0 : ib - i0, ja - j0 : jb - j0]
+    tou = touch[ia - i0 : ib - i0, ja - j0 : jb - j0]
+    if ins.any():
+        pad = np.pad(ins, 1, constant_values=False)
+        notseen = ~pad
+        dil = ndimage.binary_dilation(notseen, structure=np.ones((3, 3), bool))
+        gap = ndimage.distance_transform_edt(~dil)[1:-1, 1:-1] * g.h
+        sub = state.E[ia:ib, ja:jb]
+        val = np.where(ins & (sub != np.inf), gap, 0.0)
+        cand = (state.R + val).astype(np.float32)
+        cand = np.where(cand.astype(np.float64) > state.R + val, np.nextafter(cand, -np.inf), cand)
+        upd = ins & (val > 0) & (cand > sub)
+        if len(model.mouth_i):
+            upd &= ~_window_mask(model.mouth_i, model.mouth_j, ia, ib, ja, jb)
+        sub[upd] = cand[upd]
+        touched[ia // TILE : (ib - 1) // TILE + 1, ja // TILE : (jb - 1) // TILE + 1] = True
+    if tou.any():
+        kpad = int(math.ceil(model.K / g.h)) + 1
+        pa, pb = max(ia - kpad, 0), min(ib + kpad, g.ny)
+        qa, qb = max(ja - kpad, 0), min(jb + kpad, g.nx)
+        big = np.zeros((pb - pa, qb - qa), bool)
+        big[ia - pa : ib - pa, ja - qa : jb - qa] = tou
+        # centre-to-square distance >= centre-to-centre distance - h/sqrt(2)
+        dist = ndimage.distance_transform_edt(~big) * g.h - g.h / math.sqrt(2.0)
+        Fs = state.F[pa:pb, qa:qb]
+        kp = model.Kp[pa:pb, qa:qb]
+        fin = (kp > 0) & (Fs != np.inf)
+        Fs[fin & big] = np.inf
+        ring = fin & ~big & (dist < model.K)
+        lb = (state.Ro - np.maximum(dist, 0.0)).astype(np.float32)
+        lb = np.where(lb.astype(np.float64) < state.Ro - np.maximum(dist, 0.0), np.nextafter(lb, np.inf), lb)
+        upd = ring & (lb > Fs)
+        Fs[upd] = lb[upd]
+        dirty[pa // TILE : (pb - 1) // TILE + 1, qa // TILE : (qb - 1) // TILE + 1] = True
+
+
+def _window_mask(mi, mj, ia, ib, ja, jb):
+    m = np.zeros((ib - ia, jb - ja), bool)
+    ok = (mi >= ia) & (mi < ib) & (mj >= ja) & (mj < jb)
+    m[mi[ok] - ia, mj[ok] - ja] = True
+    return m
+
+
+def _relax(model: ObserverModel, state: ObserverState, dirty: np.ndarray, passes: int) -> np.ndarray:
+    """Lipschitz relaxation of the outer bound on dirty tiles; returns processed tiles."""
+    processed = np.zeros(model.ntiles, bool)
+    cur = dirty | state.dirty
+    changed = np.zeros(model.ntiles, bool)
+    foot = np.ones((3, 3), bool)
+    for _ in range(passes):
+        if not cur.any():
+            break
+        ti, tj = _tiles(cur)
+        changed[:] = False
+        K.outer_relax(state.F, model.Kp, state.Ro, ti, tj, model.grid.h, changed)
+        processed |= cur
+        cur = ndimage.binary_dilation(changed, structure=foot) if changed.any() else changed.copy()
+    # keep relaxing next step where this step changed values or cut disks
+    state.dirty = cur | dirty
+    return processed
+
+
+def _recount(model: ObserverModel, state: ObserverState, tiles: np.ndarray) -> None:
+    w = model.world
+    if tiles.any():
+        ti, tj = _tiles(tiles)
+        K.tile_stats_inner(state.E, state.R, ti, tj, w.fraction, state.tmin, state.tmax, state.area_in)
+        K.tile_stats_outer(state.F, model.Kp, state.Ro, model.thr, state.ro_last, ti, tj, w.fraction, w.outer,
+                           state.fmin, state.area_out)
+
+
+def init(model: ObserverModel, t0: float, positions, footprints=None) -> ObserverState:
+    """The observer at the first sample: ``X(t0) = O`` minus what is seen at ``t0``."""
+    w = model.world
+    E = np.where(w.outer, np.float32(0.0), np.float32(np.inf)).astype(np.float32)
+    F = np.where(model.Kp > 0, -model.Kp, np.float32(np.inf)).astype(np.float32)
+    nt = model.ntiles
+    state = ObserverState(
+        t=float(t0), k=0, R=0.0, Ro=0.0, ro_last=0.0, E=E, F=F,
+        tmin=np.zeros(nt), tmax=np.zeros(nt), area_in=np.zeros(nt),
+        fmin=np.zeros(nt), area_out=np.zeros(nt), dirty=np.zeros(nt, bool),
+    )
+    px, py = _positions(positions)
+    _, dirty = _observe_disks(model, state, px, py, footprints)
+    passes = 2
+    _relax(model, state, dirty, passes)
+    _recount(model, state, np.ones(nt, bool))
+    return state
+
+
+def step(
+    model: ObserverModel,
+    state: ObserverState,
+    t: float,
+    positions,
+    footprints=None,
+    *,
+    inplace: bool = False,
+) -> ObserverState:
+    """One sample of eq. (2): dilate by ``vbar (t - t_prev)``, intersect with O, remove
+    what the robots see at ``t``.
+
+    Parameters
+    ----------
+    model
+        Static data (:meth:`ObserverModel.build`).
+    state
+        State after the previous sample.
+    t
+        Sample time, strictly after ``state.t``.
+    positions
+        ``(n, 2)`` robot positions (metric frame) at ``t``; ``n`` may be 0.
+    footprints
+        Optional non-disk sensors, objects with ``cells(grid) -> (i0, j0, inside, touch)``.
+    inplace
+        Update ``state``'s arrays instead of copying them (what the runner does).
+    """
+    if not t > state.t:
+        raise InputError(f"sample times must increase: got t={t!r} after t={state.t!r}")
+    st = state if inplace else state.copy()
+    s = model.settings
+    g = model.grid
+    dt = float(t) - st.t
+    r = s.inner_speed * dt
+    ro = s.outer_speed * dt
+    # 1. re-tighten the cells that this dilation would bring into X (lazy step 3)
+    risky = (st.tmin - st.R < r) & (st.tmax > st.R)
+    if risky.any():
+        xt = st.tmin <= st.R
+        if xt.any():
+            dil = ndimage.binary_dilation(xt, structure=np.ones((3, 3), bool))
+            tg = ndimage.distance_transform_edt(~dil) * (TILE * g.h)
+        else:
+            tg = np.full(model.ntiles, 1e30)
+        ti, tj = _tiles(risky)
+        K.retighten(st.E, st.R, r, ti, tj, tg, model.off_di, model.off_dj, model.off_g,
+                    model.off_complete, g.h)
+    # 2. the dilation itself is free: only the cumulative reach moves
+    st.R += r
+    st.Ro += ro
+    st.ro_last = ro
+    # 3. detections
+    px, py = _positions(positions)
+    touched, dirty = _observe_disks(model, st, px, py, footprints)
+    passes = int(math.ceil(ro / (2 * g.h))) + 1
+    processed = _relax(model, st, dirty, passes)
+    # 4. tiles where the outer front crosses cells during this step
+    crossing = st.fmin - st.Ro < -model.thr
+    _recount(model, st, risky | touched | processed | dirty | crossing)
+    st.t = float(t)
+    st.k += 1
+    return st
+
+
+def secure_masks(model: ObserverModel, state: ObserverState) -> tuple[np.ndarray, np.ndarray]:
+    """``(inner, outer)``: guaranteed secure cells of O, and cells of O that may hold
+    truly secure points (the inner and outer approximations of S)."""
+    inner = np.empty(model.grid.shape, bool)
+    outer = np.empty(model.grid.shape, bool)
+    K.masks(state.E, state.F, model.Kp, state.R, state.Ro, model.thr, state.ro_last,
+            model.world.outer, inner, outer)
+    return inner, outer
+
+
+def secure_inner(model: ObserverModel, state: ObserverState) -> np.ndarray:
+    """Guaranteed secure cells (the inner approximation of S), as a bool grid."""
+    return secure_masks(model, state)[0]
+
+
+def secure_outer(model: ObserverModel, state: ObserverState) -> np.ndarray:
+    """Cells that may hold truly secure points (the outer approximation of S)."""
+    return secure_masks(model, state)[1]
+
+
+class Observer:
+    """Thin stateful runner around :func:`init` and :func:`step`.
+
+    Parameters
+    ----------
+    world
+        The world rasterized on the grid (:func:`securezone.grid.rasterize`).
+    settings
+        :class:`ObserverSettings`.
+
+    Examples
+    --------
+    >>> obs = Observer(rasterize(grid, sea), ObserverSettings(range=500, intruder_speed=1))
+    >>> obs.start(0.0, positions0)
+    >>> obs.update(10.0, positions1)
+    >>> obs.secure_area()
+    """
+
+    def __init__(self, world: WorldRaster, settings: ObserverSettings):
+        self.model = ObserverModel.build(world, settings)
+        self.state: ObserverState | None = None
+
+    @property
+    def grid(self) -> Grid:
+        return self.model.grid
+
+    def start(self, t0: float, positions, footprints=None) -> ObserverState:
+        self.state = init(self.model, t0, positions, footprints)
+        return self.state
+
+    def update(self, t: float, positions, footprints=None) -> ObserverState:
+        if self.state is None:
+            return self.start(t, positions, footprints)
+        self.state = step(self.model, self.state, t, positions, footprints, inplace=True)
+        return self.state
+
+    def _need(self) -> ObserverState:
+        if self.state is None:
+            raise RuntimeError("call start() first")
+        return self.state
+
+    def secure_inner(self) -> np.ndarray:
+        return secure_inner(self.model, self._need())
+
+    def secure_outer(self) -> np.ndarray:
+        return secure_outer(self.model, self._need())
+
+    def possible(self) -> np.ndarray:
+        """Cells that may hold an undetected intruder (outer approximation of X)."""
+        return self.model.world.outer & ~self.secure_inner()
+
+    def secure_area(self) -> float:
+        """Area (m²) of O covered by the guaranteed secure cells."""
+        return float(self._need().area_in.sum() * self.grid.cell_area)
+
+    def secure_area_outer(self) -> float:
+        """Area (m²) of O covered by the outer approximation of S."""
+        return float(self._need().area_out.sum() * self.grid.cell_area)

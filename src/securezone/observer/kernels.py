@@ -1,0 +1,318 @@
+"""Numba kernels of the guaranteed observer (see :mod:`securezone.observer.bound`).
+
+Two float32 fields are stored "lazily" against the cumulative reach
+``R_k = sum_j vbar * (t_j - t_{j-1})`` (float64):
+
+- ``E``: ``T = E - R`` is a lower bound of the distance from a cell (closed square)
+  to the possible set X; ``T <= 0`` means the cell may hold an intruder. The
+  dilation ``T <- T - vbar dt`` of eq. (2) is then free: ``E`` does not change.
+- ``F``: ``U = max(F - R, -Kp)`` is an upper bound of the signed distance from the
+  cell centre to X (negative inside X), clamped at ``-Kp``.
+
+Values written to ``E`` are rounded down and values written to ``F`` rounded up,
+so that float32 storage stays on the safe side.
+"""
+
+from __future__ import annotations
+
+import math
+
+import numba as nb
+import numpy as np
+
+TILE = 64
+INF32 = np.float32(np.inf)
+
+
+@nb.njit(cache=True, inline="always")
+def down32(v):
+    f = np.float32(v)
+    if f > v:
+        f = np.nextafter(f, np.float32(-np.inf))
+    return f
+
+
+@nb.njit(cache=True, inline="always")
+def up32(v):
+    f = np.float32(v)
+    if f < v:
+        f = np.nextafter(f, np.float32(np.inf))
+    return f
+
+
+def gap_offsets(max_cells: int) -> tuple[np.ndarray, np.ndarray, np.ndarray, float]:
+    """Offsets ``(di, dj)`` sorted by the gap between two cells at that offset.
+
+    The gap (in cells) between squares at offset ``(di, dj)`` is
+    ``sqrt(max(|di|-1, 0)^2 + max(|dj|-1, 0)^2)``. The table holds every offset
+    whose gap is at most the returned ``complete`` value, so a search that finds
+    nothing in it proves the gap exceeds ``complete``.
+    """
+    m = int(max_cells)
+    di, dj = np.mgrid[-m : m + 1, -m : m + 1]
+    di = di.ravel()
+    dj = dj.ravel()
+    g = np.sqrt(np.maximum(np.abs(di) - 1, 0) ** 2 + np.maximum(np.abs(dj) - 1, 0) ** 2)
+    complete = float(m - 1)
+    keep = g <= complete
+    order = np.argsort(g[keep], kind="stable")
+    return (
+        di[keep][order].astype(np.int32),
+        dj[keep][order].astype(np.int32),
+        g[keep][order].astype(np.float64),
+        complete,
+    )
+
+
+# --- inner bound -------------------------------------------------------------------
+@nb.njit(cache=True)
+def seen_raise(E, R, px, py, radius, x0, y0, h, touched, cap_src_i, cap_src_j):
+    """Raise ``T`` in every cell wholly inside a disk to ``radius - farthest corner``.
+
+    ``cap_src_*`` list cells holding points that are in X whatever is seen (an
+    open boundary not seen at this step): the raise is capped by the gap to them.
+    """
+    ny, nx = E.shape
+    ncap = cap_src_i.shape[0]
+    for k in range(px.shape[0]):
+        ax = px[k]
+        ay = py[k]
+        j0 = max(int(math.floor((ax - radius - x0) / h)), 0)
+        j1 = min(int(math.floor((ax + radius - x0) / h)), nx - 1)
+        i0 = max(int(math.floor((ay - radius - y0) / h)), 0)
+        i1 = min(int(math.floor((ay + radius - y0) / h)), ny - 1)
+        for i in range(i0, i1 + 1):
+            yb = y0 + i * h
+            dy = max(abs(yb - ay), abs(yb + h - ay))
+            for j in range(j0, j1 + 1):
+                e = E[i, j]
+                if e == INF32:
+                    continue
+                xl = x0 + j * h
+                dx = max(abs(xl - ax), abs(xl + h - ax))
+                b = radius - math.sqrt(dx * dx + dy * dy)
+                if b <= 0.0:
+                    continue
+                if ncap > 0:
+                    for c in range(ncap):
+                        gi = max(abs(cap_src_i[c] - i) - 1, 0)
+                        gj = max(abs(cap_src_j[c] - j) - 1, 0)
+                        g = h * math.sqrt(gi * gi + gj * gj)
+                        if g < b:
+                            b = g
+                    if b <= 0.0:
+                        continue
+                v = down32(R + b)
+                if v > e:
+                    E[i, j] = v
+                    touched[i // TILE, j // TILE] = True
+
+
+@nb.njit(cache=True)
+def apply_sources(E, R, src_i, src_j, touched):
+    """Cells that surely hold possible intruders (open boundary): ``T <- 0``."""
+    for c in range(src_i.shape[0]):
+        i = src_i[c]
+        j = src_j[c]
+        if E[i, j] != INF32 and E[i, j] > R:
+            E[i, j] = down32(R)
+            touched[i // TILE, j // TILE] = True
+
+
+@nb.njit(cache=True, parallel=True)
+def retighten(E, R, r, tiles_i, tiles_j, tile_gap, di, dj, g, complete, h):
+    """Raise the cells about to reach X (``0 < T < r``) to their gap to X.
+
+    X is enclosed in the union of the cells with ``T <= 0``; a cell's distance to
+    X is at least its gap to the nearest such cell (searched exactly, in order of
+    gap, up to ``complete`` cells) and at least the gap between its tile and the
+    nearest tile holding such a cell (``tile_gap``, metres).
+    """
+    ny, nx = E.shape
+    noff = di.shape[0]
+    for t in nb.prange(tiles_i.shape[0]):
+        ti = tiles_i[t]
+        tj = tiles_j[t]
+        tg = tile_gap[ti, tj]
+        for i in range(ti * TILE, min((ti + 1) * TILE, ny)):
+            for j in range(tj * TILE, min((tj + 1) * TILE, nx)):
+                e = E[i, j]
+                if not (e > R and e < R + r):
+                    continue
+                T = e - R
+                best = tg
+                if best <= T:
+                    best = complete * h
+                    for o in range(noff):
+                        gg = g[o] * h
+                        ii = i + di[o]
+                        jj = j + dj[o]
+                        if ii < 0 or jj < 0 or ii >= ny or jj >= nx:
+                            continue
+                        if E[ii, jj] <= R:
+                            best = gg
+                            break
+                    if best < tg:
+                        best = tg
+                if best > T:
+                    E[i, j] = down32(R + best)
+
+
+@nb.njit(cache=True, parallel=True)
+def tile_stats_inner(E, R, tiles_i, tiles_j, fraction, tmin, tmax, area):
+    """Per tile: min and max of ``E`` over O cells, and the secure area (in cells)."""
+    ny, nx = E.shape
+    for t in nb.prange(tiles_i.shape[0]):
+        ti = tiles_i[t]
+        tj = tiles_j[t]
+        lo = np.inf
+        hi = -np.inf
+        a = 0.0
+        for i in range(ti * TILE, min((ti + 1) * TILE, ny)):
+            for j in range(tj * TILE, min((tj + 1) * TILE, nx)):
+                e = E[i, j]
+                if e == INF32:
+                    continue
+                if e < lo:
+                    lo = e
+                if e > hi:
+                    hi = e
+                if e > R:
+                    a += fraction[i, j]
+        tmin[ti, tj] = lo
+        tmax[ti, tj] = hi
+        area[ti, tj] = a
+
+
+# --- outer bound -------------------------------------------------------------------
+@nb.njit(cache=True)
+def outer_cut(F, Kp, R, px, py, radius, K, x0, y0, h, dirty):
+    """Remove the disks from X: centres inside get ``U = +inf`` (unknown, positive);
+    centres within ``K`` outside get ``U >= -(distance to the disk)``."""
+    ny, nx = F.shape
+    reach = radius + K
+    for k in range(px.shape[0]):
+        ax = px[k]
+        ay = py[k]
+        j0 = max(int(math.floor((ax - reach - x0) / h)), 0)
+        j1 = min(int(math.floor((ax + reach - x0) / h)), nx - 1)
+        i0 = max(int(math.floor((ay - reach - y0) / h)), 0)
+        i1 = min(int(math.floor((ay + reach - y0) / h)), ny - 1)
+        for i in range(i0, i1 + 1):
+            dy = y0 + (i + 0.5) * h - ay
+            for j in range(j0, j1 + 1):
+                if Kp[i, j] <= 0.0 or F[i, j] == INF32:
+                    continue
+                dx = x0 + (j + 0.5) * h - ax
+                rho = math.sqrt(dx * dx + dy * dy)
+                if rho <= radius:
+                    F[i, j] = INF32
+                    dirty[i // TILE, j // TILE] = True
+                elif rho < reach:
+                    v = up32(R - (rho - radius))
+                    if v > F[i, j]:
+                        F[i, j] = v
+                        dirty[i // TILE, j // TILE] = True
+
+
+@nb.njit(cache=True)
+def outer_sources(F, Kp, R, sx, sy, x0, y0, h, dirty):
+    """Points surely in X (open boundary, not seen): ``U(p) <= |p - s|`` nearby."""
+    ny, nx = F.shape
+    for k in range(sx.shape[0]):
+        j0 = int(math.floor((sx[k] - x0) / h))
+        i0 = int(math.floor((sy[k] - y0) / h))
+        for i in range(max(i0 - 2, 0), min(i0 + 3, ny)):
+            for j in range(max(j0 - 2, 0), min(j0 + 3, nx)):
+                if Kp[i, j] <= 0.0:
+                    continue
+                dx = x0 + (j + 0.5) * h - sx[k]
+                dy = y0 + (i + 0.5) * h - sy[k]
+                v = up32(R + math.sqrt(dx * dx + dy * dy) + 1e-6 * h)
+                if v < F[i, j]:
+                    F[i, j] = v
+                    dirty[i // TILE, j // TILE] = True
+
+
+@nb.njit(cache=True, parallel=True)
+def outer_relax(F, Kp, R, tiles_i, tiles_j, h, changed):
+    """One Lipschitz pass on 5 x 5 neighbourhoods: ``U(p) <= U(q) + |p - q|``."""
+    ny, nx = F.shape
+    for t in nb.prange(tiles_i.shape[0]):
+        ti = tiles_i[t]
+        tj = tiles_j[t]
+        ch = False
+        for i in range(ti * TILE, min((ti + 1) * TILE, ny)):
+            for j in range(tj * TILE, min((tj + 1) * TILE, nx)):
+                kp = Kp[i, j]
+                if kp <= 0.0:
+                    continue
+                f = F[i, j]
+                u = f - R
+                if u < -kp:
+                    continue  # already as deep as the clamp allows
+                best = u
+                for a in range(-2, 3):
+                    ii = i + a
+                    if ii < 0 or ii >= ny:
+                        continue
+                    for b in range(-2, 3):
+                        jj = j + b
+                        if jj < 0 or jj >= nx or (a == 0 and b == 0):
+                            continue
+                        fq = F[ii, jj]
+                        if fq == INF32 or Kp[ii, jj] <= 0.0:
+                            continue
+                        uq = max(fq - R, -Kp[ii, jj]) + h * math.sqrt(a * a + b * b)
+                        if uq < best:
+                            best = uq
+                if best < u:
+                    v = up32(R + best)
+                    if v < f:
+                        F[i, j] = v
+                        ch = True
+        changed[ti, tj] = ch
+
+
+@nb.njit(cache=True, parallel=True)
+def tile_stats_outer(F, Kp, R, thr, extra, tiles_i, tiles_j, fraction, outer_mask, fmin, area):
+    """Per tile: min ``F`` over cells not in Xin, and the area of the outer secure zone.
+
+    A cell of O is in Xin (wholly inside X) when ``max(F - R, -Kp - extra) < -thr``
+    with ``thr = h / sqrt(2)`` and ``extra`` the last step's reach: the ball of radius
+    ``thr`` around its centre is then inside the dilated set of eq. (2), and no disk
+    touches the cell (see :func:`securezone.observer.bound.step`).
+    """
+    ny, nx = F.shape
+    for t in nb.prange(tiles_i.shape[0]):
+        ti = tiles_i[t]
+        tj = tiles_j[t]
+        lo = np.inf
+        a = 0.0
+        for i in range(ti * TILE, min((ti + 1) * TILE, ny)):
+            for j in range(tj * TILE, min((tj + 1) * TILE, nx)):
+                if not outer_mask[i, j]:
+                    continue
+                f = F[i, j]
+                kp = Kp[i, j]
+                if kp > 0.0 and max(f - R, -kp - extra) < -thr:
+                    continue  # in Xin
+                a += fraction[i, j]
+                if kp > 0.0 and f < lo:
+                    lo = f
+        fmin[ti, tj] = lo
+        area[ti, tj] = a
+
+
+@nb.njit(cache=True, parallel=True)
+def masks(E, F, Kp, R, Ro, thr, extra, outer_mask, inner_out, outer_out):
+    """Full-grid masks: guaranteed secure cells, and cells not wholly inside X."""
+    ny, nx = E.shape
+    for i in nb.prange(ny):
+        for j in range(nx):
+            inner_out[i, j] = outer_mask[i, j] and E[i, j] > R
+            if outer_mask[i, j]:
+                kp = Kp[i, j]
+                outer_out[i, j] = not (kp > 0.0 and max(F[i, j] - Ro, -kp - extra) < -thr)
+            else:
+                outer_out[i, j] = False
