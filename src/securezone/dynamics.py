@@ -110,7 +110,15 @@ class Dynamics:
             return self.input_names.index(name)
         raise KeyError(f"{type(self).__name__} has no state or input named {name!r}")
 
-    def f(self, t: float, x: Array, u: Array, params: Any = None) -> Array:
+    def f(
+        self,
+        t: float,
+        x: Array,
+        u: Array,
+        params: Any = None,
+        *,
+        trig: tuple[Array, Array] | None = None,
+    ) -> Array:
         """Right-hand side ``dx/dt = f(t, x, u, params)`` (python-control convention).
 
         Parameters
@@ -123,6 +131,10 @@ class Dynamics:
             Inputs, shape ``(n, p)``; saturated by the model's limits first.
         params
             Model parameters; ``None`` uses :attr:`params`.
+        trig
+            Optional ``(cos θ, sin θ)`` of the heading column, when the caller (a
+            controller evaluated on the same ``x``) has computed them already; models
+            without a heading ignore it.
 
         Returns
         -------
@@ -132,7 +144,7 @@ class Dynamics:
         p = self.params if params is None else params
         x = np.asarray(x, dtype=float)
         u = self._saturate(x, np.asarray(u, dtype=float), p)
-        return self._rhs(t, x, u, p)
+        return self._rhs(t, x, u, p, trig)
 
     def saturate(self, x: Array, u: Array, params: Any = None) -> Array:
         """The inputs the actuators actually apply (the model's input limits)."""
@@ -145,7 +157,9 @@ class Dynamics:
         return self._project(np.asarray(x, float), p)
 
     # -- hooks ---------------------------------------------------------------------
-    def _rhs(self, t: float, x: Array, u: Array, params: Any) -> Array:
+    def _rhs(
+        self, t: float, x: Array, u: Array, params: Any, trig: tuple[Array, Array] | None
+    ) -> Array:
         raise NotImplementedError
 
     def _saturate(self, x: Array, u: Array, params: Any) -> Array:
@@ -182,11 +196,13 @@ class UnitUnicycle(Dynamics):
     input_names = ("u",)
     params_type = UnitUnicycleParams
 
-    def _rhs(self, t: float, x: Array, u: Array, params: UnitUnicycleParams) -> Array:
-        th = x[:, 2]
+    def _rhs(
+        self, t: float, x: Array, u: Array, params: UnitUnicycleParams, trig=None
+    ) -> Array:
+        c, s = (np.cos(x[:, 2]), np.sin(x[:, 2])) if trig is None else trig
         out = np.empty_like(x)
-        out[:, 0] = params.speed * np.cos(th)
-        out[:, 1] = params.speed * np.sin(th)
+        out[:, 0] = params.speed * c
+        out[:, 1] = params.speed * s
         out[:, 2] = u[:, 0]
         return out
 
@@ -243,11 +259,15 @@ class Unicycle(Dynamics):
     input_names = ("u1", "u2")
     params_type = UnicycleParams
 
-    def _rhs(self, t: float, x: Array, u: Array, params: UnicycleParams) -> Array:
-        th, v = x[:, 2], x[:, 3]
+    def _rhs(self, t: float, x: Array, u: Array, params: UnicycleParams, trig=None) -> Array:
+        c, s = (np.cos(x[:, 2]), np.sin(x[:, 2])) if trig is None else trig
+        v = x[:, 3]
+        if not (math.isinf(params.speed_min) and math.isinf(params.speed_max)):
+            # an RK4 stage may step past a speed bound: the robot still moves at the bound
+            v = np.clip(v, params.speed_min, params.speed_max)
         out = np.empty_like(x)
-        out[:, 0] = v * np.cos(th)
-        out[:, 1] = v * np.sin(th)
+        out[:, 0] = v * c
+        out[:, 1] = v * s
         out[:, 2] = u[:, 0]
         out[:, 3] = u[:, 1]
         return out

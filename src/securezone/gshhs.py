@@ -136,7 +136,10 @@ def _normalize_ring(lon: np.ndarray, lat: np.ndarray) -> np.ndarray:
     wind = lon[-1] - lon[0] + ((lon[0] - lon[-1] + 180.0) % 360.0 - 180.0)
     if abs(wind) > 180.0:  # encircles a pole: close the ring along it
         pole = -90.0 if lat.mean() < 0 else 90.0
-        lon = np.concatenate([lon, [lon[-1], lon[0]]])
+        end = lon[0] + wind  # the start again, one turn later
+        if not (np.isclose(lon[-1], end) and lat[-1] == lat[0]):
+            lon, lat = np.append(lon, end), np.append(lat, lat[0])
+        lon = np.concatenate([lon, [end, lon[0]]])
         lat = np.concatenate([lat, [pole, pole]])
     lon = lon - 360.0 * np.floor((lon.min() + 180.0) / 360.0)
     xy = np.column_stack([lon, lat])

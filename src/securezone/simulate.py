@@ -25,7 +25,7 @@ from __future__ import annotations
 
 import math
 from collections.abc import Callable
-from dataclasses import dataclass, field
+from dataclasses import dataclass, field, replace
 from typing import Any
 
 import numpy as np
@@ -81,7 +81,7 @@ SCENARIOS: dict[str, dict[str, float]] = {
 }
 
 
-@dataclass(frozen=True)
+@dataclass(frozen=True, eq=False)
 class Simulation:
     """The result of a fleet run.
 
@@ -206,7 +206,9 @@ def step_tracking(
 
     def fun(s: float, xs: Array) -> Array:
         r = ref_fn(s)
-        return dyn.f(s, xs, feedback_linearization(xs, r.w, r.dw, r.ddw, gains), p)
+        trig = (np.cos(xs[:, 2]), np.sin(xs[:, 2]))  # shared by equation (1) and f
+        u = feedback_linearization(xs, r.w, r.dw, r.ddw, gains, trig)
+        return dyn.f(s, xs, u, p, trig=trig)
 
     return rk4_step(fun, t, x, dt, substeps or substeps_for(dt), lambda xs: dyn.project(xs, p))
 
@@ -341,6 +343,7 @@ def simulate_circle(
     gains: TrackingGains | None = None,
     dynamics: Dynamics | None = None,
     spread: float = 3.0,
+    substeps: int | None = None,
     callback: Progress | None = None,
 ) -> Simulation:
     """Robot ``i`` tracks ``c_i(t) = r (cos(at + 2iπ/m), sin(at + 2iπ/m))`` (section 2.2).
@@ -357,6 +360,7 @@ def simulate_circle(
         dt,
         dynamics=dynamics,
         gains=gains,
+        substeps=substeps,
         callback=callback,
         scenario="circle",
         curve=lambda t: radius * _ring(),
@@ -376,6 +380,7 @@ def simulate_ellipse(
     gains: TrackingGains | None = None,
     dynamics: Dynamics | None = None,
     box: tuple[float, float, float, float] = (-40.0, 40.0, -30.0, 30.0),
+    substeps: int | None = None,
     callback: Progress | None = None,
 ) -> Simulation:
     """The moving ellipse ``w_i = R(t) D(t) c_i(t)`` (section 2.2, figure 2).
@@ -398,8 +403,8 @@ def simulate_ellipse(
         return pts + (center_path(t)[0] if center_path is not None else 0.0)
 
     return simulate_tracking(
-        x0, ref, duration, dt, dynamics=dynamics, gains=gains, callback=callback,
-        scenario="ellipse", curve=curve, info={"seed": seed, "a": a},
+        x0, ref, duration, dt, dynamics=dynamics, gains=gains, substeps=substeps,
+        callback=callback, scenario="ellipse", curve=curve, info={"seed": seed, "a": a},
     )
 
 
@@ -412,6 +417,7 @@ def simulate_convoy(
     prefill: bool = True,
     dynamics: Dynamics | None = None,
     x0: Array | None = None,
+    substeps: int | None = None,
     callback: Progress | None = None,
 ) -> Simulation:
     """The convoy of section 2.3 (figure 3): robot 0 leads, robot ``i`` is follower ``i``.
@@ -433,19 +439,25 @@ def simulate_convoy(
         The model (default unlimited :class:`~securezone.dynamics.Unicycle`).
     x0
         Initial ``(m + 1, 4)`` states instead of the random start.
+    substeps
+        RK4 sub-steps per sample (the history is updated after each); default so that
+        each is at most :data:`MAX_SUBSTEP`.
     """
     base = params or ConvoyParams()
-    p = ConvoyParams(**{**base.__dict__, "followers": followers})
+    p = replace(base, followers=followers)
     dyn = dynamics or Unicycle()
     n = _nsteps(duration, dt)
-    sub = substeps_for(dt)
+    sub = substeps or substeps_for(dt)
     h = dt / sub
     if x0 is None:
         rng = np.random.default_rng(seed)
         x = random_fleet(rng, followers + 1, (-p.Lx, p.Lx, -2 * p.Ly, 2 * p.Ly))
     else:
         x = np.asarray(x0, float)
-    ref = lambda t: leader_reference(t, p)  # noqa: E731
+
+    def ref(t: float) -> Reference:
+        return leader_reference(t, p)
+
     hist = convoy_history_init(x[0], p, ref if prefill else None, 0.0)
     times = dt * np.arange(n + 1)
     states = np.empty((n + 1, followers + 1, 4))

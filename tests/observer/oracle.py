@@ -59,7 +59,7 @@ def circumscribe(quad_segs: int, *, joins: bool = False) -> float:
     ``1.5 π / (2 q)`` (``joins=True``).
     """
     half = (1.5 if joins else 1.0) * math.pi / (4 * quad_segs)
-    return 1.0 / math.cos(half)
+    return (1.0 + 1e-9) / math.cos(half)  # 1e-9: chords tangent to the circle, not on it
 
 
 def disks(points: np.ndarray, radius: float, quad_segs: int) -> BaseGeometry:

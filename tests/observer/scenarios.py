@@ -103,7 +103,8 @@ def line(c: float, steps: int = 80) -> Scenario:
     a = np.array([0.1 * 120 * h, 0.4 * 70 * h])
     b = np.array([0.9 * 120 * h, 0.6 * 70 * h])
     s = np.linspace(0.0, 1.0, steps)
-    return Scenario("line", world, h, 8 * h, vbar, times, tuple((a + si * (b - a))[None] for si in s))
+    pos = tuple((a + si * (b - a))[None] for si in s)
+    return Scenario("line", world, h, 8 * h, vbar, times, pos)
 
 
 def ring(c: float, steps: int = 100, period: int = 100) -> Scenario:

@@ -18,7 +18,12 @@ Followers
     feed-forward:
 
         u_i = A(x_i)^-1 ( p_a(t-δ_i) - p_i + v_a(t) (cos θ_a(t-δ_i), sin θ_a(t-δ_i))
-                          - v_i (cos θ_i, sin θ_i) ).
+                          - v_i (cos θ_i, sin θ_i) [+ a_i] ).
+
+    The optional ``a_i = v_a' T + v_a² κ N`` (on by default, see
+    :attr:`ConvoyParams.follower_gains`) is the acceleration of the target point, which
+    slides along the stored path at the leader's current speed; without it (the paper's
+    law) a follower cuts the tight ends of the path and the spacing is off by up to 25%.
 
     The state ``d i`` metres back is interpolated between the two rows of ``S`` around it
     (the leader is ``s`` metres past the newest row).
@@ -66,8 +71,17 @@ class ConvoyParams:
         Distance ``d`` along the path between successive robots (m).
     ds
         Odometer step between stored states (m).
-    leader_gains, follower_gains
-        Gains of the two feedback-linearizing laws (the paper: 1 and 1, no ``w''``).
+    leader_gains
+        Gains of the leader's law (the paper's: 1 and 1, no ``â''`` feed-forward).
+    follower_gains
+        Gains of the followers' law: 1 and 1 as in the paper. With ``feedforward`` (the
+        default) the followers also feed forward the acceleration of their target,
+        ``v_a' T + v_a² κ N`` (it slides along the stored path at the leader's current
+        speed; ``κ`` is the stored path's curvature). ``feedforward=False`` is the paper's
+        law exactly: on its 20 x 5 m path a follower then runs through the ends of the
+        ellipse (radius of curvature 1.25 m) at the leader's current speed, up to 2 m/s,
+        and falls up to 1.7 m off its target, so the spacing along the path swings
+        between 3.8 and 6.4 m instead of staying within 2% of ``d``.
     """
 
     omega: float = 0.1
@@ -77,7 +91,7 @@ class ConvoyParams:
     spacing: float = 5.0
     ds: float = 0.1
     leader_gains: TrackingGains = TrackingGains(kp=1.0, kd=1.0, feedforward=False)
-    follower_gains: TrackingGains = TrackingGains(kp=1.0, kd=1.0, feedforward=False)
+    follower_gains: TrackingGains = TrackingGains(kp=1.0, kd=1.0, feedforward=True)
 
     def __post_init__(self) -> None:
         if self.followers < 0:
@@ -91,7 +105,7 @@ class ConvoyParams:
         return int(math.ceil(self.spacing * self.followers / self.ds - 1e-9)) + 2
 
 
-@dataclass(frozen=True)
+@dataclass(frozen=True, eq=False)
 class ConvoyHistory:
     """The leader's stored states ``S`` (a ring buffer) and the virtual odometer ``s``.
 

@@ -54,6 +54,7 @@ class FlockingParams:
 
 
 _DEFAULT = FlockingParams()
+_PAIRS_PER_BLOCK = 1 << 20  # pairs per block of the O(m²) separation sum
 
 
 def flocking_direction(x: Array, params: FlockingParams | None = None) -> Array:
@@ -69,7 +70,8 @@ def flocking_direction(x: Array, params: FlockingParams | None = None) -> Array:
     Notes
     -----
     The cohesion and alignment sums are O(m) (``Σ_j (p_i - p_j) = m p_i - Σ_j p_j``);
-    the separation term is an ``(m, m)`` pairwise computation.
+    the separation term is pairwise, O(m²) time, computed in row blocks of at most
+    about a million pairs so that memory stays bounded for large fleets.
     """
     p = _DEFAULT if params is None else params
     x = np.asarray(x, dtype=float)
@@ -78,13 +80,17 @@ def flocking_direction(x: Array, params: FlockingParams | None = None) -> Array:
     head = np.column_stack([np.cos(x[:, 2]), np.sin(x[:, 2])])
     cohesion = -2.0 * p.alpha * (m * pos - pos.sum(axis=0))
     alignment = p.alignment * (head.sum(axis=0) - head)
-    diff = pos[:, None, :] - pos[None, :, :]
-    r2 = np.einsum("ijk,ijk->ij", diff, diff)
-    np.fill_diagonal(r2, np.inf)
-    with np.errstate(divide="ignore"):
-        inv_r3 = r2**-1.5  # 0 on the diagonal, inf where two robots coincide
-    inv_r3[~np.isfinite(inv_r3)] = 0.0  # coincident robots: no defined repulsion direction
-    separation = p.beta * np.einsum("ij,ijk->ik", inv_r3, diff)
+    # separation: Σ_j β (p_i - p_j) / ‖p_i - p_j‖³, in row blocks of bounded memory
+    separation = np.empty((m, 2))
+    block = max(1, _PAIRS_PER_BLOCK // max(m, 1))
+    for i0 in range(0, m, block):
+        i1 = min(m, i0 + block)
+        diff = pos[i0:i1, None, :] - pos[None, :, :]
+        r2 = np.einsum("ijk,ijk->ij", diff, diff)
+        with np.errstate(divide="ignore"):
+            inv_r3 = r2**-1.5
+        inv_r3[~np.isfinite(inv_r3)] = 0.0  # i = j, or coincident robots: no direction
+        separation[i0:i1] = p.beta * np.einsum("ij,ijk->ik", inv_r3, diff)
     return cohesion + separation + alignment
 
 

@@ -24,6 +24,7 @@ to equation (1) (:func:`securezone.control.tracking.feedback_linearization`).
 from __future__ import annotations
 
 from collections.abc import Callable
+from functools import lru_cache
 
 import numpy as np
 
@@ -66,8 +67,10 @@ def circle_setpoints(t: float, m: int, a: float = 0.1, radius: float = 1.0) -> R
     radius
         Circle radius; 1 in the paper.
     """
-    phi = a * t + 2.0 * np.pi * np.arange(m) / m
-    c, s = np.cos(phi), np.sin(phi)
+    c0, s0 = _unit_phases(m)
+    ca, sa = np.cos(a * t), np.sin(a * t)
+    c = ca * c0 - sa * s0  # cos(at + 2iπ/m), by the angle-addition formulas
+    s = sa * c0 + ca * s0  # sin(at + 2iπ/m)
     w = np.empty((m, 2))
     dw = np.empty((m, 2))
     w[:, 0] = radius * c
@@ -75,6 +78,16 @@ def circle_setpoints(t: float, m: int, a: float = 0.1, radius: float = 1.0) -> R
     dw[:, 0] = -a * radius * s
     dw[:, 1] = a * radius * c
     return Reference(w, dw, (-a * a) * w)
+
+
+@lru_cache(maxsize=32)
+def _unit_phases(m: int) -> tuple[Array, Array]:
+    """``cos(2iπ/m)`` and ``sin(2iπ/m)`` for ``i = 0..m-1`` (read-only, memoized)."""
+    phi = 2.0 * np.pi * np.arange(m) / m
+    c, s = np.cos(phi), np.sin(phi)
+    c.flags.writeable = False
+    s.flags.writeable = False
+    return c, s
 
 
 def rotation(theta: float, dtheta: float = 0.0, ddtheta: float = 0.0) -> tuple[Array, Array, Array]:

@@ -18,7 +18,6 @@ from collections.abc import Callable
 from dataclasses import dataclass, field
 
 import numpy as np
-from scipy.interpolate import CubicSpline
 
 from .tracking import Reference, TrackingGains, feedback_linearization
 
@@ -49,7 +48,7 @@ class FunctionTrajectory:
         return Reference(w, dw, ddw)
 
 
-@dataclass(frozen=True)
+@dataclass(frozen=True, eq=False)
 class SplineTrajectory:
     """A prescribed trajectory from a table of points, by cubic splines in time.
 
@@ -71,7 +70,7 @@ class SplineTrajectory:
     points: Array
     bc_type: str = "not-a-knot"
     extrapolate: str = "hold"
-    _spline: CubicSpline = field(init=False, repr=False, compare=False)
+    _spline: object = field(init=False, repr=False, compare=False)
 
     def __post_init__(self) -> None:
         times = np.asarray(self.times, float)
@@ -90,6 +89,8 @@ class SplineTrajectory:
             raise ValueError("extrapolate must be 'hold' or 'spline'")
         object.__setattr__(self, "times", times)
         object.__setattr__(self, "points", pts)
+        from scipy.interpolate import CubicSpline  # imported here: scipy is slow to import
+
         object.__setattr__(self, "_spline", CubicSpline(times, pts, axis=0, bc_type=self.bc_type))
 
     @property

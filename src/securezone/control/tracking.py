@@ -30,7 +30,7 @@ __all__ = ["Reference", "ReferenceFn", "TrackingGains", "feedback_linearization"
 Array = np.ndarray
 
 
-@dataclass(frozen=True)
+@dataclass(frozen=True, eq=False)
 class Reference:
     """Reference points of a fleet at one time, with two time derivatives.
 
@@ -112,6 +112,7 @@ def feedback_linearization(
     dw: Array,
     ddw: Array | None = None,
     gains: TrackingGains | None = None,
+    trig: tuple[Array, Array] | None = None,
 ) -> Array:
     """Equation (1): inputs ``(u1, u2)`` that make robot i track ``w_i(t)``.
 
@@ -128,6 +129,9 @@ def feedback_linearization(
         (``ddw`` ignored when ``gains.feedforward`` is false; ``None`` means zero).
     gains
         :class:`TrackingGains`; ``None`` means equation (1)'s (1 and 2).
+    trig
+        Optional precomputed ``(cos x3, sin x3)`` (saves two transcendentals per robot
+        when the caller needs them too).
 
     Returns
     -------
@@ -137,7 +141,7 @@ def feedback_linearization(
     gains = _DEFAULT if gains is None else gains
     x = np.asarray(x, dtype=float)
     th, v = x[:, 2], x[:, 3]
-    c, s = np.cos(th), np.sin(th)
+    c, s = (np.cos(th), np.sin(th)) if trig is None else trig
     ax = gains.kp * (w[:, 0] - x[:, 0]) + gains.kd * (dw[:, 0] - v * c)
     ay = gains.kp * (w[:, 1] - x[:, 1]) + gains.kd * (dw[:, 1] - v * s)
     if gains.feedforward and ddw is not None:

@@ -134,6 +134,8 @@ class ObserverModel:
     mouth_i: np.ndarray
     mouth_j: np.ndarray
     mouth_pts: np.ndarray  # (m, 2) sample points of the open boundary
+    n_inner: np.ndarray  # O-inner cells per tile
+    stamp: np.ndarray  # int32 scratch: cells already visited by the current detections
 
     @property
     def grid(self) -> Grid:
@@ -172,7 +174,12 @@ class ObserverModel:
             ok = (pi >= 0) & (pi < grid.ny) & (pj >= 0) & (pj < grid.nx)
             ok[ok] = world.outer[pi[ok], pj[ok]]
             pts = pts[ok]
+        ninner = np.zeros((nti, ntj), np.int64)
+        ii, jj = np.nonzero(world.inner)
+        np.add.at(ninner, (ii // TILE, jj // TILE), 1)
         return cls(
+            n_inner=ninner,
+            stamp=np.zeros(grid.shape, np.int32),
             world=world,
             settings=settings,
             Kp=Kp,
@@ -211,6 +218,7 @@ class ObserverState:
     area_in: np.ndarray
     fmin: np.ndarray
     area_out: np.ndarray
+    nxin: np.ndarray
     dirty: np.ndarray
     stats: dict = field(default_factory=dict)
 
@@ -224,9 +232,32 @@ class ObserverState:
             area_in=self.area_in.copy(),
             fmin=self.fmin.copy(),
             area_out=self.area_out.copy(),
+            nxin=self.nxin.copy(),
             dirty=self.dirty.copy(),
             stats=dict(self.stats),
         )
+
+
+def _tile_gap(model: ObserverModel, tmin: np.ndarray, R: float) -> np.ndarray:
+    """Gap (m) from each tile to the nearest tile that may hold a cell of X (``tmin <= R``)."""
+    xt = tmin <= R
+    if not xt.any():
+        return np.full(model.ntiles, 1e30)
+    dil = ndimage.binary_dilation(xt, structure=np.ones((3, 3), bool))
+    return ndimage.distance_transform_edt(~dil) * (TILE * model.grid.h)
+
+
+def _retighten_near(model: ObserverModel, state: ObserverState, px, py, touched) -> None:
+    if not len(px):
+        return
+    g = model.grid
+    s = model.settings
+    tg = _tile_gap(model, state.tmin, state.R)  # stale tmin only flags more tiles: safe
+    reach = s.inner_range + 2 * g.h
+    sval = -(state.k + 1) if state.k + 1 < 2**31 - 1 else -1
+    K.retighten_near(state.E, state.R, px, py, reach, g.x0, g.y0, g.h, tg, model.off_di,
+                     model.off_dj, model.off_g, model.off_complete, 8 * g.h, touched,
+                     model.stamp, np.int32(sval))
 
 
 def _positions(positions) -> tuple[np.ndarray, np.ndarray]:
@@ -271,13 +302,33 @@ def _observe_disks(model: ObserverModel, state: ObserverState, px, py, footprint
     if len(ci):
         K.apply_sources(state.E, state.R, ci, cj, touched)
     if len(px) and s.inner_range > 0:
-        K.seen_raise(state.E, state.R, px, py, s.inner_range, g.x0, g.y0, g.h, touched, ci, cj)
+        order, bstart, bend, bsize, bx0, by0 = _buckets(px, py, s.inner_range, g)
+        sval = state.k + 1 if state.k + 1 < 2**31 - 1 else 1
+        K.seen_raise(state.E, state.R, px, py, s.inner_range, g.x0, g.y0, g.h, touched, ci, cj,
+                     order, bstart, bend, bsize, bx0, by0, model.stamp, np.int32(sval))
     _outer_sources(model, state, px, py, dirty)
     if len(px):
         K.outer_cut(state.F, model.Kp, state.Ro, px, py, s.outer_range, model.K, g.x0, g.y0, g.h, dirty)
     for fp in footprints or ():
         _apply_footprint(model, state, fp, touched, dirty)
     return touched, dirty
+
+
+def _buckets(px, py, radius, grid: Grid):
+    """Robots sorted into square buckets of side >= 2 radius (CSR over a bucket grid)."""
+    bsize = max(2.0 * radius, 32 * grid.h)
+    bx0 = float(min(px.min(), grid.x0)) - bsize
+    by0 = float(min(py.min(), grid.y0)) - bsize
+    bx = np.floor((px - bx0) / bsize).astype(np.int64)
+    by = np.floor((py - by0) / bsize).astype(np.int64)
+    nbx = int(max(bx.max() + 2, (grid.x0 + grid.nx * grid.h - bx0) // bsize + 2))
+    nby = int(max(by.max() + 2, (grid.y0 + grid.ny * grid.h - by0) // bsize + 2))
+    key = by * nbx + bx
+    order = np.argsort(key, kind="stable").astype(np.int64)
+    counts = np.bincount(key, minlength=nbx * nby)
+    end = np.cumsum(counts)
+    start = end - counts
+    return order, start.reshape(nby, nbx), end.reshape(nby, nbx), bsize, bx0, by0
 
 
 def _apply_footprint(model: ObserverModel, state: ObserverState, fp, touched, dirty) -> None:
@@ -344,7 +395,10 @@ def _window_mask(mi, mj, ia, ib, ja, jb):
 def _relax(model: ObserverModel, state: ObserverState, dirty: np.ndarray, passes: int) -> np.ndarray:
     """Lipschitz relaxation of the outer bound on dirty tiles; returns processed tiles."""
     processed = np.zeros(model.ntiles, bool)
-    cur = dirty | state.dirty
+    # the front of Xin (tiles holding both Xin and other cells of O), where positive
+    # bounds must be re-derived at every step, plus what changed
+    front = (state.nxin > 0) & (state.nxin < model.n_inner)
+    cur = dirty | state.dirty | front
     changed = np.zeros(model.ntiles, bool)
     foot = np.ones((3, 3), bool)
     for _ in range(passes):
@@ -355,6 +409,8 @@ def _relax(model: ObserverModel, state: ObserverState, dirty: np.ndarray, passes
         K.outer_relax(state.F, model.Kp, state.Ro, ti, tj, model.grid.h, changed)
         processed |= cur
         cur = ndimage.binary_dilation(changed, structure=foot) if changed.any() else changed.copy()
+        if _ == 0:
+            cur |= ndimage.binary_dilation(front, structure=foot) & ~processed
     # keep relaxing next step where this step changed values or cut disks
     state.dirty = cur | dirty
     return processed
@@ -366,7 +422,7 @@ def _recount(model: ObserverModel, state: ObserverState, tiles: np.ndarray) -> N
         ti, tj = _tiles(tiles)
         K.tile_stats_inner(state.E, state.R, ti, tj, w.fraction, state.tmin, state.tmax, state.area_in)
         K.tile_stats_outer(state.F, model.Kp, state.Ro, model.thr, state.ro_last, ti, tj, w.fraction, w.outer,
-                           state.fmin, state.area_out)
+                           state.fmin, state.area_out, state.nxin)
 
 
 def init(model: ObserverModel, t0: float, positions, footprints=None) -> ObserverState:
@@ -378,10 +434,13 @@ def init(model: ObserverModel, t0: float, positions, footprints=None) -> Observe
     state = ObserverState(
         t=float(t0), k=0, R=0.0, Ro=0.0, ro_last=0.0, E=E, F=F,
         tmin=np.zeros(nt), tmax=np.zeros(nt), area_in=np.zeros(nt),
-        fmin=np.zeros(nt), area_out=np.zeros(nt), dirty=np.zeros(nt, bool),
+        fmin=np.zeros(nt), area_out=np.zeros(nt), nxin=np.zeros(nt, np.int64),
+        dirty=np.zeros(nt, bool),
     )
     px, py = _positions(positions)
-    _, dirty = _observe_disks(model, state, px, py, footprints)
+    touched, dirty = _observe_disks(model, state, px, py, footprints)
+    _recount(model, state, touched)
+    _retighten_near(model, state, px, py, touched)
     passes = 2
     _relax(model, state, dirty, passes)
     _recount(model, state, np.ones(nt, bool))
@@ -426,12 +485,7 @@ def step(
     # 1. re-tighten the cells that this dilation would bring into X (lazy step 3)
     risky = (st.tmin - st.R < r) & (st.tmax > st.R)
     if risky.any():
-        xt = st.tmin <= st.R
-        if xt.any():
-            dil = ndimage.binary_dilation(xt, structure=np.ones((3, 3), bool))
-            tg = ndimage.distance_transform_edt(~dil) * (TILE * g.h)
-        else:
-            tg = np.full(model.ntiles, 1e30)
+        tg = _tile_gap(model, st.tmin, st.R)
         ti, tj = _tiles(risky)
         K.retighten(st.E, st.R, r, ti, tj, tg, model.off_di, model.off_dj, model.off_g,
                     model.off_complete, g.h)
@@ -439,9 +493,10 @@ def step(
     st.R += r
     st.Ro += ro
     st.ro_last = ro
-    # 3. detections
+    # 3. detections, then the eager re-tightening around the robots
     px, py = _positions(positions)
     touched, dirty = _observe_disks(model, st, px, py, footprints)
+    _retighten_near(model, st, px, py, touched)
     passes = int(math.ceil(ro / (2 * g.h))) + 1
     processed = _relax(model, st, dirty, passes)
     # 4. tiles where the outer front crosses cells during this step

@@ -65,15 +65,44 @@ def gap_offsets(max_cells: int) -> tuple[np.ndarray, np.ndarray, np.ndarray, flo
 
 
 # --- inner bound -------------------------------------------------------------------
+@nb.njit(cache=True, inline="always")
+def _far(xl, yb, h, ax, ay):
+    dx = max(abs(xl - ax), abs(xl + h - ax))
+    dy = max(abs(yb - ay), abs(yb + h - ay))
+    return math.sqrt(dx * dx + dy * dy)
+
+
+@nb.njit(cache=True, inline="always")
+def _near(xl, yb, h, ax, ay):
+    dx = max(xl - ax, 0.0, ax - xl - h)
+    dy = max(yb - ay, 0.0, ay - yb - h)
+    return math.sqrt(dx * dx + dy * dy)
+
+
+SUB = 4  # sub-squares per side for the union-of-disks test
+
+
 @nb.njit(cache=True)
-def seen_raise(E, R, px, py, radius, x0, y0, h, touched, cap_src_i, cap_src_j):
-    """Raise ``T`` in every cell wholly inside a disk to ``radius - farthest corner``.
+def seen_raise(E, R, px, py, radius, x0, y0, h, touched, cap_src_i, cap_src_j,
+               order, bstart, bend, bsize, bx0, by0, stamp, sval):
+    """Raise ``T`` in every cell wholly inside the union of the disks.
+
+    The bound is a lower bound of the distance from the cell to the complement of
+    the union: ``max_i (radius - farthest corner to a_i)`` when one disk holds the
+    cell; otherwise the cell is split into ``SUB x SUB`` squares, each of which must
+    lie in one disk, and the bound is the smallest of their own bounds (a barrier
+    of overlapping disks is thicker between two robots than either disk says).
+    Robots are bucketed (``order``, ``bstart``, ``bend`` over a grid of buckets of
+    side ``bsize`` with origin ``bx0, by0``) so each cell looks at its neighbours
+    only; ``stamp`` marks the cells already done at this step.
 
     ``cap_src_*`` list cells holding points that are in X whatever is seen (an
-    open boundary not seen at this step): the raise is capped by the gap to them.
+    open boundary): the raise is capped by the gap to them.
     """
     ny, nx = E.shape
     ncap = cap_src_i.shape[0]
+    nby, nbx = bstart.shape
+    sub = h / SUB
     for k in range(px.shape[0]):
         ax = px[k]
         ay = py[k]
@@ -83,16 +112,56 @@ def seen_raise(E, R, px, py, radius, x0, y0, h, touched, cap_src_i, cap_src_j):
         i1 = min(int(math.floor((ay + radius - y0) / h)), ny - 1)
         for i in range(i0, i1 + 1):
             yb = y0 + i * h
-            dy = max(abs(yb - ay), abs(yb + h - ay))
             for j in range(j0, j1 + 1):
+                if stamp[i, j] == sval:
+                    continue
+                xl = x0 + j * h
+                if _near(xl, yb, h, ax, ay) > radius:
+                    continue
+                stamp[i, j] = sval
                 e = E[i, j]
                 if e == INF32:
                     continue
-                xl = x0 + j * h
-                dx = max(abs(xl - ax), abs(xl + h - ax))
-                b = radius - math.sqrt(dx * dx + dy * dy)
+                # neighbouring robots
+                qa = max(int(math.floor((yb - radius - by0) / bsize)), 0)
+                qb = min(int(math.floor((yb + h + radius - by0) / bsize)), nby - 1)
+                ra = max(int(math.floor((xl - radius - bx0) / bsize)), 0)
+                rb = min(int(math.floor((xl + h + radius - bx0) / bsize)), nbx - 1)
+                b = -np.inf
+                ntouch = 0
+                for q in range(qa, qb + 1):
+                    for rr in range(ra, rb + 1):
+                        for m in range(bstart[q, rr], bend[q, rr]):
+                            o = order[m]
+                            bb = radius - _far(xl, yb, h, px[o], py[o])
+                            if bb > b:
+                                b = bb
+                            if _near(xl, yb, h, px[o], py[o]) <= radius:
+                                ntouch += 1
                 if b <= 0.0:
-                    continue
+                    if ntouch < 2:
+                        continue
+                    b = np.inf
+                    for si in range(SUB):
+                        for sj in range(SUB):
+                            sx = xl + sj * sub
+                            sy = yb + si * sub
+                            bs = -np.inf
+                            for q in range(qa, qb + 1):
+                                for rr in range(ra, rb + 1):
+                                    for m in range(bstart[q, rr], bend[q, rr]):
+                                        o = order[m]
+                                        bb = radius - _far(sx, sy, sub, px[o], py[o])
+                                        if bb > bs:
+                                            bs = bb
+                            if bs < b:
+                                b = bs
+                            if b <= 0.0:
+                                break
+                        if b <= 0.0:
+                            break
+                    if b <= 0.0:
+                        continue
                 if ncap > 0:
                     for c in range(ncap):
                         gi = max(abs(cap_src_i[c] - i) - 1, 0)
@@ -119,6 +188,63 @@ def apply_sources(E, R, src_i, src_j, touched):
             touched[i // TILE, j // TILE] = True
 
 
+@nb.njit(cache=True, inline="always")
+def _gap_search(E, R, i, j, T, tg, di, dj, g, complete, h):
+    """Lower bound of the gap from cell (i, j) to the cells with ``E <= R``."""
+    ny, nx = E.shape
+    best = tg
+    if best <= T:
+        best = complete * h
+        for o in range(di.shape[0]):
+            ii = i + di[o]
+            jj = j + dj[o]
+            if ii < 0 or jj < 0 or ii >= ny or jj >= nx:
+                continue
+            if E[ii, jj] <= R:
+                best = g[o] * h
+                break
+        if best < tg:
+            best = tg
+    return best
+
+
+@nb.njit(cache=True)
+def retighten_near(E, R, px, py, reach, x0, y0, h, tile_gap, di, dj, g, complete, slack,
+                   touched, stamp, sval):
+    """Eager step 3 around the robots: every live cell within ``reach`` of a robot is
+    raised to its gap to X (the cells with ``T <= 0``).
+
+    Raising cells while the front of X near them is still exact is what keeps the
+    pessimism from piling up behind a moving barrier: a cell's bound is then the
+    largest of the gaps seen at every past step, minus the reach since.
+    Cells already within ``slack`` of the search radius are skipped.
+    """
+    ny, nx = E.shape
+    lim = complete * h - slack
+    for k in range(px.shape[0]):
+        ax = px[k]
+        ay = py[k]
+        j0 = max(int(math.floor((ax - reach - x0) / h)), 0)
+        j1 = min(int(math.floor((ax + reach - x0) / h)), nx - 1)
+        i0 = max(int(math.floor((ay - reach - y0) / h)), 0)
+        i1 = min(int(math.floor((ay + reach - y0) / h)), ny - 1)
+        for i in range(i0, i1 + 1):
+            for j in range(j0, j1 + 1):
+                if stamp[i, j] == sval:
+                    continue
+                stamp[i, j] = sval
+                e = E[i, j]
+                if not (e > R) or e == INF32:
+                    continue
+                T = e - R
+                if T >= lim:
+                    continue
+                best = _gap_search(E, R, i, j, T, tile_gap[i // TILE, j // TILE], di, dj, g, complete, h)
+                if best > T:
+                    E[i, j] = down32(R + best)
+                    touched[i // TILE, j // TILE] = True
+
+
 @nb.njit(cache=True, parallel=True)
 def retighten(E, R, r, tiles_i, tiles_j, tile_gap, di, dj, g, complete, h):
     """Raise the cells about to reach X (``0 < T < r``) to their gap to X.
@@ -129,7 +255,6 @@ def retighten(E, R, r, tiles_i, tiles_j, tile_gap, di, dj, g, complete, h):
     nearest tile holding such a cell (``tile_gap``, metres).
     """
     ny, nx = E.shape
-    noff = di.shape[0]
     for t in nb.prange(tiles_i.shape[0]):
         ti = tiles_i[t]
         tj = tiles_j[t]
@@ -140,20 +265,7 @@ def retighten(E, R, r, tiles_i, tiles_j, tile_gap, di, dj, g, complete, h):
                 if not (e > R and e < R + r):
                     continue
                 T = e - R
-                best = tg
-                if best <= T:
-                    best = complete * h
-                    for o in range(noff):
-                        gg = g[o] * h
-                        ii = i + di[o]
-                        jj = j + dj[o]
-                        if ii < 0 or jj < 0 or ii >= ny or jj >= nx:
-                            continue
-                        if E[ii, jj] <= R:
-                            best = gg
-                            break
-                    if best < tg:
-                        best = tg
+                best = _gap_search(E, R, i, j, T, tg, di, dj, g, complete, h)
                 if best > T:
                     E[i, j] = down32(R + best)
 
@@ -188,7 +300,9 @@ def tile_stats_inner(E, R, tiles_i, tiles_j, fraction, tmin, tmax, area):
 @nb.njit(cache=True)
 def outer_cut(F, Kp, R, px, py, radius, K, x0, y0, h, dirty):
     """Remove the disks from X: centres inside get ``U = +inf`` (unknown, positive);
-    centres within ``K`` outside get ``U >= -(distance to the disk)``."""
+    centres within ``K`` outside get ``U >= -(distance to the disk)``, and a positive
+    ``U`` (a point of X within ``U``) that reaches the disk is forgotten (``+inf``).
+    Positive bounds are only ever stored below ``Kp <= K``, so ``K`` is reach enough."""
     ny, nx = F.shape
     reach = radius + K
     for k in range(px.shape[0]):
@@ -209,6 +323,12 @@ def outer_cut(F, Kp, R, px, py, radius, K, x0, y0, h, dirty):
                     F[i, j] = INF32
                     dirty[i // TILE, j // TILE] = True
                 elif rho < reach:
+                    u = F[i, j] - R
+                    if u > 0.0 and u >= rho - radius:
+                        # the nearest point of X within u may lie in the disk
+                        F[i, j] = INF32
+                        dirty[i // TILE, j // TILE] = True
+                        continue
                     v = up32(R - (rho - radius))
                     if v > F[i, j]:
                         F[i, j] = v
@@ -228,7 +348,10 @@ def outer_sources(F, Kp, R, sx, sy, x0, y0, h, dirty):
                     continue
                 dx = x0 + (j + 0.5) * h - sx[k]
                 dy = y0 + (i + 0.5) * h - sy[k]
-                v = up32(R + math.sqrt(dx * dx + dy * dy) + 1e-6 * h)
+                dd = math.sqrt(dx * dx + dy * dy) + 1e-6 * h
+                if dd >= Kp[i, j]:
+                    continue  # positive bounds are kept below Kp only (see outer_relax)
+                v = up32(R + dd)
                 if v < F[i, j]:
                     F[i, j] = v
                     dirty[i // TILE, j // TILE] = True
@@ -236,7 +359,11 @@ def outer_sources(F, Kp, R, sx, sy, x0, y0, h, dirty):
 
 @nb.njit(cache=True, parallel=True)
 def outer_relax(F, Kp, R, tiles_i, tiles_j, h, changed):
-    """One Lipschitz pass on 5 x 5 neighbourhoods: ``U(p) <= U(q) + |p - q|``."""
+    """One Lipschitz pass on 5 x 5 neighbourhoods: ``U(p) <= U(q) + |p - q|``.
+
+    Valid between any two points (the signed distance is 1-Lipschitz), so chains
+    of hops only overestimate, on the safe side.
+    """
     ny, nx = F.shape
     for t in nb.prange(tiles_i.shape[0]):
         ti = tiles_i[t]
@@ -266,7 +393,10 @@ def outer_relax(F, Kp, R, tiles_i, tiles_j, h, changed):
                         uq = max(fq - R, -Kp[ii, jj]) + h * math.sqrt(a * a + b * b)
                         if uq < best:
                             best = uq
-                if best < u:
+                # A positive bound u (a point of X within u) may only be carried to
+                # later steps (decayed by the reach) while the ball of radius u lies
+                # in O, which Kp guarantees; larger ones are not stored.
+                if best < u and (best < 0.0 or best < kp):
                     v = up32(R + best)
                     if v < f:
                         F[i, j] = v
@@ -275,7 +405,7 @@ def outer_relax(F, Kp, R, tiles_i, tiles_j, h, changed):
 
 
 @nb.njit(cache=True, parallel=True)
-def tile_stats_outer(F, Kp, R, thr, extra, tiles_i, tiles_j, fraction, outer_mask, fmin, area):
+def tile_stats_outer(F, Kp, R, thr, extra, tiles_i, tiles_j, fraction, outer_mask, fmin, area, nxin):
     """Per tile: min ``F`` over cells not in Xin, and the area of the outer secure zone.
 
     A cell of O is in Xin (wholly inside X) when ``max(F - R, -Kp - extra) < -thr``
@@ -289,6 +419,7 @@ def tile_stats_outer(F, Kp, R, thr, extra, tiles_i, tiles_j, fraction, outer_mas
         tj = tiles_j[t]
         lo = np.inf
         a = 0.0
+        cnt = 0
         for i in range(ti * TILE, min((ti + 1) * TILE, ny)):
             for j in range(tj * TILE, min((tj + 1) * TILE, nx)):
                 if not outer_mask[i, j]:
@@ -296,12 +427,14 @@ def tile_stats_outer(F, Kp, R, thr, extra, tiles_i, tiles_j, fraction, outer_mas
                 f = F[i, j]
                 kp = Kp[i, j]
                 if kp > 0.0 and max(f - R, -kp - extra) < -thr:
+                    cnt += 1
                     continue  # in Xin
                 a += fraction[i, j]
                 if kp > 0.0 and f < lo:
                     lo = f
         fmin[ti, tj] = lo
         area[ti, tj] = a
+        nxin[ti, tj] = cnt
 
 
 @nb.njit(cache=True, parallel=True)

@@ -1,0 +1,1 @@
+"""Pictures: fleet runs (:mod:`.fleet`) and secure zones."""
