@@ -53,7 +53,9 @@ def plain_codac(geom, pos: np.ndarray, d: float, eps: float) -> tuple[float, int
     """Baseline: SepPolygon per ring and an unguarded SepUnion (codac algebra only)."""
     c = iv.import_codac()
     with iv.codac_rounding():
-        rings = [np.asarray(geom.exterior.coords)[:-1]] + [np.asarray(r.coords)[:-1] for r in geom.interiors]
+        rings = [np.asarray(geom.exterior.coords)[:-1]] + [
+            np.asarray(r.coords)[:-1] for r in geom.interiors
+        ]
         sep_o = c.SepPolygon(c.Polygon([[float(x), float(y)] for x, y in rings[0]]))
         for r in rings[1:]:
             sep_o = sep_o & ~c.SepPolygon(c.Polygon([[float(x), float(y)] for x, y in r]))
@@ -68,9 +70,20 @@ def plain_codac(geom, pos: np.ndarray, d: float, eps: float) -> tuple[float, int
     return dt, n_in, n_b
 
 
-def _table(label: str, geom, d: float, counts: tuple[int, ...], epss: tuple[float, ...], rep: int,
-           baseline_eps: set[float], rng: np.random.Generator) -> None:
-    print(f"{label}: area {geom.area / 1e6:.6g} km², {len(shapely.get_coordinates(geom))} vertices; range d = {d:g} m")
+def _table(
+    label: str,
+    geom,
+    d: float,
+    counts: tuple[int, ...],
+    epss: tuple[float, ...],
+    rep: int,
+    baseline_eps: set[float],
+    rng: np.random.Generator,
+) -> None:
+    print(
+        f"{label}: area {geom.area / 1e6:.6g} km², {len(shapely.get_coordinates(geom))} vertices; "
+        f"range d = {d:g} m"
+    )
     print(
         f"{'robots':>6} {'eps m':>6} {'time s':>8} {'inner':>7} {'bound':>7} {'inner km²':>10} "
         f"{'outer km²':>10} {'plain s':>8} {'ratio':>6}"
@@ -89,16 +102,20 @@ def _table(label: str, geom, d: float, counts: tuple[int, ...], epss: tuple[floa
             else:
                 tb = ratio = float("nan")
             print(
-                f"{n:>6} {eps:>6g} {t:>8.3f} {p.n_inner:>7} {p.n_boundary:>7} {p.inner_area / 1e6:>10.4f} "
-                f"{p.outer_area / 1e6:>10.4f} {tb:>8.3f} {ratio:>6.1f}",
+                f"{n:>6} {eps:>6g} {t:>8.3f} {p.n_inner:>7} {p.n_boundary:>7} "
+                f"{p.inner_area / 1e6:>10.4f} {p.outer_area / 1e6:>10.4f} {tb:>8.3f} {ratio:>6.1f}",
                 flush=True,
             )
 
 
 def main() -> None:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    ap.add_argument("--repeat", type=int, default=3, help="runs per configuration (median reported)")
-    ap.add_argument("--quick", action="store_true", help="one run; baseline only at the coarsest eps")
+    ap.add_argument(
+        "--repeat", type=int, default=3, help="runs per configuration (median reported)"
+    )
+    ap.add_argument(
+        "--quick", action="store_true", help="one run; baseline only at the coarsest eps"
+    )
     ap.add_argument("--no-biscay", action="store_true", help="skip the Bay of Biscay table")
     args = ap.parse_args()
     rep = 1 if args.quick else max(1, args.repeat)
@@ -106,21 +123,39 @@ def main() -> None:
     rng = np.random.default_rng(2026)
     iv.import_codac()
     epss = (RANGE / 5, RANGE / 10, RANGE / 20)
-    _table("square sea 10 km, 3 islands", geom, RANGE, (10, 100), epss, rep,
-           {epss[0]} if args.quick else set(epss), rng)
+    _table(
+        "square sea 10 km, 3 islands",
+        geom,
+        RANGE,
+        (10, 100),
+        epss,
+        rep,
+        {epss[0]} if args.quick else set(epss),
+        rng,
+    )
     if not args.no_biscay:
         from securezone.world import builtin_world
 
         biscay = builtin_world("biscay").geometry
         # the plain baseline tests points against all 3,298 vertices: coarsest eps only
-        _table("Bay of Biscay (built-in, metric)", biscay, 10_000.0, (10, 100), (4000.0, 2000.0, 1000.0),
-               1 if args.quick else min(rep, 2), {4000.0}, rng)
+        _table(
+            "Bay of Biscay (built-in, metric)",
+            biscay,
+            10_000.0,
+            (10, 100),
+            (4000.0, 2000.0, 1000.0),
+            1 if args.quick else min(rep, 2),
+            {4000.0},
+            rng,
+        )
     # rasterization of separator footprints on the observer's grid, and the observer
     for h in (50.0, 25.0):
         grid = Grid.covering(geom.bounds, h)
         pos = robots(geom, 100, rng)
         fps = iv.fleet_footprints(pos, RANGE)
-        sec = iv.fleet_footprints(np.column_stack([pos, rng.uniform(-3, 3, len(pos))]), RANGE, iv.Sector(0.6))
+        sec = iv.fleet_footprints(
+            np.column_stack([pos, rng.uniform(-3, 3, len(pos))]), RANGE, iv.Sector(0.6)
+        )
         t = time.perf_counter()
         for fp in fps:
             fp.cells(grid)

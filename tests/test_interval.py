@@ -52,8 +52,13 @@ def _exact_disk(grid: Grid, a, d):
     x1 = x0 + grid.h
     y0 = grid.y0 + ii * grid.h
     y1 = y0 + grid.h
-    far = np.hypot(np.maximum(abs(x0 - a[0]), abs(x1 - a[0])), np.maximum(abs(y0 - a[1]), abs(y1 - a[1])))
-    near = np.hypot(np.maximum(np.maximum(x0 - a[0], a[0] - x1), 0), np.maximum(np.maximum(y0 - a[1], a[1] - y1), 0))
+    far = np.hypot(
+        np.maximum(abs(x0 - a[0]), abs(x1 - a[0])), np.maximum(abs(y0 - a[1]), abs(y1 - a[1]))
+    )
+    near = np.hypot(
+        np.maximum(np.maximum(x0 - a[0], a[0] - x1), 0),
+        np.maximum(np.maximum(y0 - a[1], a[1] - y1), 0),
+    )
     return far, near
 
 
@@ -86,7 +91,12 @@ def test_disk_rasterization_equals_exact_geometry(seed):
 def test_disk_rasterization_boundary_equality_cases():
     # centres on grid corners and radii through cell corners: equality cases
     grid = Grid(x0=0.0, y0=0.0, h=1.0, ny=40, nx=40)
-    for a, d in [((10.0, 12.0), 5.0), ((20.0, 20.0), math.hypot(3, 4)), ((0.5, 0.5), 3.0), ((39.0, 1.0), 2.0)]:
+    for a, d in [
+        ((10.0, 12.0), 5.0),
+        ((20.0, 20.0), math.hypot(3, 4)),
+        ((0.5, 0.5), 3.0),
+        ((39.0, 1.0), 2.0),
+    ]:
         assert disk_matches_exact(grid, a, d, tol=1e-9) == (0, 0)
 
 
@@ -103,7 +113,10 @@ def _sector_oracle(sec: iv.Sector, pose, d, grid: Grid):
     outer = sec.polygon(pose, d, segments=4096, outer=True)  # holds the true sector
     jj, ii = np.meshgrid(np.arange(grid.nx), np.arange(grid.ny))
     boxes = shapely.box(
-        grid.x0 + jj * grid.h, grid.y0 + ii * grid.h, grid.x0 + (jj + 1) * grid.h, grid.y0 + (ii + 1) * grid.h
+        grid.x0 + jj * grid.h,
+        grid.y0 + ii * grid.h,
+        grid.x0 + (jj + 1) * grid.h,
+        grid.y0 + (ii + 1) * grid.h,
     )
     shapely.prepare(inner)
     shapely.prepare(outer)
@@ -187,7 +200,9 @@ def test_separator_footprint_protocol_and_pickle():
     # a hand-made separator and no bounding box: the whole grid is searched
     x = codac.VectorVar(2)
     sf = iv.SeparatorFootprint(
-        lambda: codac.SepInverse(codac.AnalyticFunction([x], x[0] + x[1]), codac.Interval(-codac.oo, 4.0))
+        lambda: codac.SepInverse(
+            codac.AnalyticFunction([x], x[0] + x[1]), codac.Interval(-codac.oo, 4.0)
+        )
     )
     i0, j0, ins, tch = sf.cells(grid)
     inside = _place(grid, i0, j0, ins)
@@ -202,11 +217,13 @@ def _observer(world_geom, h, d):
     from securezone.observer.bound import Observer, ObserverSettings
 
     grid = Grid.covering(world_geom.bounds, h)
-    return Observer(rasterize(grid, world_geom), ObserverSettings(range=d, intruder_speed=0.0)), grid
+    return Observer(
+        rasterize(grid, world_geom), ObserverSettings(range=d, intruder_speed=0.0)
+    ), grid
 
 
 def test_observer_with_separator_disk_footprints():
-    """Disks given as separator footprints: sound, and at most one cell ring behind the disk path."""
+    """Disks as separator footprints: sound, and at most one cell ring behind the disk path."""
     world = shapely.box(0, 0, 120, 100)
     pos = np.array([[30.3, 40.2], [60.1, 55.7], [66.0, 50.0]])
     d = 12.0
@@ -215,13 +232,15 @@ def test_observer_with_separator_disk_footprints():
     obs_disk, _ = _observer(world, 1.0, d)
     obs_disk.start(0.0, pos)
     fin, fout = obs_fp.secure_inner(), obs_fp.secure_outer()
-    din, dout = obs_disk.secure_inner(), obs_disk.secure_outer()
+    din = obs_disk.secure_inner()
     assert fin.sum() > 0.7 * din.sum()
     assert not (fin & ~din).any()
     far_min = np.min([_exact_disk(grid, a, d)[0] for a in pos], axis=0)
     near_min = np.min([_exact_disk(grid, a, d)[1] for a in pos], axis=0)
     assert (far_min[fin] <= d).all()  # every reported cell is wholly seen
-    assert not ((near_min <= d) & obs_fp.model.world.outer & ~fout).any()  # outer holds every seen cell
+    assert not (
+        (near_min <= d) & obs_fp.model.world.outer & ~fout
+    ).any()  # outer holds every seen cell
     lost = din & ~fin  # only the ring of seen cells next to unseen ones
     from scipy import ndimage
 
@@ -241,8 +260,12 @@ def test_observer_with_sector_footprints():
     truth_out = shapely.union_all([sec.polygon(q, d, segments=4096, outer=True) for q in poses])
     truth_in = shapely.union_all([sec.polygon(q, d, segments=4096) for q in poses])
     jj, ii = np.meshgrid(np.arange(grid.nx), np.arange(grid.ny))
-    boxes = shapely.box(grid.x0 + jj * grid.h, grid.y0 + ii * grid.h,
-                        grid.x0 + (jj + 1) * grid.h, grid.y0 + (ii + 1) * grid.h)
+    boxes = shapely.box(
+        grid.x0 + jj * grid.h,
+        grid.y0 + ii * grid.h,
+        grid.x0 + (jj + 1) * grid.h,
+        grid.y0 + (ii + 1) * grid.h,
+    )
     assert shapely.contains(truth_out, boxes[inner]).all()
     assert not (shapely.intersects(truth_in, boxes) & obs.model.world.outer & ~outer).any()
 
@@ -335,20 +358,21 @@ def test_bad_input():
 
 
 # --- the static cross-check -------------------------------------------------------------
-CONFIGS = [  # (seed, robots, range, cell, eps)
-    (11, 2, 150.0, 10.0, 5.0),
-    (12, 7, 120.0, 10.0, 5.0),
-    (13, 20, 100.0, 10.0, 8.0),
-    (14, 50, 80.0, 10.0, 10.0),
-    (15, 100, 60.0, 12.0, 15.0),
+CONFIGS = [  # (seed, robots, range, cell, eps): 2 to 100 robots, coarser eps on big fleets
+    (11, 2, 150.0, 10.0, 2.5),
+    (12, 7, 120.0, 10.0, 4.0),
+    (13, 20, 100.0, 10.0, 5.0),
+    (14, 50, 80.0, 10.0, 8.0),
+    (15, 100, 60.0, 12.0, 10.0),
 ]
 
 
 def _random_world(rng):
-    outer = shapely.Polygon(
-        [(0, 0), (1000, 0), (1000, 700), (600, 1000), (0, 1000)]
-    )
-    islands = [shapely.Point(*rng.uniform(200, 800, 2)).buffer(rng.uniform(30, 80), quad_segs=6) for _ in range(3)]
+    outer = shapely.Polygon([(0, 0), (1000, 0), (1000, 700), (600, 1000), (0, 1000)])
+    islands = [
+        shapely.Point(*rng.uniform(200, 800, 2)).buffer(rng.uniform(30, 80), quad_segs=6)
+        for _ in range(3)
+    ]
     return outer.difference(shapely.union_all(islands))
 
 
@@ -364,8 +388,13 @@ def test_static_cross_check_random(seed, n, d, cell, eps, raster):
     _, _, check = static_case(world, positions, d, cell, eps, raster=raster)
     assert check.ok, check.as_dict()
     # the true secure area lies between the inner and outer bounds of both methods
-    truth = world.intersection(shapely.union_all([shapely.Point(*a).buffer(d, quad_segs=256) for a in positions]))
-    for lo, hi in ((check.raster_inner, check.raster_outer), (check.codac_inner, check.codac_outer)):
+    truth = world.intersection(
+        shapely.union_all([shapely.Point(*a).buffer(d, quad_segs=256) for a in positions])
+    )
+    for lo, hi in (
+        (check.raster_inner, check.raster_outer),
+        (check.codac_inner, check.codac_outer),
+    ):
         assert lo <= truth.area * (1 + 1e-3) and truth.area <= hi * (1 + 1e-3)
 
 
@@ -374,7 +403,10 @@ def test_cross_check_detects_a_wrong_paving():
     positions = np.array([[50.0, 50.0], [150.0, 120.0]])
     grid = Grid.covering(world.bounds, 5.0)
     wrong = iv.pave_static(world, positions, 50.0, 2.0)  # codac with a larger range
-    for raster in (raster_static(grid, world, positions, 40.0), observer_static(grid, world, positions, 40.0)):
+    for raster in (
+        raster_static(grid, world, positions, 40.0),
+        observer_static(grid, world, positions, 40.0),
+    ):
         check = cross_check(raster, wrong, world)
         assert not check.ok and check.raster_outside_codac == 0 and check.codac_outside_raster > 100
 
@@ -393,17 +425,58 @@ def test_static_command(tmp_path):
     tracks = tmp_path / "tracks.csv"
     tracks.write_text("\n".join(lines) + "\n")
     out = tmp_path / "out"
-    rc = main([
-        "static", str(tracks), "--at", "10", "--range", "60", "--bbox", "0,0,500,500", "--out", str(out),
-    ])
+    rc = main(
+        [
+            "static",
+            str(tracks),
+            "--at",
+            "10",
+            "--range",
+            "60",
+            "--bbox",
+            "0,0,500,500",
+            "--out",
+            str(out),
+        ]
+    )
     assert rc == 0
     summary = json.loads((out / "static.json").read_text())
     assert summary["disagreement"]["ok"] and summary["robots"] == 6
     assert (out / "static.png").stat().st_size > 1000
     bad = tmp_path / "bad"
-    assert main(["static", str(tracks), "--at", "3", "--range", "60", "--bbox", "0,0,500,500",
-                 "--out", str(bad)]) == 2
-    assert main(["static", str(tracks), "--at", "10", "--range", "-1", "--bbox", "0,0,500,500",
-                 "--out", str(bad)]) == 2
+    assert (
+        main(
+            [
+                "static",
+                str(tracks),
+                "--at",
+                "3",
+                "--range",
+                "60",
+                "--bbox",
+                "0,0,500,500",
+                "--out",
+                str(bad),
+            ]
+        )
+        == 2
+    )
+    assert (
+        main(
+            [
+                "static",
+                str(tracks),
+                "--at",
+                "10",
+                "--range",
+                "-1",
+                "--bbox",
+                "0,0,500,500",
+                "--out",
+                str(bad),
+            ]
+        )
+        == 2
+    )
     assert main(["static", str(tracks), "--at", "10", "--range", "60", "--out", str(bad)]) == 2
     assert not bad.exists()

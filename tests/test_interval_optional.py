@@ -28,6 +28,20 @@ def test_core_runs_without_codac():
             iv.Disk().separator([0.0, 0.0], 1.0)
         except ImportError as e:
             assert "pip install 'securezone[interval]'" in str(e)
+        # the command says what to install, on one line, with exit status 2
+        import contextlib, io, pathlib, tempfile
+        from securezone.cli import main
+        with tempfile.TemporaryDirectory() as tmp:
+            tracks = pathlib.Path(tmp) / "t.csv"
+            tracks.write_text("t,robot,x,y\\n0,a,5,5\\n")
+            err = io.StringIO()
+            with contextlib.redirect_stderr(err):
+                rc = main(["static", str(tracks), "--at", "0", "--range", "2",
+                           "--bbox", "0,0,10,10",
+                           "--out", str(pathlib.Path(tmp) / "out")])
+            assert rc == 2, rc
+            assert "pip install 'securezone[interval]'" in err.getvalue(), err.getvalue()
+            assert not (pathlib.Path(tmp) / "out").exists()
         print("ok")
         """
     )

@@ -34,6 +34,23 @@ from .commands import register_all  # noqa: E402
 register_all(app)
 
 
+def _is_click_error(e: Exception) -> bool:
+    classes = []
+    try:
+        import click
+
+        classes.append(click.exceptions.ClickException)
+    except ImportError:  # pragma: no cover
+        pass
+    try:
+        from typer import _click  # typer >= 0.29 vendors click
+
+        classes.append(_click.exceptions.ClickException)
+    except (ImportError, AttributeError):
+        pass
+    return isinstance(e, tuple(classes))
+
+
 def main(argv: list[str] | None = None) -> int:
     """Entry point of the ``securezone`` console script."""
     try:
@@ -46,12 +63,10 @@ def main(argv: list[str] | None = None) -> int:
     except (typer.Abort, KeyboardInterrupt):
         typer.echo("securezone: interrupted", err=True)
         return 130
-    except Exception as e:  # click usage errors
-        import click
-
-        if isinstance(e, click.exceptions.ClickException):
+    except Exception as e:  # usage errors from click (typer may vendor its own copy)
+        if _is_click_error(e):
             e.show()
-            return e.exit_code
+            return 2
         raise
     return 0
 

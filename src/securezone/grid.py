@@ -19,6 +19,12 @@ from shapely.geometry.base import BaseGeometry
 
 from .errors import InputError
 
+
+def _njit(**kw):
+    import numba
+
+    return numba.njit(**kw)
+
 #: Bytes of memory one cell costs in the observer (two float32 bounds, masks and
 #: temporaries); used to refuse grids that would not fit.
 BYTES_PER_CELL = 24
@@ -217,18 +223,52 @@ def boundary_cells(grid: Grid, geom: BaseGeometry) -> np.ndarray:
 
 
 def _center_fill(grid: Grid, geom: BaseGeometry) -> np.ndarray:
-    """Cells whose centre lies inside ``geom`` (even-odd over all rings)."""
-    from skimage.draw import polygon as draw_polygon
+    """Cells whose centre lies inside ``geom`` (even-odd rule over all rings)."""
+    rings = _rings(geom)
+    if not rings:
+        return np.zeros(grid.shape, dtype=bool)
+    segs = np.concatenate([np.column_stack([r[:-1], r[1:]]) for r in rings])
+    # segment end points in cell units, rows along y
+    u0 = (segs[:, 0] - grid.x0) / grid.h
+    v0 = (segs[:, 1] - grid.y0) / grid.h
+    u1 = (segs[:, 2] - grid.x0) / grid.h
+    v1 = (segs[:, 3] - grid.y0) / grid.h
+    return _scanline_fill(u0, v0, u1, v1, grid.ny, grid.nx)
 
-    mask = np.zeros(grid.shape, dtype=bool)
-    for ring in _rings(geom):
-        r = (ring[:, 1] - grid.y0) / grid.h - 0.5
-        c = (ring[:, 0] - grid.x0) / grid.h - 0.5
-        rr, cc = draw_polygon(r, c, shape=grid.shape)
-        ring_mask = np.zeros(grid.shape, dtype=bool)
-        ring_mask[rr, cc] = True
-        mask ^= ring_mask
-    return mask
+
+@_njit(cache=True)
+def _scanline_fill(u0, v0, u1, v1, ny, nx):
+    """Even-odd scanline fill at cell centres (half-open rule on vertices)."""
+    out = np.zeros((ny, nx), dtype=np.bool_)
+    n = u0.shape[0]
+    lo = np.minimum(v0, v1)
+    hi = np.maximum(v0, v1)
+    order = np.argsort(lo)
+    xs = np.empty(n, dtype=np.float64)
+    for i in range(ny):
+        yc = i + 0.5
+        m = 0
+        for k in range(n):
+            s = order[k]
+            if lo[s] > yc:
+                break
+            if hi[s] <= yc or v0[s] == v1[s]:
+                continue
+            if (v0[s] <= yc) != (v1[s] <= yc):
+                w = (yc - v0[s]) / (v1[s] - v0[s])
+                xs[m] = u0[s] + w * (u1[s] - u0[s])
+                m += 1
+        if m < 2:
+            continue
+        xx = np.sort(xs[:m])
+        for q in range(0, m - 1, 2):
+            a = int(math.ceil(xx[q] - 0.5))
+            b = int(math.floor(xx[q + 1] - 0.5))
+            a = max(a, 0)
+            b = min(b, nx - 1)
+            for j in range(a, b + 1):
+                out[i, j] = not out[i, j]
+    return out
 
 
 @dataclass(frozen=True)

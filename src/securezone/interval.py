@@ -83,7 +83,13 @@ class CodacMissingError(InputError, ImportError):
 # import is followed by a return to the caller's mode, and every codac computation
 # runs inside `codac_rounding()`; Python callbacks from codac switch back to
 # round-to-nearest around shapely calls.
-_FE_UPWARD_BY_MACHINE = {"x86_64": 0x800, "amd64": 0x800, "i686": 0x800, "aarch64": 0x400000, "arm64": 0x400000}
+_FE_UPWARD_BY_MACHINE = {
+    "x86_64": 0x800,
+    "amd64": 0x800,
+    "i686": 0x800,
+    "aarch64": 0x400000,
+    "arm64": 0x400000,
+}
 
 
 class _Rounding:
@@ -260,7 +266,7 @@ class _FootprintBase:
     with_centered_form: bool = False
 
     def at(self, pose: Sequence[float], d: float) -> SeparatorFootprint:
-        """This footprint for one robot, as a :class:`SeparatorFootprint` for the raster observer."""
+        """This footprint for one robot: a :class:`SeparatorFootprint` for the raster observer."""
         pose_arr = _as_poses(pose)[0]
         d = _check_range(d)
         bbox = self.bounds(pose_arr, d)  # type: ignore[attr-defined]
@@ -347,7 +353,9 @@ class Sector(_FootprintBase):
     def __post_init__(self) -> None:
         a = float(self.half_angle)
         if not (math.isfinite(a) and 0 < a <= math.pi):
-            raise InputError(f"sector half-angle must be in (0, pi] radians, got {self.half_angle!r}")
+            raise InputError(
+                f"sector half-angle must be in (0, pi] radians, got {self.half_angle!r}"
+            )
         if self.heading is not None and not math.isfinite(float(self.heading)):
             raise InputError(f"sector heading must be a finite angle, got {self.heading!r}")
 
@@ -560,7 +568,9 @@ def _make_world_sep_class(c: Any) -> type:
         def _separate(self, x: Any) -> Any:
             xl, yl, xu, yu = _box_bounds(x)
             eb = self.ebox
-            hit = np.flatnonzero((eb[:, 0] <= xu) & (eb[:, 2] >= xl) & (eb[:, 1] <= yu) & (eb[:, 3] >= yl))
+            hit = np.flatnonzero(
+                (eb[:, 0] <= xu) & (eb[:, 2] >= xl) & (eb[:, 1] <= yu) & (eb[:, 3] >= yl)
+            )
             xb = c.IntervalVector.empty(2)
             for k in hit.tolist():
                 y = c.IntervalVector(x)
@@ -609,7 +619,9 @@ def _make_union_sep_class(c: Any) -> type:
         def _separate(self, x: Any) -> Any:
             xl, yl, xu, yu = _box_bounds(x)
             bb = self.boxes
-            hit = np.flatnonzero((bb[:, 0] <= xu) & (bb[:, 2] >= xl) & (bb[:, 1] <= yu) & (bb[:, 3] >= yl))
+            hit = np.flatnonzero(
+                (bb[:, 0] <= xu) & (bb[:, 2] >= xl) & (bb[:, 1] <= yu) & (bb[:, 3] >= yl)
+            )
             inner = c.IntervalVector(x)
             outer = c.IntervalVector.empty(2)
             for k in hit.tolist():
@@ -670,7 +682,9 @@ def sep_fleet(robots: Any, d: float, footprint: Footprint | None = None) -> Any:
 
 
 @_in_codac_mode
-def sep_intruder(world_geom: BaseGeometry, robots: Any, d: float, footprint: Footprint | None = None) -> Any:
+def sep_intruder(
+    world_geom: BaseGeometry, robots: Any, d: float, footprint: Footprint | None = None
+) -> Any:
     """Separator of equation (12): ``O ∩ ⋂_i complement(g_{a_i}^{-1}([0, d]))``.
 
     The static set where an undetected intruder may be (blue in figure 5a).
@@ -679,7 +693,9 @@ def sep_intruder(world_geom: BaseGeometry, robots: Any, d: float, footprint: Foo
 
 
 @_in_codac_mode
-def sep_secure(world_geom: BaseGeometry, robots: Any, d: float, footprint: Footprint | None = None) -> Any:
+def sep_secure(
+    world_geom: BaseGeometry, robots: Any, d: float, footprint: Footprint | None = None
+) -> Any:
     """Separator of the static secure zone in O: ``O ∩ ⋃_i g_{a_i}^{-1}([0, d])``.
 
     The complement in O of the set of equation (12) (magenta in figure 5a).
@@ -793,7 +809,9 @@ class Paving:
         }
         return feature_collection([(g, props)])
 
-    def to_png(self, path: str, *, title: str | None = None, d: float | None = None, dpi: int = 150) -> None:
+    def to_png(
+        self, path: str, *, title: str | None = None, d: float | None = None, dpi: int = 150
+    ) -> None:
         """Draw the paving (figure 5a's colours): O blue, inner magenta, boundary yellow.
 
         Written atomically (matplotlib, Agg backend).
@@ -840,9 +858,13 @@ def draw_paving(ax: Any, paving: Paving, *, d: float | None = None) -> None:
                 hole = np.asarray(r.coords)
                 ax.fill(hole[:, 0], hole[:, 1], color="white", lw=0)
     if len(paving.inner):
-        ax.add_collection(PolyCollection(polys(paving.inner), facecolor="#e040e0", edgecolor="#a000a0", lw=0.1))
+        ax.add_collection(
+            PolyCollection(polys(paving.inner), facecolor="#e040e0", edgecolor="#a000a0", lw=0.1)
+        )
     if len(paving.boundary):
-        ax.add_collection(PolyCollection(polys(paving.boundary), facecolor="#ffe14d", edgecolor="#b09000", lw=0.1))
+        ax.add_collection(
+            PolyCollection(polys(paving.boundary), facecolor="#ffe14d", edgecolor="#b09000", lw=0.1)
+        )
     if paving.robots is not None and len(paving.robots):
         r = paving.robots
         ax.plot(r[:, 0], r[:, 1], "k.", ms=3)
@@ -852,8 +874,14 @@ def draw_paving(ax: Any, paving: Paving, *, d: float | None = None) -> None:
     ax.set_aspect("equal")
 
 
-def pave(sep: Any, box: Sequence[float], eps: float, *, within: BaseGeometry | None = None,
-         what: str = "set") -> Paving:
+def pave(
+    sep: Any,
+    box: Sequence[float],
+    eps: float,
+    *,
+    within: BaseGeometry | None = None,
+    what: str = "set",
+) -> Paving:
     """Pave ``box`` with the separator ``sep`` to precision ``eps`` (``codac.pave``)."""
     c = _codac()
     eps = float(eps)
@@ -868,12 +896,20 @@ def pave(sep: Any, box: Sequence[float], eps: float, *, within: BaseGeometry | N
         dt = time.perf_counter() - t
         inner = _boxes_array(p.boxes(c.PavingInOut.inner))
         bound = _boxes_array(p.boxes(c.PavingInOut.bound))
-    return Paving(box=(x0, y0, x1, y1), eps=eps, inner=inner, boundary=bound, elapsed_s=dt,
-                  within=within, what=what)
+    return Paving(
+        box=(x0, y0, x1, y1),
+        eps=eps,
+        inner=inner,
+        boundary=bound,
+        elapsed_s=dt,
+        within=within,
+        what=what,
+    )
 
 
-def pave_static(world_geom: BaseGeometry, robots: Any, d: float, eps: float,
-                footprint: Footprint | None = None) -> Paving:
+def pave_static(
+    world_geom: BaseGeometry, robots: Any, d: float, eps: float, footprint: Footprint | None = None
+) -> Paving:
     """Inner and outer pavings of the static secure zone (figure 5a).
 
     Paves ``O ∩ ⋃_i g_{a_i}^{-1}([0, d])``, the complement in O of the set of
@@ -912,8 +948,9 @@ def pave_static(world_geom: BaseGeometry, robots: Any, d: float, eps: float,
 
 # --- guaranteed rasterization from separators -----------------------------------------
 @_in_codac_mode
-def footprint_cells(sep: Any, grid: Grid, bbox: Sequence[float] | None = None
-                    ) -> tuple[int, int, np.ndarray, np.ndarray]:
+def footprint_cells(
+    sep: Any, grid: Grid, bbox: Sequence[float] | None = None
+) -> tuple[int, int, np.ndarray, np.ndarray]:
     """Cells of ``grid`` certainly inside, and possibly touching, the set of ``sep``.
 
     Cell ``(i, j)`` is the closed square of :mod:`securezone.grid`. The grid window
@@ -995,12 +1032,12 @@ def footprint_cells(sep: Any, grid: Grid, bbox: Sequence[float] | None = None
         if o[0] >= o[1] or o[2] >= o[3]:
             continue
         n = cells_meeting(bp.inner, *o)  # of those, cells that may be partly outside
-        inside[o[0]:o[1], o[2]:o[3]] = True  # cells of `o` missing bp.inner are inside
-        touch[o[0]:o[1], o[2]:o[3]] = True
+        inside[o[0] : o[1], o[2] : o[3]] = True  # cells of `o` missing bp.inner are inside
+        touch[o[0] : o[1], o[2] : o[3]] = True
         if n[0] >= n[1] or n[2] >= n[3]:
             continue
-        inside[n[0]:n[1], n[2]:n[3]] = False
-        touch[n[0]:n[1], n[2]:n[3]] = False
+        inside[n[0] : n[1], n[2] : n[3]] = False
+        touch[n[0] : n[1], n[2] : n[3]] = False
         if n == (r0, r1, s0, s1):  # no progress: split the longer side
             if r1 - r0 >= s1 - s0:
                 m = (r0 + r1) // 2
@@ -1060,7 +1097,9 @@ class SeparatorFootprint:
         return f"SeparatorFootprint({self.sep_factory!r}, bbox={self.bbox!r})"
 
 
-def fleet_footprints(robots: Any, d: float, footprint: Footprint | None = None) -> list[SeparatorFootprint]:
+def fleet_footprints(
+    robots: Any, d: float, footprint: Footprint | None = None
+) -> list[SeparatorFootprint]:
     """One :class:`SeparatorFootprint` per robot (``(n, 2)`` positions or ``(n, 3)`` poses)."""
     fp = Disk() if footprint is None else footprint
     d = _check_range(d)

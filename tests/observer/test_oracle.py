@@ -163,19 +163,23 @@ def test_baseline_is_not_guaranteed(name, c, why):
 @pytest.mark.slow
 @pytest.mark.parametrize(("name", "c"), [("ring", 0.4), ("ring", 1.0), ("wiper", 1.0)])
 def test_band_does_not_grow(name, c):
-    """Band at step 100 vs step 1,000 on periodic motions (same robot positions)."""
-    r = harness.simulate(sc.make(name, c, steps=1000), checkpoints=[99, 999])
-    s100, s1000 = r.snapshots[99], r.snapshots[999]
-    print(
-        f"{_label(r)}: band {s100.inner.band:.2f} cells at step 100, "
-        f"{s1000.inner.band:.2f} at step 1000; violation {s1000.inner.violation_pct:.4f}%"
-    )
-    ok_v = s1000.inner.violation <= TOL * s1000.inner.oracle_area
-    assert ok_v, f"violation {s1000.inner.violation_pct:.4f}% at step 1000"
-    ok_g = s1000.inner.band <= s100.inner.band + 0.1
-    assert ok_g, f"band grew from {s100.inner.band:.2f} to {s1000.inner.band:.2f} cells"
-    ok_b = s1000.inner.band <= BAND
-    assert ok_b, f"band {s1000.inner.band:.2f} cells at step 1000 (at most {BAND:g})"
+    """Band at step 100 vs step 1,000 on periodic motions (period 100 steps).
+
+    Also step 150 vs step 950: the ring at its smallest, where the band is widest.
+    """
+    r = harness.simulate(sc.make(name, c, steps=1000), checkpoints=[99, 149, 949, 999])
+    for early, late in ((99, 999), (149, 949)):
+        s0, s1 = r.snapshots[early], r.snapshots[late]
+        print(
+            f"{_label(r)}: band {s0.inner.band:.2f} cells at step {early + 1}, "
+            f"{s1.inner.band:.2f} at step {late + 1}; violation {s1.inner.violation_pct:.4f}%"
+        )
+        ok_v = s1.inner.violation <= TOL * s1.inner.oracle_area
+        assert ok_v, f"violation {s1.inner.violation_pct:.4f}% at step {late + 1}"
+        ok_g = s1.inner.band <= s0.inner.band + 0.1
+        assert ok_g, f"band grew from {s0.inner.band:.2f} to {s1.inner.band:.2f} cells"
+        ok_b = s1.inner.band <= BAND
+        assert ok_b, f"band {s1.inner.band:.2f} cells at step {late + 1} (at most {BAND:g})"
 
 
 # --- the oracle itself ------------------------------------------------------------------

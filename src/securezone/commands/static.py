@@ -37,7 +37,9 @@ CHECK_RTOL = 1e-9
 
 
 # --- the raster side ------------------------------------------------------------------
-def disk_cells(grid: Grid, centers: np.ndarray, d: float, *, chunk: int = 64) -> tuple[np.ndarray, np.ndarray]:
+def disk_cells(
+    grid: Grid, centers: np.ndarray, d: float, *, chunk: int = 64
+) -> tuple[np.ndarray, np.ndarray]:
     """Cells wholly inside some disk ``D(a_i, d)`` and cells that touch some disk.
 
     Exact cell geometry on the safe side: a cell is inside when its farthest corner
@@ -115,7 +117,9 @@ class RasterStatic:
         return self.world.area_of(self.secure_outer)
 
 
-def raster_static(grid: Grid, world_geom: BaseGeometry, positions: np.ndarray, d: float) -> RasterStatic:
+def raster_static(
+    grid: Grid, world_geom: BaseGeometry, positions: np.ndarray, d: float
+) -> RasterStatic:
     """The static case by exact cell geometry: complement of equation (12) on ``grid``.
 
     ``X`` outer = outer raster of O minus the cells wholly inside a disk; ``X`` inner
@@ -128,9 +132,17 @@ def raster_static(grid: Grid, world_geom: BaseGeometry, positions: np.ndarray, d
     return RasterStatic(world=wr, secure_inner=~wr.outer | inside, secure_outer=~wr.inner | touch)
 
 
-def observer_static(grid: Grid, world_geom: BaseGeometry, positions: np.ndarray, d: float, *,
-                    t: float = 0.0, scale_min: float = 1.0, scale_max: float = 1.0,
-                    footprints: list | None = None) -> RasterStatic:
+def observer_static(
+    grid: Grid,
+    world_geom: BaseGeometry,
+    positions: np.ndarray,
+    d: float,
+    *,
+    t: float = 0.0,
+    scale_min: float = 1.0,
+    scale_max: float = 1.0,
+    footprints: list | None = None,
+) -> RasterStatic:
     """The static case from the guaranteed raster observer: one ``Observer.start(t, positions)``.
 
     After its first sample the observer holds ``X(t0) = O`` minus what is seen at
@@ -140,7 +152,9 @@ def observer_static(grid: Grid, world_geom: BaseGeometry, positions: np.ndarray,
     from ..observer.bound import Observer, ObserverSettings
 
     wr = rasterize(grid, world_geom)
-    settings = ObserverSettings(range=d, intruder_speed=0.0, scale_min=scale_min, scale_max=scale_max)
+    settings = ObserverSettings(
+        range=d, intruder_speed=0.0, scale_min=scale_min, scale_max=scale_max
+    )
     obs = Observer(wr, settings)
     obs.start(t, positions, footprints=footprints)
     return RasterStatic(world=wr, secure_inner=obs.secure_inner(), secure_outer=obs.secure_outer())
@@ -167,7 +181,10 @@ class CrossCheck:
 
     @property
     def ok(self) -> bool:
-        return self.raster_outside_codac <= self.tolerance and self.codac_outside_raster <= self.tolerance
+        return (
+            self.raster_outside_codac <= self.tolerance
+            and self.codac_outside_raster <= self.tolerance
+        )
 
     def as_dict(self) -> dict:
         return {
@@ -205,8 +222,14 @@ def cross_check(raster: RasterStatic, paving, world_geom: BaseGeometry) -> Cross
 RASTERS = ("observer", "exact")
 
 
-def static_case(world_geom: BaseGeometry, positions: np.ndarray, d: float, cell: float, eps: float,
-                raster: str = "observer"):
+def static_case(
+    world_geom: BaseGeometry,
+    positions: np.ndarray,
+    d: float,
+    cell: float,
+    eps: float,
+    raster: str = "observer",
+):
     """Raster (``"observer"`` or ``"exact"``), codac paving and their cross-check."""
     from .. import interval
 
@@ -216,8 +239,9 @@ def static_case(world_geom: BaseGeometry, positions: np.ndarray, d: float, cell:
     return rs, paving, cross_check(rs, paving, world_geom)
 
 
-def _raster(kind: str, grid: Grid, world_geom: BaseGeometry, positions: np.ndarray, d: float,
-            **kw) -> RasterStatic:
+def _raster(
+    kind: str, grid: Grid, world_geom: BaseGeometry, positions: np.ndarray, d: float, **kw
+) -> RasterStatic:
     if kind == "observer":
         return observer_static(grid, world_geom, positions, d, **kw)
     if kind == "exact":
@@ -226,8 +250,16 @@ def _raster(kind: str, grid: Grid, world_geom: BaseGeometry, positions: np.ndarr
 
 
 # --- drawing ----------------------------------------------------------------------------
-def _draw(path: Path, raster: RasterStatic, paving, world_geom: BaseGeometry, positions: np.ndarray,
-          d: float, t: float, check: CrossCheck) -> None:
+def _draw(
+    path: Path,
+    raster: RasterStatic,
+    paving,
+    world_geom: BaseGeometry,
+    positions: np.ndarray,
+    d: float,
+    t: float,
+    check: CrossCheck,
+) -> None:
     from matplotlib.backends.backend_agg import FigureCanvasAgg
     from matplotlib.colors import ListedColormap
     from matplotlib.figure import Figure
@@ -245,14 +277,18 @@ def _draw(path: Path, raster: RasterStatic, paving, world_geom: BaseGeometry, po
     img[raster.world.outer & raster.secure_outer] = 2
     img[raster.world.outer & raster.secure_inner] = 3
     cmap = ListedColormap(["white", "#8fb8e8", "#ffe14d", "#e040e0"])
-    ax1.imshow(img, origin="lower", extent=grid.extent, cmap=cmap, vmin=0, vmax=3, interpolation="nearest")
+    ax1.imshow(
+        img, origin="lower", extent=grid.extent, cmap=cmap, vmin=0, vmax=3, interpolation="nearest"
+    )
     ax1.set_title(
-        f"raster, cell {grid.h:g} m: inner {check.raster_inner:.4g} m², outer {check.raster_outer:.4g} m²",
+        f"raster, cell {grid.h:g} m: inner {check.raster_inner:.4g} m², "
+        f"outer {check.raster_outer:.4g} m²",
         fontsize=9,
     )
     draw_paving(ax2, paving)
     ax2.set_title(
-        f"codac, eps {paving.eps:g} m: inner {check.codac_inner:.4g} m², outer {check.codac_outer:.4g} m²",
+        f"codac, eps {paving.eps:g} m: inner {check.codac_inner:.4g} m², "
+        f"outer {check.codac_outer:.4g} m²",
         fontsize=9,
     )
     for ax in (ax1, ax2):
@@ -267,8 +303,8 @@ def _draw(path: Path, raster: RasterStatic, paving, world_geom: BaseGeometry, po
     ax1.set_ylim(y0 - d * 0.05, y1 + d * 0.05)
     verdict = "OK" if check.ok else "FAILED"
     fig.suptitle(
-        f"Static secure zone at t={t:g} (eq. 12, figure 5a), range {d:g} m, {len(positions)} robots; "
-        f"cross-check {verdict}",
+        f"Static secure zone at t={t:g} (eq. 12, figure 5a), range {d:g} m, "
+        f"{len(positions)} robots; cross-check {verdict}",
         fontsize=10,
     )
     with atomic_path(path) as tmp:
@@ -323,9 +359,19 @@ def _positions_at(tracks, t: float, world) -> np.ndarray:
     return pos
 
 
-def run_static(tracks_path: Path, at: float, d: float, out: Path, *, world_path: Path | None = None,
-               bbox: str | None = None, cell: float | None = None, eps: float | None = None,
-               raster: str = "observer", echo=print) -> CrossCheck:
+def run_static(
+    tracks_path: Path,
+    at: float,
+    d: float,
+    out: Path,
+    *,
+    world_path: Path | None = None,
+    bbox: str | None = None,
+    cell: float | None = None,
+    eps: float | None = None,
+    raster: str = "observer",
+    echo=print,
+) -> CrossCheck:
     """The ``securezone static`` command as a function (see the module docstring)."""
     from .. import interval
     from ..io import read_tracks, write_json
@@ -335,7 +381,11 @@ def run_static(tracks_path: Path, at: float, d: float, out: Path, *, world_path:
         raise InputError(f"--range must be a positive number of metres, got {d:g}")
     if (world_path is None) == (bbox is None):
         raise InputError("give exactly one of --world FILE.geojson or --bbox XMIN,YMIN,XMAX,YMAX")
-    world = World.from_geojson(world_path) if world_path is not None else World.from_bbox(*_parse_bbox(bbox))
+    world = (
+        World.from_geojson(world_path)
+        if world_path is not None
+        else World.from_bbox(*_parse_bbox(bbox))
+    )
     tracks = read_tracks(tracks_path)
     positions = _positions_at(tracks, at, world)
     d_eff = d * world.frame.scale_min  # a geodesic disk holds the metric disk of this radius
@@ -357,8 +407,15 @@ def run_static(tracks_path: Path, at: float, d: float, out: Path, *, world_path:
     t0 = time.perf_counter()
     grid = Grid.covering(geom.bounds, cell)
     if raster == "observer":
-        rs = observer_static(grid, geom, positions, d, t=at, scale_min=world.frame.scale_min,
-                             scale_max=world.frame.scale_max)
+        rs = observer_static(
+            grid,
+            geom,
+            positions,
+            d,
+            t=at,
+            scale_min=world.frame.scale_min,
+            scale_max=world.frame.scale_max,
+        )
     else:
         rs = raster_static(grid, geom, positions, d_eff)
     t_raster = time.perf_counter() - t0
@@ -401,11 +458,18 @@ def run_static(tracks_path: Path, at: float, d: float, out: Path, *, world_path:
         },
     }
     write_json(out / "static.json", summary)
-    echo(f"static secure zone at t={at:g}: {len(positions)} robots, range {d_eff:g} m, world {geom.area:.6g} m²")
-    echo(f"  raster ({raster}, cell {grid.h:g} m): inner {check.raster_inner:.6g} m², outer {check.raster_outer:.6g} m²")
     echo(
-        f"  codac  (eps {eps:g} m):  inner {check.codac_inner:.6g} m², outer {check.codac_outer:.6g} m² "
-        f"({paving.n_inner} inner + {paving.n_boundary} boundary boxes, {paving.elapsed_s:.2f} s)"
+        f"static secure zone at t={at:g}: {len(positions)} robots, range {d_eff:g} m, "
+        f"world {geom.area:.6g} m²"
+    )
+    echo(
+        f"  raster ({raster}, cell {grid.h:g} m): inner {check.raster_inner:.6g} m², "
+        f"outer {check.raster_outer:.6g} m²"
+    )
+    echo(
+        f"  codac  (eps {eps:g} m):  inner {check.codac_inner:.6g} m², "
+        f"outer {check.codac_outer:.6g} m² ({paving.n_inner} inner + {paving.n_boundary} "
+        f"boundary boxes, {paving.elapsed_s:.2f} s)"
     )
     echo(
         f"  disagreement: raster inner outside codac outer {check.raster_outside_codac:.3g} m², "
@@ -420,21 +484,29 @@ def register(app: typer.Typer) -> None:
 
     @app.command("static")
     def static(
-        tracks: Annotated[Path, typer.Argument(help="Tracks CSV: t,robot,x,y (metres) or t,robot,lon,lat.")],
+        tracks: Annotated[
+            Path, typer.Argument(help="Tracks CSV: t,robot,x,y (metres) or t,robot,lon,lat.")
+        ],
         at: Annotated[float, typer.Option("--at", help="Sample time T of the static case.")],
         range_: Annotated[float, typer.Option("--range", help="Detection range d (metres).")],
-        out: Annotated[Path, typer.Option("--out", help="Output folder (static.png, static.json).")],
+        out: Annotated[
+            Path, typer.Option("--out", help="Output folder (static.png, static.json).")
+        ],
         world: Annotated[
-            Path | None, typer.Option("--world", help="World O: GeoJSON (Multi)Polygon, holes are islands.")
+            Path | None,
+            typer.Option("--world", help="World O: GeoJSON (Multi)Polygon, holes are islands."),
         ] = None,
         bbox: Annotated[
-            str | None, typer.Option("--bbox", help="World O as a rectangle XMIN,YMIN,XMAX,YMAX (metres).")
+            str | None,
+            typer.Option("--bbox", help="World O as a rectangle XMIN,YMIN,XMAX,YMAX (metres)."),
         ] = None,
         cell: Annotated[
-            float | None, typer.Option("--cell", help="Raster cell size in metres [default: range/10].")
+            float | None,
+            typer.Option("--cell", help="Raster cell size in metres [default: range/10]."),
         ] = None,
         eps: Annotated[
-            float | None, typer.Option("--eps", help="codac paving precision in metres [default: --cell].")
+            float | None,
+            typer.Option("--eps", help="codac paving precision in metres [default: --cell]."),
         ] = None,
         raster: Annotated[
             str,
@@ -452,7 +524,17 @@ def register(app: typer.Typer) -> None:
         areas and the disagreement; writes DIR/static.png and DIR/static.json.
         Needs the interval extra: pip install 'securezone[interval]'.
         """
-        check = run_static(tracks, at, range_, out, world_path=world, bbox=bbox, cell=cell, eps=eps,
-                           raster=raster, echo=typer.echo)
+        check = run_static(
+            tracks,
+            at,
+            range_,
+            out,
+            world_path=world,
+            bbox=bbox,
+            cell=cell,
+            eps=eps,
+            raster=raster,
+            echo=typer.echo,
+        )
         if not check.ok:
             raise typer.Exit(1)

@@ -393,27 +393,31 @@ def _window_mask(mi, mj, ia, ib, ja, jb):
 
 
 def _relax(model: ObserverModel, state: ObserverState, dirty: np.ndarray, passes: int) -> np.ndarray:
-    """Lipschitz relaxation of the outer bound on dirty tiles; returns processed tiles."""
-    processed = np.zeros(model.ntiles, bool)
+    """Lipschitz relaxation of the outer bound; returns the tiles where values changed."""
     # the front of Xin (tiles holding both Xin and other cells of O), where positive
-    # bounds must be re-derived at every step, plus what changed
+    # bounds must be re-derived at every step, plus what changed or was cut
     front = (state.nxin > 0) & (state.nxin < model.n_inner)
     cur = dirty | state.dirty | front
+    changed_any = np.zeros(model.ntiles, bool)
     changed = np.zeros(model.ntiles, bool)
+    edge = np.zeros(model.ntiles, bool)
     foot = np.ones((3, 3), bool)
+    nxt = cur
     for _ in range(passes):
         if not cur.any():
             break
         ti, tj = _tiles(cur)
+        K.outer_relax(state.F, model.Kp, state.Ro, ti, tj, model.grid.h, changed, edge)
+        changed &= cur
+        edge &= cur
+        changed_any |= changed
+        nxt = changed | (ndimage.binary_dilation(edge, structure=foot) if edge.any() else edge)
+        cur = nxt.copy()
         changed[:] = False
-        K.outer_relax(state.F, model.Kp, state.Ro, ti, tj, model.grid.h, changed)
-        processed |= cur
-        cur = ndimage.binary_dilation(changed, structure=foot) if changed.any() else changed.copy()
-        if _ == 0:
-            cur |= ndimage.binary_dilation(front, structure=foot) & ~processed
-    # keep relaxing next step where this step changed values or cut disks
-    state.dirty = cur | dirty
-    return processed
+        edge[:] = False
+    # keep relaxing next step where values were still moving, and where disks cut
+    state.dirty = nxt | dirty
+    return changed_any
 
 
 def _recount(model: ObserverModel, state: ObserverState, tiles: np.ndarray) -> None:
@@ -498,10 +502,10 @@ def step(
     touched, dirty = _observe_disks(model, st, px, py, footprints)
     _retighten_near(model, st, px, py, touched)
     passes = int(math.ceil(ro / (2 * g.h))) + 1
-    processed = _relax(model, st, dirty, passes)
+    changed = _relax(model, st, dirty, passes)
     # 4. tiles where the outer front crosses cells during this step
     crossing = st.fmin - st.Ro < -model.thr
-    _recount(model, st, risky | touched | processed | dirty | crossing)
+    _recount(model, st, risky | touched | changed | dirty | crossing)
     st.t = float(t)
     st.k += 1
     return st

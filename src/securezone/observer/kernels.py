@@ -358,19 +358,25 @@ def outer_sources(F, Kp, R, sx, sy, x0, y0, h, dirty):
 
 
 @nb.njit(cache=True, parallel=True)
-def outer_relax(F, Kp, R, tiles_i, tiles_j, h, changed):
+def outer_relax(F, Kp, R, tiles_i, tiles_j, h, changed, edge):
     """One Lipschitz pass on 5 x 5 neighbourhoods: ``U(p) <= U(q) + |p - q|``.
 
     Valid between any two points (the signed distance is 1-Lipschitz), so chains
-    of hops only overestimate, on the safe side.
+    of hops only overestimate, on the safe side. ``edge`` flags tiles changed within
+    two cells of their border, whose neighbours must be relaxed next.
     """
     ny, nx = F.shape
     for t in nb.prange(tiles_i.shape[0]):
         ti = tiles_i[t]
         tj = tiles_j[t]
         ch = False
-        for i in range(ti * TILE, min((ti + 1) * TILE, ny)):
-            for j in range(tj * TILE, min((tj + 1) * TILE, nx)):
+        ed = False
+        ia = ti * TILE
+        ib = min((ti + 1) * TILE, ny)
+        ja = tj * TILE
+        jb = min((tj + 1) * TILE, nx)
+        for i in range(ia, ib):
+            for j in range(ja, jb):
                 kp = Kp[i, j]
                 if kp <= 0.0:
                     continue
@@ -401,7 +407,10 @@ def outer_relax(F, Kp, R, tiles_i, tiles_j, h, changed):
                     if v < f:
                         F[i, j] = v
                         ch = True
+                        if i < ia + 2 or i >= ib - 2 or j < ja + 2 or j >= jb - 2:
+                            ed = True
         changed[ti, tj] = ch
+        edge[ti, tj] = ed
 
 
 @nb.njit(cache=True, parallel=True)
