@@ -24,7 +24,7 @@ Per cell c (a closed square) we keep ``T(c) <= dist(c, X)``, exact in the contin
    are treated as sea (outer raster of O).
 
 A cell is reported secure when ``T > 0``. Step 3 runs lazily: only on cells whose
-``T`` would reach 0 in the current step (``0 < T < r``), searched exactly in order of
+``T`` would reach 0 in the current step (``0 < T <= r``), searched exactly in order of
 gap, with a tile-level bound for cells far from X, so the step costs what the front
 of X costs, not what the grid costs.
 
@@ -487,7 +487,7 @@ def step(
     r = s.inner_speed * dt
     ro = s.outer_speed * dt
     # 1. re-tighten the cells that this dilation would bring into X (lazy step 3)
-    risky = (st.tmin - st.R < r) & (st.tmax > st.R)
+    risky = (st.tmin - st.R <= r) & (st.tmax > st.R)
     if risky.any():
         tg = _tile_gap(model, st.tmin, st.R)
         ti, tj = _tiles(risky)

@@ -247,7 +247,7 @@ def retighten_near(E, R, px, py, reach, x0, y0, h, tile_gap, di, dj, g, complete
 
 @nb.njit(cache=True, parallel=True)
 def retighten(E, R, r, tiles_i, tiles_j, tile_gap, di, dj, g, complete, h):
-    """Raise the cells about to reach X (``0 < T < r``) to their gap to X.
+    """Raise the cells this step would bring into X (``0 < T <= r``) to their gap to X.
 
     X is enclosed in the union of the cells with ``T <= 0``; a cell's distance to
     X is at least its gap to the nearest such cell (searched exactly, in order of
@@ -262,7 +262,7 @@ def retighten(E, R, r, tiles_i, tiles_j, tile_gap, di, dj, g, complete, h):
         for i in range(ti * TILE, min((ti + 1) * TILE, ny)):
             for j in range(tj * TILE, min((tj + 1) * TILE, nx)):
                 e = E[i, j]
-                if not (e > R and e < R + r):
+                if not (e > R and e <= R + r):
                     continue
                 T = e - R
                 best = _gap_search(E, R, i, j, T, tg, di, dj, g, complete, h)

@@ -1,0 +1,183 @@
+"""Running the observer over a whole record of positions (and the smoother).
+
+The forward pass is eq. (2); the backward pass is the same observer run on reversed
+time (section 4.2: ``X(t) ∩ (X(t+dt) - dt F)``), with the same guarantee rules. The
+complete secure zone is the causal one united with the anticausal one: its possible
+set is the intersection of the forward and backward possible sets.
+
+The possible sets are stored one bit per cell and per sample (``np.packbits``), so a
+run of K samples on N cells keeps ``K N / 8`` bytes: a 7-day mission sampled every
+10 minutes on the 1 km Bay of Biscay grid (1,008 samples, 0.45 M cells) keeps 57 MB
+per pass.
+"""
+
+from __future__ import annotations
+
+import time as _time
+from collections.abc import Callable, Sequence
+from dataclasses import dataclass, field
+
+import numpy as np
+
+from .grid import WorldRaster
+from .observer import ObserverSettings
+from .observer.bound import ObserverModel, init, secure_masks, step
+
+
+@dataclass
+class PassResult:
+    """One pass of the observer (forward or backward) over all samples.
+
+    Attributes
+    ----------
+    times
+        Sample times, in the order the pass visited them.
+    secure_area, secure_area_outer
+        Area (m²) of the inner and outer approximations of S at each sample.
+    possible
+        ``(K, ny, ceil(nx / 8))`` packed bits of the cells that may hold an intruder
+        (the complement of the inner approximation within O), if stored.
+    inner, outer
+        Masks at the last sample of the pass.
+    kept
+        ``{index: (inner, outer)}`` masks at requested sample indices.
+    """
+
+    times: np.ndarray
+    secure_area: np.ndarray
+    secure_area_outer: np.ndarray
+    possible: np.ndarray | None
+    inner: np.ndarray
+    outer: np.ndarray
+    kept: dict[int, tuple[np.ndarray, np.ndarray]] = field(default_factory=dict)
+    elapsed_s: float = 0.0
+
+
+def run_pass(
+    world: WorldRaster,
+    settings: ObserverSettings,
+    times: Sequence[float],
+    positions: Sequence[np.ndarray],
+    *,
+    reverse: bool = False,
+    keep: Sequence[int] = (),
+    store_possible: bool = False,
+    progress: Callable[[int, float, float], None] | None = None,
+) -> PassResult:
+    """Run the observer over every sample.
+
+    Parameters
+    ----------
+    world
+        The world on its grid.
+    settings
+        Observer settings.
+    times, positions
+        Sample times (increasing) and the ``(n_k, 2)`` positions seen at each.
+    reverse
+        Run backward in time (the anticausal pass of the smoother).
+    keep
+        Sample indices (in the original order) whose masks are returned.
+    store_possible
+        Keep the packed possible set of every sample.
+    progress
+        Called as ``progress(k, t, secured_fraction)`` after each sample.
+    """
+    t0 = _time.perf_counter()
+    times = np.asarray(times, dtype=float)
+    K = len(times)
+    order = np.arange(K)[::-1] if reverse else np.arange(K)
+    model = ObserverModel.build(world, settings)
+    area_in = np.zeros(K)
+    area_out = np.zeros(K)
+    keep = set(int(k) for k in keep)
+    kept: dict[int, tuple[np.ndarray, np.ndarray]] = {}
+    ny, nx = world.grid.shape
+    possible = np.zeros((K, ny, (nx + 7) // 8), np.uint8) if store_possible else None
+    world_area = max(world.area, 1e-300)
+    state = None
+    for idx in order:
+        t = -times[idx] if reverse else times[idx]
+        if state is None:
+            state = init(model, t, positions[idx])
+        else:
+            state = step(model, state, t, positions[idx], inplace=True)
+        area_in[idx] = state.area_in.sum() * world.grid.cell_area
+        area_out[idx] = state.area_out.sum() * world.grid.cell_area
+        if possible is not None or idx in keep:
+            inner, outer = secure_masks(model, state)
+            if possible is not None:
+                possible[idx] = np.packbits(world.outer & ~inner, axis=1)
+            if idx in keep:
+                kept[idx] = (inner, outer)
+        if progress is not None:
+            progress(int(idx), float(times[idx]), area_in[idx] / world_area)
+    inner, outer = secure_masks(model, state)
+    return PassResult(
+        times=times,
+        secure_area=area_in,
+        secure_area_outer=area_out,
+        possible=possible,
+        inner=inner,
+        outer=outer,
+        kept=kept,
+        elapsed_s=_time.perf_counter() - t0,
+    )
+
+
+def unpack(packed: np.ndarray, nx: int) -> np.ndarray:
+    """Inverse of ``np.packbits(mask, axis=-1)`` for masks of width ``nx``."""
+    return np.unpackbits(packed, axis=-1, count=nx).astype(bool)
+
+
+@dataclass
+class SmootherResult:
+    """Forward, backward and smoothed secure areas (m²) per sample."""
+
+    forward: PassResult
+    backward: PassResult
+    smoothed_area: np.ndarray
+    smoothed_last: np.ndarray  # complete secure zone (inner) at the last sample
+
+
+def run_smoother(
+    world: WorldRaster,
+    settings: ObserverSettings,
+    times: Sequence[float],
+    positions: Sequence[np.ndarray],
+    *,
+    keep: Sequence[int] = (),
+    progress: Callable[[str, int, float, float], None] | None = None,
+) -> SmootherResult:
+    """Forward-backward smoother of section 4.2.
+
+    The complete secure zone at sample k is ``S_f(k) ∪ S_b(k)``: a cell is proven
+    free when the forward pass proves no intruder can have reached it undetected, or
+    the backward pass proves that any intruder there will be detected later.
+    """
+    fwd = run_pass(world, settings, times, positions, keep=keep, store_possible=True,
+                   progress=(lambda k, t, f: progress("forward", k, t, f)) if progress else None)
+    K = len(times)
+    nx = world.grid.nx
+    frac = world.fraction
+    cell_area = world.grid.cell_area
+    smoothed = np.zeros(K)
+    bwd_possible = np.zeros_like(fwd.possible)
+
+    def _bwd_progress(k, t, f):
+        if progress:
+            progress("backward", k, t, f)
+
+    bwd = run_pass(world, settings, times, positions, reverse=True, keep=keep,
+                   store_possible=True, progress=_bwd_progress)
+    bwd_possible = bwd.possible
+    for k in range(K):
+        both = unpack(fwd.possible[k] & bwd_possible[k], nx)
+        smoothed[k] = (frac.sum(dtype=np.float64) - frac[both].sum(dtype=np.float64)) * cell_area
+    last_possible = unpack(fwd.possible[-1] & bwd_possible[-1], nx)
+    return SmootherResult(
+        forward=fwd,
+        backward=bwd,
+        smoothed_area=smoothed,
+        smoothed_last=world.outer & ~last_possible,
+    )
