@@ -43,11 +43,14 @@ def main(argv: list[str] | None = None) -> int:
     print(head)
     print("-" * len(head))
     t_all = time.perf_counter()
+    spent = {"oracle": 0.0, "observer": 0.0, "baseline": 0.0}
     for name, c in cases:
         kw = {} if args.steps is None else {"steps": args.steps}
         t0 = time.perf_counter()
         r = harness.simulate(sc.make(name, c, **kw))
         snaps = list(r.snapshots.values())
+        for key, v in r.seconds.items():
+            spent[key] += v
         if args.worst:
             g_v = max(s.inner.violation_pct for s in snaps)
             g_b = max(s.inner.band for s in snaps)
@@ -65,7 +68,8 @@ def main(argv: list[str] | None = None) -> int:
             f"{b_v:10.3f} {b_b:9.2f} {o_b:10.2f} {o_m:11.4f} {time.perf_counter() - t0:6.1f}",
             flush=True,
         )
-    print(f"total {time.perf_counter() - t_all:.1f} s")
+    each = ", ".join(f"{k} {v:.1f} s" for k, v in spent.items())
+    print(f"total {time.perf_counter() - t_all:.1f} s (stepping: {each}; the rest is measuring)")
     return 0
 
 

@@ -28,16 +28,21 @@ A note on codac 2.1.2's ``SepPolygon``: for a box that touches an edge only alon
 one of its faces, ``SepCtcBoundary`` tests a point *on* that face, which the
 polygon reports as inside, and the whole box outside the polygon is then claimed
 inside (e.g. the square ``[0, 10]²`` and the box ``[10, 10.05] x [5, 5.05]``); a
-paving of a square with a square hole reports the hole as inside. :func:`sep_world`
+paving of a square with a square hole, given to ``SepPolygon`` as one list of edges,
+reports the hole as inside. :func:`sep_world`
 therefore keeps codac's segment contractors (``CtcSegment``) for the boundary but
 decides each remaining piece by its centre, which lies strictly inside the piece
 and so strictly off the boundary, with GEOS's exact point-in-polygon predicate.
 
-A note on rounding: importing codac 2.1.2 switches the whole process to rounding
-upward, which its interval arithmetic needs and which changes every later numpy,
-shapely or numba result. :func:`_codac` restores the caller's mode after the import
-and every codac computation here runs inside :class:`codac_rounding`; code that
-imports codac itself should import it through :func:`import_codac`.
+A note on rounding: importing codac 2.1.2, and many of its calls (constructing a
+``SepInverse`` or an ``IntervalVector``, ``Interval.diam``, ``==``, ``pave``), switch
+the whole process to rounding upward, which its interval arithmetic needs (under
+round-to-nearest ``Interval(1) / Interval(3)`` is one float that misses 1/3), and
+which changes every later numpy, shapely or numba result (hypothesis even refuses to
+import). :func:`_codac` restores round-to-nearest after the import, and every codac
+computation here runs inside :class:`codac_rounding`, which restores the caller's
+mode on exit. Code that calls codac itself should import it with
+:func:`import_codac` and call it inside ``with codac_rounding():``.
 """
 
 from __future__ import annotations
@@ -76,13 +81,14 @@ class CodacMissingError(InputError, ImportError):
 
 
 # --- floating-point rounding ----------------------------------------------------------
-# codac 2.1.2 switches the FPU to rounding upward when it is imported, for the whole
-# process, and its interval operations rely on that mode (under round-to-nearest,
-# Interval(1)/Interval(3) is a single float that misses 1/3). Everything else (numpy,
-# shapely's robust predicates, numba, hypothesis) expects round-to-nearest. So the
-# import is followed by a return to the caller's mode, and every codac computation
-# runs inside `codac_rounding()`; Python callbacks from codac switch back to
-# round-to-nearest around shapely calls.
+# codac 2.1.2 switches the FPU to rounding upward when it is imported (and on many
+# calls), for the whole process (the mode is per thread), and its interval operations
+# rely on that mode (under round-to-nearest, Interval(1)/Interval(3) is a single float
+# that misses 1/3). Everything else (numpy, shapely's robust predicates, numba,
+# hypothesis) expects round-to-nearest. So the import is followed by a return to
+# round-to-nearest, every codac computation runs inside `codac_rounding()`, and
+# Python callbacks from codac switch back to round-to-nearest around shapely calls.
+# Without a C library exposing fesetround the mode is left as codac sets it.
 _FE_UPWARD_BY_MACHINE = {
     "x86_64": 0x800,
     "amd64": 0x800,
@@ -107,7 +113,7 @@ class _Rounding:
             self.libm = None
         import platform
 
-        self.nearest = self.get() if self.libm is not None else 0
+        self.nearest = 0  # FE_TONEAREST on x86-64 and aarch64 (glibc, musl, macOS)
         self.codac = _FE_UPWARD_BY_MACHINE.get(platform.machine().lower())
 
     def get(self) -> int:

@@ -1,0 +1,164 @@
+"""Unit tests of the guaranteed observer with analytic answers.
+
+The oracle here is closed-form geometry: one robot seen once at t0, then none,
+leaves the secure zone S(t) = disk(a, d - vbar (t - t0)) (eq. 2 with F = D(0, vbar)),
+whatever the grid; with position error E it is disk(a, d - E - vbar t).
+"""
+
+import math
+
+import numpy as np
+import pytest
+import shapely
+
+from securezone.errors import InputError
+from securezone.grid import Grid, mask_to_geometry, rasterize
+from securezone.observer import Observer, ObserverSettings, init, step
+from securezone.observer.bound import ObserverModel
+
+H = 10.0
+WORLD = shapely.box(0, 0, 800, 800)
+
+
+def _observer(**kw):
+    grid = Grid.covering(WORLD.bounds, H)
+    return Observer(rasterize(grid, WORLD), ObserverSettings(**kw))
+
+
+def _band_cells(reported, truth):
+    """(violation area, missed band in cells) of a reported secure set vs the truth."""
+    viol = reported.difference(truth).area
+    miss = truth.difference(reported).area
+    return viol, miss / max(truth.length, 1e-9) / H
+
+
+@pytest.mark.parametrize("cells", [0.1, 0.4, 1.0, 3.7])
+def test_shrinking_disk_front_moves_at_exactly_vbar(cells):
+    d, v = 300.0, 1.0
+    dt = cells * H / v
+    obs = _observer(range=d, intruder_speed=v)
+    a = (403.0, 397.0)
+    obs.start(0.0, np.array([a]))
+    steps = int(0.8 * d / (v * dt))
+    bands = []
+    for k in range(1, steps + 1):
+        obs.update(k * dt, np.zeros((0, 2)))
+        if k in (steps // 8, steps // 2, steps):
+            rad = d - v * k * dt
+            truth = shapely.Point(a).buffer(rad, quad_segs=256)
+            inner = mask_to_geometry(obs.grid, obs.secure_inner())
+            outer = mask_to_geometry(obs.grid, obs.secure_outer())
+            viol, band = _band_cells(inner, truth)
+            assert viol < 1e-3 * truth.area, (k, viol)  # inscribed arcs only
+            assert band <= 1.5, (k, band)
+            assert truth.difference(outer).area < 1e-3 * truth.area
+            bands.append(band)
+    # no pile-up: the band does not grow with the number of steps
+    assert bands[-1] <= bands[0] + 0.25
+
+
+def test_irregular_sample_intervals():
+    d, v = 250.0, 2.0
+    rng = np.random.default_rng(4)
+    times = np.cumsum(rng.uniform(0.3, 12.0, 60))
+    obs = _observer(range=d, intruder_speed=v)
+    a = (400.0, 400.0)
+    obs.start(0.0, np.array([a]))
+    for t in times:
+        obs.update(float(t), np.zeros((0, 2)))
+        rad = d - v * t
+        if rad <= 0:
+            break
+    truth = shapely.Point(a).buffer(max(rad, 0), quad_segs=256)
+    inner = mask_to_geometry(obs.grid, obs.secure_inner())
+    viol, band = _band_cells(inner, truth) if rad > 0 else (inner.area, 0)
+    assert viol < 1e-3 * max(truth.area, 1)
+    assert band <= 1.5
+
+
+def test_position_error_shrinks_what_was_seen():
+    d, e = 200.0, 40.0
+    obs = _observer(range=d, intruder_speed=1.0, position_error=e)
+    a = (400.0, 400.0)
+    obs.start(0.0, np.array([a]))
+    inner = mask_to_geometry(obs.grid, obs.secure_inner())
+    assert inner.difference(shapely.Point(a).buffer(d - e, quad_segs=256)).area < 1.0
+    assert inner.area > 0.9 * math.pi * (d - e - 1.5 * H) ** 2
+    outer = mask_to_geometry(obs.grid, obs.secure_outer())
+    assert shapely.Point(a).buffer(d + e - 1e-6).difference(outer).area < 1.0
+
+
+def test_overlapping_disks_make_a_thick_barrier():
+    # two robots whose disks overlap: cells of the union that no single disk holds
+    # are still seen (the barrier is thicker between them than either margin says)
+    d = 100.0
+    obs = _observer(range=d, intruder_speed=1.0)
+    p = np.array([[330.0, 400.0], [470.0, 400.0]])
+    obs.start(0.0, p)
+    inner = obs.secure_inner()
+    i, j = obs.grid.cell_of(400.0, 400.0)
+    assert inner[int(i), int(j)]
+    union = shapely.union_all([shapely.Point(q).buffer(d, quad_segs=256) for q in p])
+    geom = mask_to_geometry(obs.grid, inner)
+    assert geom.difference(union).area < 1.0
+
+
+def test_step_is_pure_unless_in_place():
+    grid = Grid.covering(WORLD.bounds, H)
+    model = ObserverModel.build(rasterize(grid, WORLD), ObserverSettings(range=150, intruder_speed=1))
+    s0 = init(model, 0.0, np.array([[400.0, 400.0]]))
+    E0 = s0.E.copy()
+    s1 = step(model, s0, 5.0, np.array([[420.0, 400.0]]))
+    np.testing.assert_array_equal(s0.E, E0)
+    assert s1.t == 5.0 and s0.t == 0.0
+    with pytest.raises(InputError, match="increase"):
+        step(model, s1, 5.0, np.zeros((0, 2)))
+
+
+@pytest.mark.parametrize(
+    "kw, what",
+    [({"range": -1, "intruder_speed": 1}, "range"), ({"range": 10, "intruder_speed": -2}, "speed"),
+     ({"range": 10, "intruder_speed": 1, "position_error": float("nan")}, "position error")],
+)
+def test_bad_settings(kw, what):
+    with pytest.raises(InputError, match=what):
+        ObserverSettings(**kw)
+
+
+def test_nothing_is_secure_outside_what_was_seen_and_areas_agree():
+    obs = _observer(range=120.0, intruder_speed=0.5)
+    rng = np.random.default_rng(0)
+    pts = rng.uniform(100, 700, (5, 2))
+    obs.start(0.0, pts)
+    for k in range(1, 30):
+        pts = pts + rng.normal(0, 8, pts.shape)
+        obs.update(k * 4.0, pts)
+    inner = obs.secure_inner()
+    outer = obs.secure_outer()
+    assert not (inner & ~outer).any()
+    assert obs.secure_area() == pytest.approx(inner.sum() * H * H)
+    assert obs.secure_area_outer() >= obs.secure_area()
+
+
+def test_open_boundary_feeds_intruders_back():
+    # a robot whose disk spans a strait sweeps away from its open mouth: behind it the
+    # closed strait stays secure, the open one refills from the mouth at vbar
+    strait = shapely.box(0, 0, 800, 200)
+    mouth = shapely.LineString([(0, 0), (0, 200)])
+    grid = Grid.covering(strait.bounds, H)
+    wr = rasterize(grid, strait)
+    runs = {}
+    for name, ob in (("open", mouth), ("closed", None)):
+        obs = Observer(wr, ObserverSettings(range=150, intruder_speed=1, open_boundary=ob))
+        obs.start(0.0, np.array([[60.0, 100.0]]))
+        for k in range(1, 40):
+            obs.update(k * 5.0, np.array([[60.0 + 10 * k, 100.0]]))
+        runs[name] = obs
+    xc, _ = grid.centers()
+    rows = wr.inner.any(axis=1)
+    assert runs["closed"].secure_inner()[rows][:, (xc > 0) & (xc < 300)].all()
+    # the mouth is uncovered from t = 45 s on; intruders entering then reach x = 150 m
+    # by t = 195 s (the raster keeps the mouth as a source: a little more is lost)
+    open_inner = runs["open"].secure_inner()[rows]
+    assert not open_inner[:, (xc > 0) & (xc < 150)].any()
+    assert open_inner[:, (xc > 215) & (xc < 300)].all()
