@@ -26,7 +26,9 @@ def test_inner_outer_rasters_are_exact(seed, h):
     grid = Grid.covering(poly.bounds, h)
     wr = rasterize(grid, poly)
     ii, jj = np.mgrid[0 : grid.ny, 0 : grid.nx]
-    boxes = shapely.box(grid.x0 + jj * h, grid.y0 + ii * h, grid.x0 + (jj + 1) * h, grid.y0 + (ii + 1) * h)
+    boxes = shapely.box(
+        grid.x0 + jj * h, grid.y0 + ii * h, grid.x0 + (jj + 1) * h, grid.y0 + (ii + 1) * h
+    )
     inside = shapely.covers(poly, boxes)
     touches = shapely.intersects(poly, boxes)
     area = shapely.area(shapely.intersection(boxes, poly))

@@ -38,8 +38,14 @@ def test_bad_tracks_name_file_and_line(tmp_path, text, line, what):
 
 def test_tracks_round_trip_and_grouping(tmp_path):
     p = tmp_path / "tr.csv"
-    write_tracks(p, [0, 0, 5, 7.5], ["a", "b", "a", "b"], [1.0, 2.0, 3.0, 4.0], [5.0, 6.0, 7.0, 8.0],
-                 geographic=False)
+    write_tracks(
+        p,
+        [0, 0, 5, 7.5],
+        ["a", "b", "a", "b"],
+        [1.0, 2.0, 3.0, 4.0],
+        [5.0, 6.0, 7.0, 8.0],
+        geographic=False,
+    )
     tr = read_tracks(p)
     np.testing.assert_array_equal(tr.times, [0, 5, 7.5])
     groups = tr.positions_by_time()

@@ -25,6 +25,7 @@ def _njit(**kw):
 
     return numba.njit(**kw)
 
+
 #: Bytes of memory one cell costs in the observer (two float32 bounds, masks and
 #: temporaries); used to refuse grids that would not fit.
 BYTES_PER_CELL = 24
@@ -185,7 +186,10 @@ def boundary_cells(grid: Grid, geom: BaseGeometry) -> np.ndarray:
         pu, pv, qu, qv = pu[~along], pv[~along], qu[~along], qv[~along]
         pts_i: list[np.ndarray] = []
         pts_j: list[np.ndarray] = []
-        for a, b in ((np.floor(pv - eps), np.floor(pu - eps)), (np.floor(pv + eps), np.floor(pu + eps))):
+        for a, b in (
+            (np.floor(pv - eps), np.floor(pu - eps)),
+            (np.floor(pv + eps), np.floor(pu + eps)),
+        ):
             pts_i.append(a)
             pts_j.append(b)
         for s_along, t_along, s0, s1, t0, t1, vertical in (
@@ -377,6 +381,9 @@ def mask_to_geometry(grid: Grid, mask: np.ndarray) -> BaseGeometry:
     arr = np.asarray(rects, dtype=np.float64)
     h = grid.h
     boxes = shapely.box(
-        grid.x0 + arr[:, 2] * h, grid.y0 + arr[:, 0] * h, grid.x0 + arr[:, 3] * h, grid.y0 + arr[:, 1] * h
+        grid.x0 + arr[:, 2] * h,
+        grid.y0 + arr[:, 0] * h,
+        grid.x0 + arr[:, 3] * h,
+        grid.y0 + arr[:, 1] * h,
     )
     return shapely.union_all(boxes, grid_size=None)

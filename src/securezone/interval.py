@@ -815,9 +815,7 @@ class Paving:
         }
         return feature_collection([(g, props)])
 
-    def to_png(
-        self, path: str, *, title: str | None = None, d: float | None = None, dpi: int = 150
-    ) -> None:
+    def to_png(self, path: str, *, title: str | None = None, dpi: int = 150) -> None:
         """Draw the paving (figure 5a's colours): O blue, inner magenta, boundary yellow.
 
         Written atomically (matplotlib, Agg backend).
@@ -830,7 +828,7 @@ class Paving:
         fig = Figure(figsize=(7, 7))
         FigureCanvasAgg(fig)
         ax = fig.add_subplot()
-        draw_paving(ax, self, d=d)
+        draw_paving(ax, self)
         ax.set_title(
             title
             or f"{self.what}: eps={self.eps:g}, inner {self.inner_area:.4g} m², "
@@ -841,7 +839,7 @@ class Paving:
             fig.savefig(tmp, dpi=dpi, bbox_inches="tight", format="png")
 
 
-def draw_paving(ax: Any, paving: Paving, *, d: float | None = None) -> None:
+def draw_paving(ax: Any, paving: Paving) -> None:
     """Draw ``paving`` on a matplotlib axis: O blue, inner magenta, boundary yellow, robots."""
     from matplotlib.collections import PolyCollection
 
@@ -1109,4 +1107,7 @@ def fleet_footprints(
     """One :class:`SeparatorFootprint` per robot (``(n, 2)`` positions or ``(n, 3)`` poses)."""
     fp = Disk() if footprint is None else footprint
     d = _check_range(d)
-    return [fp.at(p, d) for p in _as_poses(robots)]  # type: ignore[attr-defined]
+    return [
+        SeparatorFootprint(_BoundSeparator(fp, tuple(p.tolist()), d), fp.bounds(p, d))
+        for p in _as_poses(robots)
+    ]

@@ -30,7 +30,9 @@ def atomic_path(path: str | Path) -> Iterator[Path]:
     """Yield a temporary path next to ``path``; rename it to ``path`` on success."""
     path = Path(path)
     path.parent.mkdir(parents=True, exist_ok=True)
-    fd, tmp = tempfile.mkstemp(prefix=f".{path.name}.", suffix=path.suffix or ".tmp", dir=path.parent)
+    fd, tmp = tempfile.mkstemp(
+        prefix=f".{path.name}.", suffix=path.suffix or ".tmp", dir=path.parent
+    )
     os.close(fd)
     tmp_path = Path(tmp)
     umask = os.umask(0)
@@ -141,10 +143,14 @@ def read_tracks(path: str | Path) -> Tracks:
         try:
             header = next(reader)
         except StopIteration:
-            raise InputError("empty file: expected a header t,robot,x,y or t,robot,lon,lat", name, 1) from None
+            raise InputError(
+                "empty file: expected a header t,robot,x,y or t,robot,lon,lat", name, 1
+            ) from None
         cols = [c.strip().lower() for c in header]
         if "t" not in cols or "robot" not in cols:
-            raise InputError(f"header {header!r} lacks column 't' or 'robot' (expected t,robot,x,y)", name, 1)
+            raise InputError(
+                f"header {header!r} lacks column 't' or 'robot' (expected t,robot,x,y)", name, 1
+            )
         if "x" in cols and "y" in cols:
             geographic, cx, cy = False, cols.index("x"), cols.index("y")
         elif "lon" in cols and "lat" in cols:
@@ -197,7 +203,15 @@ def read_tracks(path: str | Path) -> Tracks:
             name,
             int(lines[later]),
         )
-    return Tracks(t=t, robot=robot, x=np.asarray(xs), y=np.asarray(ys), geographic=geographic, path=name, lines=lines)
+    return Tracks(
+        t=t,
+        robot=robot,
+        x=np.asarray(xs),
+        y=np.asarray(ys),
+        geographic=geographic,
+        path=name,
+        lines=lines,
+    )
 
 
 def write_tracks(path: str | Path, t, robot, x, y, *, geographic: bool) -> None:

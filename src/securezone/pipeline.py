@@ -155,8 +155,15 @@ def run_smoother(
     free when the forward pass proves no intruder can have reached it undetected, or
     the backward pass proves that any intruder there will be detected later.
     """
-    fwd = run_pass(world, settings, times, positions, keep=keep, store_possible=True,
-                   progress=(lambda k, t, f: progress("forward", k, t, f)) if progress else None)
+    fwd = run_pass(
+        world,
+        settings,
+        times,
+        positions,
+        keep=keep,
+        store_possible=True,
+        progress=(lambda k, t, f: progress("forward", k, t, f)) if progress else None,
+    )
     K = len(times)
     nx = world.grid.nx
     frac = world.fraction
@@ -168,8 +175,16 @@ def run_smoother(
         if progress:
             progress("backward", k, t, f)
 
-    bwd = run_pass(world, settings, times, positions, reverse=True, keep=keep,
-                   store_possible=True, progress=_bwd_progress)
+    bwd = run_pass(
+        world,
+        settings,
+        times,
+        positions,
+        reverse=True,
+        keep=keep,
+        store_possible=True,
+        progress=_bwd_progress,
+    )
     bwd_possible = bwd.possible
     for k in range(K):
         both = unpack(fwd.possible[k] & bwd_possible[k], nx)

@@ -135,7 +135,9 @@ def load_run(folder: str | Path) -> RunRecord:
     geom = shapely.from_wkb(z["world_wkb"].tobytes())
     mouth = shapely.from_wkb(z["mouth_wkb"].tobytes()) if "mouth_wkb" in z else None
     crs = CRS.from_wkt(meta["crs"]) if meta.get("crs") else None
-    frame = Frame(crs=crs, scale_min=meta.get("scale_min", 1.0), scale_max=meta.get("scale_max", 1.0))
+    frame = Frame(
+        crs=crs, scale_min=meta.get("scale_min", 1.0), scale_max=meta.get("scale_max", 1.0)
+    )
     g = meta["grid"]
     return RunRecord(
         path=folder,

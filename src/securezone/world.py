@@ -112,7 +112,9 @@ class World:
         return tuple(self.geometry.bounds)  # type: ignore[return-value]
 
     @classmethod
-    def from_bbox(cls, xmin: float, ymin: float, xmax: float, ymax: float, name: str = "bbox") -> World:
+    def from_bbox(
+        cls, xmin: float, ymin: float, xmax: float, ymax: float, name: str = "bbox"
+    ) -> World:
         vals = (xmin, ymin, xmax, ymax)
         if not all(math.isfinite(v) for v in vals) or xmax <= xmin or ymax <= ymin:
             raise InputError(
@@ -152,16 +154,22 @@ class World:
                 raise InputError(f"feature {k}: bad geometry ({e})", str(path)) from None
             if geom.geom_type in ("Polygon", "MultiPolygon"):
                 polys.append(geom)
-            elif geom.geom_type in ("LineString", "MultiLineString") and (f.get("properties") or {}).get(
-                "mouth"
-            ):
+            elif geom.geom_type in ("LineString", "MultiLineString") and (
+                f.get("properties") or {}
+            ).get("mouth"):
                 mouth = geom
         if not polys:
-            raise InputError("no Polygon or MultiPolygon feature: the world must be an area", str(path))
+            raise InputError(
+                "no Polygon or MultiPolygon feature: the world must be an area", str(path)
+            )
         geom = shapely.union_all([shapely.make_valid(p) for p in polys])
-        geom = shapely.MultiPolygon(
-            [p for p in getattr(geom, "geoms", [geom]) if p.geom_type == "Polygon"]
-        ) if geom.geom_type == "GeometryCollection" else geom
+        geom = (
+            shapely.MultiPolygon(
+                [p for p in getattr(geom, "geoms", [geom]) if p.geom_type == "Polygon"]
+            )
+            if geom.geom_type == "GeometryCollection"
+            else geom
+        )
         if geom.is_empty or geom.area == 0:
             raise InputError("the world polygon has zero area", str(path))
         if geographic is None:

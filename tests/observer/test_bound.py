@@ -105,7 +105,9 @@ def test_overlapping_disks_make_a_thick_barrier():
 
 def test_step_is_pure_unless_in_place():
     grid = Grid.covering(WORLD.bounds, H)
-    model = ObserverModel.build(rasterize(grid, WORLD), ObserverSettings(range=150, intruder_speed=1))
+    model = ObserverModel.build(
+        rasterize(grid, WORLD), ObserverSettings(range=150, intruder_speed=1)
+    )
     s0 = init(model, 0.0, np.array([[400.0, 400.0]]))
     E0 = s0.E.copy()
     s1 = step(model, s0, 5.0, np.array([[420.0, 400.0]]))
@@ -117,8 +119,11 @@ def test_step_is_pure_unless_in_place():
 
 @pytest.mark.parametrize(
     "kw, what",
-    [({"range": -1, "intruder_speed": 1}, "range"), ({"range": 10, "intruder_speed": -2}, "speed"),
-     ({"range": 10, "intruder_speed": 1, "position_error": float("nan")}, "position error")],
+    [
+        ({"range": -1, "intruder_speed": 1}, "range"),
+        ({"range": 10, "intruder_speed": -2}, "speed"),
+        ({"range": 10, "intruder_speed": 1, "position_error": float("nan")}, "position error"),
+    ],
 )
 def test_bad_settings(kw, what):
     with pytest.raises(InputError, match=what):

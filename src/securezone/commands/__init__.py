@@ -7,7 +7,17 @@ import importlib
 import typer
 
 #: Command modules, in the order they appear in ``--help``.
-MODULES = ["run", "observe", "escape", "audit", "simulate", "world", "figures", "static", "scenarios"]
+MODULES = [
+    "run",
+    "observe",
+    "escape",
+    "audit",
+    "simulate",
+    "world",
+    "figures",
+    "static",
+    "scenarios",
+]
 
 
 def register_all(app: typer.Typer) -> None:

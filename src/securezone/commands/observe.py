@@ -59,6 +59,8 @@ def observe_tracks(
 
     Returns the summary written to ``out/summary.json``.
     """
+    import shapely
+
     from ..grid import Grid, mask_to_geometry, rasterize
     from ..io import read_tracks, write_geojson, write_json
     from ..observer import ObserverSettings
@@ -88,17 +90,19 @@ def observe_tracks(
     elif bbox:
         x0, y0, x1, y1 = parse_bbox(bbox)
         if tracks.geographic:
-            import shapely
-
             from ..world import Frame
 
             box = shapely.box(x0, y0, x1, y1)
             frame = Frame.local_for(box)
-            world = World(geometry=frame.geometry_to_metric(box.segmentize(0.05)), frame=frame, name="bbox")
+            world = World(
+                geometry=frame.geometry_to_metric(box.segmentize(0.05)), frame=frame, name="bbox"
+            )
         else:
             world = World.from_bbox(x0, y0, x1, y1)
     else:
-        raise InputError("give the world: --world FILE.geojson (or a built-in name such as biscay) or --bbox")
+        raise InputError(
+            "give the world: --world FILE.geojson (or a built-in name such as biscay) or --bbox"
+        )
     frame = world.frame
     mx, my = frame.to_metric(tracks.x, tracks.y)
     mx, my = np.asarray(mx, float), np.asarray(my, float)
@@ -124,8 +128,10 @@ def observe_tracks(
             raise InputError(f"--at {a!r} is not a number") from None
         hit = np.flatnonzero(np.isclose(times, ta, rtol=0, atol=1e-9 * max(1.0, abs(ta))))
         if not len(hit):
-            raise InputError(f"--at {a}: not a sample time of {tracks.path} (it has {len(times)} from "
-                             f"{times[0]:g} to {times[-1]:g})")
+            raise InputError(
+                f"--at {a}: not a sample time of {tracks.path} (it has {len(times)} from "
+                f"{times[0]:g} to {times[-1]:g})"
+            )
         at_idx[a] = int(hit[0])
     # --- grid
     if cell is None:
@@ -146,36 +152,74 @@ def observe_tracks(
     cb, close = _progress(len(times), "observe", progress)
     small = grid.ny * grid.nx * len(times) <= 4e9  # packed possible sets under ~500 MB
     try:
-        res = run_pass(wr, settings, times, positions, keep=sorted(set(at_idx.values())),
-                       store_possible=small, progress=cb)
+        res = run_pass(
+            wr,
+            settings,
+            times,
+            positions,
+            keep=sorted(set(at_idx.values())),
+            store_possible=small,
+            progress=cb,
+        )
     finally:
         close()
     # --- outputs (inputs are all checked by now)
     out.mkdir(parents=True, exist_ok=True)
 
     def _geo(mask):
-        g = mask_to_geometry(grid, mask)
+        # S is part of O: the secure cells, clipped to the world polygon
+        g = shapely.intersection(mask_to_geometry(grid, mask), world.geometry)
         return frame.geometry_to_input(g) if frame.geographic else g
 
-    props = {"time": float(times[-1]), "approximation": "inner (guaranteed)",
-             "cell_m": grid.h, "range_m": range_m, "intruder_speed_mps": intruder_speed}
+    props = {
+        "time": float(times[-1]),
+        "approximation": "inner (guaranteed)",
+        "cell_m": grid.h,
+        "range_m": range_m,
+        "intruder_speed_mps": intruder_speed,
+    }
     write_geojson(out / "secure_zone.geojson", [(_geo(res.inner), props)])
     for a, k in at_idx.items():
-        write_geojson(out / f"secure_zone_t{a}.geojson", [(_geo(res.kept[k][0]), {**props, "time": float(times[k])})])
+        write_geojson(
+            out / f"secure_zone_t{a}.geojson",
+            [(_geo(res.kept[k][0]), {**props, "time": float(times[k])})],
+        )
     order = np.argsort(tracks.t, kind="stable")
-    save_run(out, world=world, grid=grid, range=range_m, intruder_speed=intruder_speed,
-             position_error=position_error, times=times, pos_t=tracks.t[order], pos_x=mx[order],
-             pos_y=my[order], pos_robot=tracks.robot[order], possible=res.possible,
-             extra={"source": str(tracks_path), "command": "observe"})
+    save_run(
+        out,
+        world=world,
+        grid=grid,
+        range=range_m,
+        intruder_speed=intruder_speed,
+        position_error=position_error,
+        times=times,
+        pos_t=tracks.t[order],
+        pos_x=mx[order],
+        pos_y=my[order],
+        pos_robot=tracks.robot[order],
+        possible=res.possible,
+        extra={"source": str(tracks_path), "command": "observe"},
+    )
     if png:
         from ..viz.maps import save_secure_zone_png
 
-        tr = [np.column_stack([mx[tracks.robot == r], my[tracks.robot == r]])[np.argsort(tracks.t[tracks.robot == r])]
-              for r in np.unique(tracks.robot)]
+        tr = [
+            np.column_stack([mx[tracks.robot == r], my[tracks.robot == r]])[
+                np.argsort(tracks.t[tracks.robot == r])
+            ]
+            for r in np.unique(tracks.robot)
+        ]
         last = positions[-1]
-        save_secure_zone_png(out / "secure_zone.png", wr, res.inner, res.outer, tracks=tr, last_positions=last,
-                             title=f"secure zone at t = {times[-1]:g} s: {res.secure_area[-1] / 1e6:.4g} km² "
-                                   f"(outer {res.secure_area_outer[-1] / 1e6:.4g} km²)")
+        save_secure_zone_png(
+            out / "secure_zone.png",
+            wr,
+            res.inner,
+            res.outer,
+            tracks=tr,
+            last_positions=last,
+            title=f"secure zone at t = {times[-1]:g} s: {res.secure_area[-1] / 1e6:.4g} km² "
+            f"(outer {res.secure_area_outer[-1] / 1e6:.4g} km²)",
+        )
     summary = {
         "times": [float(t) for t in times],
         "secure_area": [float(a) for a in res.secure_area],
@@ -194,16 +238,38 @@ def observe_tracks(
 def register(app: typer.Typer) -> None:
     @app.command("observe")
     def observe(
-        tracks: Path = typer.Argument(..., help="CSV with header t,robot,x,y (metres) or t,robot,lon,lat (WGS 84)."),
-        range_m: float = typer.Option(..., "--range", help="Detection range d of each robot (metres)."),
-        intruder_speed: float = typer.Option(..., "--intruder-speed", help="Maximum intruder speed vbar (m/s)."),
+        tracks: Path = typer.Argument(
+            ..., help="CSV with header t,robot,x,y (metres) or t,robot,lon,lat (WGS 84)."
+        ),
+        range_m: float = typer.Option(
+            ..., "--range", help="Detection range d of each robot (metres)."
+        ),
+        intruder_speed: float = typer.Option(
+            ..., "--intruder-speed", help="Maximum intruder speed vbar (m/s)."
+        ),
         out: Path = typer.Option(..., "--out", help="Output folder."),
-        world: str | None = typer.Option(None, "--world", help="World polygon (GeoJSON, holes = islands), or a built-in name (biscay)."),
-        bbox: str | None = typer.Option(None, "--bbox", help="Rectangular world XMIN,YMIN,XMAX,YMAX (metres, or lon/lat for lon/lat tracks)."),
-        cell: float | None = typer.Option(None, "--cell", help="Cell size (metres); default: range/5, at most ~4M cells."),
-        position_error: float = typer.Option(0.0, "--position-error", help="Bound on each robot's position error (metres)."),
-        at: list[str] | None = typer.Option(None, "--at", help="Also write secure_zone_t<T>.geojson at sample time T (repeatable)."),
-        progress: bool | None = typer.Option(None, "--progress/--no-progress", help="Progress bar (default: on a terminal)."),
+        world: str | None = typer.Option(
+            None,
+            "--world",
+            help="World polygon (GeoJSON, holes = islands), or a built-in name (biscay).",
+        ),
+        bbox: str | None = typer.Option(
+            None,
+            "--bbox",
+            help="Rectangular world XMIN,YMIN,XMAX,YMAX (metres, or lon/lat for lon/lat tracks).",
+        ),
+        cell: float | None = typer.Option(
+            None, "--cell", help="Cell size (metres); default: range/5, at most ~4M cells."
+        ),
+        position_error: float = typer.Option(
+            0.0, "--position-error", help="Bound on each robot's position error (metres)."
+        ),
+        at: list[str] | None = typer.Option(
+            None, "--at", help="Also write secure_zone_t<T>.geojson at sample time T (repeatable)."
+        ),
+        progress: bool | None = typer.Option(
+            None, "--progress/--no-progress", help="Progress bar (default: on a terminal)."
+        ),
     ) -> None:
         """Prove where no undetected intruder can be, from logged robot positions.
 
@@ -212,9 +278,18 @@ def register(app: typer.Typer) -> None:
         secure_zone.geojson (the guaranteed inner approximation at the last time),
         secure_zone.png and run.json/run.npz (for 'securezone escape' and 'audit').
         """
-        s = observe_tracks(tracks, range_m=range_m, intruder_speed=intruder_speed, out=out,
-                           world_spec=world, bbox=bbox, cell=cell, position_error=position_error,
-                           at=at, progress=progress)
+        s = observe_tracks(
+            tracks,
+            range_m=range_m,
+            intruder_speed=intruder_speed,
+            out=out,
+            world_spec=world,
+            bbox=bbox,
+            cell=cell,
+            position_error=position_error,
+            at=at,
+            progress=progress,
+        )
         typer.echo(
             f"secure zone at t={s['times'][-1]:g} s: {s['secure_area'][-1] / 1e6:.6g} km² guaranteed, "
             f"{s['secure_area_outer'][-1] / 1e6:.6g} km² at most, of {s['world_area'] / 1e6:.6g} km² "

@@ -502,11 +502,11 @@ def register(app: typer.Typer) -> None:
         ] = None,
         cell: Annotated[
             float | None,
-            typer.Option("--cell", help="Raster cell size in metres [default: range/10]."),
+            typer.Option("--cell", help="Raster cell size in metres (default: range/10)."),
         ] = None,
         eps: Annotated[
             float | None,
-            typer.Option("--eps", help="codac paving precision in metres [default: --cell]."),
+            typer.Option("--eps", help="codac paving precision in metres (default: --cell)."),
         ] = None,
         raster: Annotated[
             str,
@@ -522,7 +522,7 @@ def register(app: typer.Typer) -> None:
         The raster's inner secure zone must lie inside codac's outer paving, and
         codac's inner paving inside the raster's outer approximation. Prints both
         areas and the disagreement; writes DIR/static.png and DIR/static.json.
-        Needs the interval extra: pip install 'securezone[interval]'.
+        Needs the interval extra: pip install 'securezone\\[interval]'.
         """
         check = run_static(
             tracks,

@@ -90,13 +90,17 @@ class ObserverSettings:
 
     def __post_init__(self):
         if not (math.isfinite(self.range) and self.range > 0):
-            raise InputError(f"detection range must be a positive number of metres, got {self.range!r}")
+            raise InputError(
+                f"detection range must be a positive number of metres, got {self.range!r}"
+            )
         if not (math.isfinite(self.intruder_speed) and self.intruder_speed >= 0):
             raise InputError(f"intruder speed must be >= 0 m/s, got {self.intruder_speed!r}")
         if not (math.isfinite(self.position_error) and 0 <= self.position_error):
             raise InputError(f"position error must be >= 0 m, got {self.position_error!r}")
         if not (0 < self.scale_min <= 1 <= self.scale_max):
-            raise InputError("projection scale factors must satisfy 0 < scale_min <= 1 <= scale_max")
+            raise InputError(
+                "projection scale factors must satisfy 0 < scale_min <= 1 <= scale_max"
+            )
 
     @property
     def inner_range(self) -> float:
@@ -135,6 +139,7 @@ class ObserverModel:
     mouth_j: np.ndarray
     mouth_pts: np.ndarray  # (m, 2) sample points of the open boundary
     n_inner: np.ndarray  # O-inner cells per tile
+    coastal_tiles: np.ndarray  # tiles with cells whose Xin test depends on the last reach
     stamp: np.ndarray  # int32 scratch: cells already visited by the current detections
 
     @property
@@ -174,11 +179,16 @@ class ObserverModel:
             ok = (pi >= 0) & (pi < grid.ny) & (pj >= 0) & (pj < grid.nx)
             ok[ok] = world.outer[pi[ok], pj[ok]]
             pts = pts[ok]
-        ninner = np.zeros((nti, ntj), np.int64)
-        ii, jj = np.nonzero(world.inner)
-        np.add.at(ninner, (ii // TILE, jj // TILE), 1)
+        pad = np.zeros((nti * TILE, ntj * TILE), np.int32)
+        pad[: grid.ny, : grid.nx] = world.inner
+        ninner = pad.reshape(nti, TILE, ntj, TILE).sum(axis=(1, 3)).astype(np.int64)
+        coastal = (Kp > 0) & (Kp < h / math.sqrt(2.0))
+        padc = np.zeros((nti * TILE, ntj * TILE), bool)
+        padc[: grid.ny, : grid.nx] = coastal
+        coastal_tiles = padc.reshape(nti, TILE, ntj, TILE).any(axis=(1, 3))
         return cls(
             n_inner=ninner,
+            coastal_tiles=coastal_tiles,
             stamp=np.zeros(grid.shape, np.int32),
             world=world,
             settings=settings,
@@ -255,9 +265,25 @@ def _retighten_near(model: ObserverModel, state: ObserverState, px, py, touched)
     tg = _tile_gap(model, state.tmin, state.R)  # stale tmin only flags more tiles: safe
     reach = s.inner_range + 2 * g.h
     sval = -(state.k + 1) if state.k + 1 < 2**31 - 1 else -1
-    K.retighten_near(state.E, state.R, px, py, reach, g.x0, g.y0, g.h, tg, model.off_di,
-                     model.off_dj, model.off_g, model.off_complete, 8 * g.h, touched,
-                     model.stamp, np.int32(sval))
+    K.retighten_near(
+        state.E,
+        state.R,
+        px,
+        py,
+        reach,
+        g.x0,
+        g.y0,
+        g.h,
+        tg,
+        model.off_di,
+        model.off_dj,
+        model.off_g,
+        model.off_complete,
+        8 * g.h,
+        touched,
+        model.stamp,
+        np.int32(sval),
+    )
 
 
 def _positions(positions) -> tuple[np.ndarray, np.ndarray]:
@@ -288,11 +314,22 @@ def _outer_sources(model: ObserverModel, state: ObserverState, px, py, dirty) ->
         pts = pts[dd > d_out]
     if len(pts):
         g = model.grid
-        K.outer_sources(state.F, model.Kp, state.Ro, np.ascontiguousarray(pts[:, 0]),
-                        np.ascontiguousarray(pts[:, 1]), g.x0, g.y0, g.h, dirty)
+        K.outer_sources(
+            state.F,
+            model.Kp,
+            state.Ro,
+            np.ascontiguousarray(pts[:, 0]),
+            np.ascontiguousarray(pts[:, 1]),
+            g.x0,
+            g.y0,
+            g.h,
+            dirty,
+        )
 
 
-def _observe_disks(model: ObserverModel, state: ObserverState, px, py, footprints) -> tuple[np.ndarray, np.ndarray]:
+def _observe_disks(
+    model: ObserverModel, state: ObserverState, px, py, footprints
+) -> tuple[np.ndarray, np.ndarray]:
     """Apply the detections of one sample to both bounds; return touched tile masks."""
     g = model.grid
     s = model.settings
@@ -304,11 +341,32 @@ def _observe_disks(model: ObserverModel, state: ObserverState, px, py, footprint
     if len(px) and s.inner_range > 0:
         order, bstart, bend, bsize, bx0, by0 = _buckets(px, py, s.inner_range, g)
         sval = state.k + 1 if state.k + 1 < 2**31 - 1 else 1
-        K.seen_raise(state.E, state.R, px, py, s.inner_range, g.x0, g.y0, g.h, touched, ci, cj,
-                     order, bstart, bend, bsize, bx0, by0, model.stamp, np.int32(sval))
+        K.seen_raise(
+            state.E,
+            state.R,
+            px,
+            py,
+            s.inner_range,
+            g.x0,
+            g.y0,
+            g.h,
+            touched,
+            ci,
+            cj,
+            order,
+            bstart,
+            bend,
+            bsize,
+            bx0,
+            by0,
+            model.stamp,
+            np.int32(sval),
+        )
     _outer_sources(model, state, px, py, dirty)
     if len(px):
-        K.outer_cut(state.F, model.Kp, state.Ro, px, py, s.outer_range, model.K, g.x0, g.y0, g.h, dirty)
+        K.outer_cut(
+            state.F, model.Kp, state.Ro, px, py, s.outer_range, model.K, g.x0, g.y0, g.h, dirty
+        )
     for fp in footprints or ():
         _apply_footprint(model, state, fp, touched, dirty)
     return touched, dirty
@@ -379,7 +437,9 @@ def _apply_footprint(model: ObserverModel, state: ObserverState, fp, touched, di
         Fs[fin & big] = np.inf
         ring = fin & ~big & (dist < model.K)
         lb = (state.Ro - np.maximum(dist, 0.0)).astype(np.float32)
-        lb = np.where(lb.astype(np.float64) < state.Ro - np.maximum(dist, 0.0), np.nextafter(lb, np.inf), lb)
+        lb = np.where(
+            lb.astype(np.float64) < state.Ro - np.maximum(dist, 0.0), np.nextafter(lb, np.inf), lb
+        )
         upd = ring & (lb > Fs)
         Fs[upd] = lb[upd]
         dirty[pa // TILE : (pb - 1) // TILE + 1, qa // TILE : (qb - 1) // TILE + 1] = True
@@ -392,7 +452,9 @@ def _window_mask(mi, mj, ia, ib, ja, jb):
     return m
 
 
-def _relax(model: ObserverModel, state: ObserverState, dirty: np.ndarray, passes: int) -> np.ndarray:
+def _relax(
+    model: ObserverModel, state: ObserverState, dirty: np.ndarray, passes: int
+) -> np.ndarray:
     """Lipschitz relaxation of the outer bound; returns the tiles where values changed."""
     # the front of Xin (tiles holding both Xin and other cells of O), where positive
     # bounds must be re-derived at every step, plus what changed or was cut
@@ -424,9 +486,23 @@ def _recount(model: ObserverModel, state: ObserverState, tiles: np.ndarray) -> N
     w = model.world
     if tiles.any():
         ti, tj = _tiles(tiles)
-        K.tile_stats_inner(state.E, state.R, ti, tj, w.fraction, state.tmin, state.tmax, state.area_in)
-        K.tile_stats_outer(state.F, model.Kp, state.Ro, model.thr, state.ro_last, ti, tj, w.fraction, w.outer,
-                           state.fmin, state.area_out, state.nxin)
+        K.tile_stats_inner(
+            state.E, state.R, ti, tj, w.fraction, state.tmin, state.tmax, state.area_in
+        )
+        K.tile_stats_outer(
+            state.F,
+            model.Kp,
+            state.Ro,
+            model.thr,
+            state.ro_last,
+            ti,
+            tj,
+            w.fraction,
+            w.outer,
+            state.fmin,
+            state.area_out,
+            state.nxin,
+        )
 
 
 def init(model: ObserverModel, t0: float, positions, footprints=None) -> ObserverState:
@@ -436,9 +512,19 @@ def init(model: ObserverModel, t0: float, positions, footprints=None) -> Observe
     F = np.where(model.Kp > 0, -model.Kp, np.float32(np.inf)).astype(np.float32)
     nt = model.ntiles
     state = ObserverState(
-        t=float(t0), k=0, R=0.0, Ro=0.0, ro_last=0.0, E=E, F=F,
-        tmin=np.zeros(nt), tmax=np.zeros(nt), area_in=np.zeros(nt),
-        fmin=np.zeros(nt), area_out=np.zeros(nt), nxin=np.zeros(nt, np.int64),
+        t=float(t0),
+        k=0,
+        R=0.0,
+        Ro=0.0,
+        ro_last=0.0,
+        E=E,
+        F=F,
+        tmin=np.zeros(nt),
+        tmax=np.zeros(nt),
+        area_in=np.zeros(nt),
+        fmin=np.zeros(nt),
+        area_out=np.zeros(nt),
+        nxin=np.zeros(nt, np.int64),
         dirty=np.zeros(nt, bool),
     )
     px, py = _positions(positions)
@@ -491,11 +577,25 @@ def step(
     if risky.any():
         tg = _tile_gap(model, st.tmin, st.R)
         ti, tj = _tiles(risky)
-        K.retighten(st.E, st.R, r, ti, tj, tg, model.off_di, model.off_dj, model.off_g,
-                    model.off_complete, g.h)
+        K.retighten(
+            st.E,
+            st.R,
+            r,
+            ti,
+            tj,
+            tg,
+            model.off_di,
+            model.off_dj,
+            model.off_g,
+            model.off_complete,
+            g.h,
+        )
     # 2. the dilation itself is free: only the cumulative reach moves
     st.R += r
     st.Ro += ro
+    # coastal cells (Kp = h/2) pass the Xin test only when the last reach exceeds
+    # thr - h/2: when that flips, their tiles must be recounted
+    flip = (st.ro_last > model.thr - 0.5 * g.h) != (ro > model.thr - 0.5 * g.h)
     st.ro_last = ro
     # 3. detections, then the eager re-tightening around the robots
     px, py = _positions(positions)
@@ -505,7 +605,10 @@ def step(
     changed = _relax(model, st, dirty, passes)
     # 4. tiles where the outer front crosses cells during this step
     crossing = st.fmin - st.Ro < -model.thr
-    _recount(model, st, risky | touched | changed | dirty | crossing)
+    recount = risky | touched | changed | dirty | crossing
+    if flip:
+        recount |= model.coastal_tiles
+    _recount(model, st, recount)
     st.t = float(t)
     st.k += 1
     return st
@@ -516,8 +619,18 @@ def secure_masks(model: ObserverModel, state: ObserverState) -> tuple[np.ndarray
     truly secure points (the inner and outer approximations of S)."""
     inner = np.empty(model.grid.shape, bool)
     outer = np.empty(model.grid.shape, bool)
-    K.masks(state.E, state.F, model.Kp, state.R, state.Ro, model.thr, state.ro_last,
-            model.world.outer, inner, outer)
+    K.masks(
+        state.E,
+        state.F,
+        model.Kp,
+        state.R,
+        state.Ro,
+        model.thr,
+        state.ro_last,
+        model.world.outer,
+        inner,
+        outer,
+    )
     return inner, outer
 
 

@@ -83,8 +83,27 @@ SUB = 4  # sub-squares per side for the union-of-disks test
 
 
 @nb.njit(cache=True)
-def seen_raise(E, R, px, py, radius, x0, y0, h, touched, cap_src_i, cap_src_j,
-               order, bstart, bend, bsize, bx0, by0, stamp, sval):
+def seen_raise(
+    E,
+    R,
+    px,
+    py,
+    radius,
+    x0,
+    y0,
+    h,
+    touched,
+    cap_src_i,
+    cap_src_j,
+    order,
+    bstart,
+    bend,
+    bsize,
+    bx0,
+    by0,
+    stamp,
+    sval,
+):
     """Raise ``T`` in every cell wholly inside the union of the disks.
 
     The bound is a lower bound of the distance from the cell to the complement of
@@ -209,8 +228,9 @@ def _gap_search(E, R, i, j, T, tg, di, dj, g, complete, h):
 
 
 @nb.njit(cache=True)
-def retighten_near(E, R, px, py, reach, x0, y0, h, tile_gap, di, dj, g, complete, slack,
-                   touched, stamp, sval):
+def retighten_near(
+    E, R, px, py, reach, x0, y0, h, tile_gap, di, dj, g, complete, slack, touched, stamp, sval
+):
     """Eager step 3 around the robots: every live cell within ``reach`` of a robot is
     raised to its gap to X (the cells with ``T <= 0``).
 
@@ -239,7 +259,9 @@ def retighten_near(E, R, px, py, reach, x0, y0, h, tile_gap, di, dj, g, complete
                 T = e - R
                 if T >= lim:
                     continue
-                best = _gap_search(E, R, i, j, T, tile_gap[i // TILE, j // TILE], di, dj, g, complete, h)
+                best = _gap_search(
+                    E, R, i, j, T, tile_gap[i // TILE, j // TILE], di, dj, g, complete, h
+                )
                 if best > T:
                     E[i, j] = down32(R + best)
                     touched[i // TILE, j // TILE] = True
@@ -414,7 +436,9 @@ def outer_relax(F, Kp, R, tiles_i, tiles_j, h, changed, edge):
 
 
 @nb.njit(cache=True, parallel=True)
-def tile_stats_outer(F, Kp, R, thr, extra, tiles_i, tiles_j, fraction, outer_mask, fmin, area, nxin):
+def tile_stats_outer(
+    F, Kp, R, thr, extra, tiles_i, tiles_j, fraction, outer_mask, fmin, area, nxin
+):
     """Per tile: min ``F`` over cells not in Xin, and the area of the outer secure zone.
 
     A cell of O is in Xin (wholly inside X) when ``max(F - R, -Kp - extra) < -thr``

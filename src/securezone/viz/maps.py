@@ -31,8 +31,12 @@ ROBOT = "#ffd400"
 CODES = {"outside": 0, "possible": 1, "band": 2, "secure": 3, "anticausal": 4}
 
 
-def classify(world: WorldRaster, inner: np.ndarray, outer: np.ndarray | None = None,
-             anticausal: np.ndarray | None = None) -> np.ndarray:
+def classify(
+    world: WorldRaster,
+    inner: np.ndarray,
+    outer: np.ndarray | None = None,
+    anticausal: np.ndarray | None = None,
+) -> np.ndarray:
     """Per cell: 0 outside O, 1 possible (X), 2 band, 3 secure (causal), 4 anticausal only."""
     c = np.zeros(world.grid.shape, np.uint8)
     c[world.outer] = 1
@@ -45,9 +49,17 @@ def classify(world: WorldRaster, inner: np.ndarray, outer: np.ndarray | None = N
 
 
 def draw_classes(ax, world: WorldRaster, classes: np.ndarray, *, extent=None) -> None:
+    """Draw the class raster of :func:`classify` (possibly sampled) over the world's extent."""
     cmap = ListedColormap([LAND, X_BLUE, BAND, SECURE, ANTICAUSAL])
-    ax.imshow(classes, origin="lower", extent=extent or world.grid.extent, cmap=cmap, vmin=0,
-              vmax=4, interpolation="nearest")
+    ax.imshow(
+        classes,
+        origin="lower",
+        extent=extent or world.grid.extent,
+        cmap=cmap,
+        vmin=0,
+        vmax=4,
+        interpolation="nearest",
+    )
 
 
 def add_scale_bar(ax, length_m: float | None = None) -> None:
@@ -84,6 +96,10 @@ def save_secure_zone_png(
     """
     classes = classify(world, inner, outer, anticausal)
     g = world.grid
+    # a picture needs no more than ~2000 pixels a side: sample larger grids
+    stride = max(1, int(np.ceil(max(g.nx, g.ny) / 2000)))
+    if stride > 1:
+        classes = classes[::stride, ::stride]
     w, h = g.nx, g.ny
     fig_w = 7.5
     fig, ax = plt.subplots(figsize=(fig_w, max(3.0, fig_w * h / max(w, 1))))
@@ -93,7 +109,9 @@ def save_secure_zone_png(
             if len(tr) > 1:
                 ax.plot(tr[:, 0], tr[:, 1], color=ROBOT, lw=0.6, alpha=0.6)
     if last_positions is not None and len(last_positions):
-        ax.plot(last_positions[:, 0], last_positions[:, 1], "o", ms=3.5, mfc=ROBOT, mec="k", mew=0.4)
+        ax.plot(
+            last_positions[:, 0], last_positions[:, 1], "o", ms=3.5, mfc=ROBOT, mec="k", mew=0.4
+        )
     ax.set_xlim(g.x0, g.x0 + g.nx * g.h)
     ax.set_ylim(g.y0, g.y0 + g.ny * g.h)
     ax.set_aspect("equal")

@@ -1,0 +1,117 @@
+"""The strategy interface: (time, fleet state, secure zone) -> reference points.
+
+A strategy decides where each robot should be; the feedback-linearizing controller of
+the paper's equation (1) (:func:`securezone.simulate.step_tracking`) makes the robots
+follow. Section 4.3 of the paper combines the observer with one such strategy, the
+barrier (a flat ellipse of reference points, :mod:`securezone.strategies.barrier`); the
+paper's conclusion asks for others that use "the shape of the current secure zone", so
+the interface hands the current zone to the strategy when it wants it
+(:attr:`Strategy.needs_secure_zone`).
+
+Life cycle, as :func:`securezone.mission.run_mission` drives it::
+
+    x = strategy.reset(world, robots, t0=0.0)      # plan; initial (n, 4) states
+    for each control step t:
+        ref = strategy.references(t, x, zone)      # Reference(w, dw, ddw), each (n, 2)
+        x = step_tracking(x, t, dt, ref, dynamics, gains)
+"""
+
+from __future__ import annotations
+
+import abc
+from dataclasses import dataclass
+from typing import Any, ClassVar
+
+import numpy as np
+
+from ..control.tracking import Reference
+from ..grid import Grid
+from ..world import World
+
+__all__ = ["SecureZoneView", "Strategy"]
+
+Array = np.ndarray
+
+
+@dataclass(frozen=True, eq=False)
+class SecureZoneView:
+    """What a strategy may see of the observer: the guaranteed secure zone at ``t``.
+
+    Attributes
+    ----------
+    t
+        Time of the last observer sample (s).
+    grid
+        The observer's grid (metric frame of the world).
+    secure
+        ``grid.shape`` boolean mask of the guaranteed secure cells (inner
+        approximation of S, eq. 3).
+    fraction
+        Secure area divided by the area of O.
+    """
+
+    t: float
+    grid: Grid
+    secure: Array
+    fraction: float
+
+
+class Strategy(abc.ABC):
+    """A fleet strategy: reference points for every robot at any time.
+
+    Subclasses set :attr:`name`, implement :meth:`reset` (plan the mission, return the
+    initial states) and :meth:`references` (the points at time ``t`` with their first two
+    time derivatives, as equation (1) needs them). :meth:`info` and :meth:`curve` are
+    optional, for summaries and drawings.
+    """
+
+    #: Registry name (scenario files say ``strategy: {name: ...}``).
+    name: ClassVar[str] = "strategy"
+    #: Whether :meth:`references` uses the secure zone; when false the mission runner
+    #: passes ``None`` and may run the observer after the fleet (cheaper).
+    needs_secure_zone: ClassVar[bool] = False
+
+    @abc.abstractmethod
+    def reset(self, world: World, robots: int, *, t0: float = 0.0) -> Array:
+        """Plan the mission over ``world`` for ``robots`` robots starting at ``t0``.
+
+        Returns
+        -------
+        numpy.ndarray
+            ``(robots, 4)`` initial states ``x, y, theta, v`` (metric frame of ``world``).
+
+        Raises
+        ------
+        securezone.errors.InputError
+            If the plan is impossible with these robots (the message says what to change).
+        """
+
+    @abc.abstractmethod
+    def references(
+        self, t: float, fleet_state: Array, secure_zone: SecureZoneView | None = None
+    ) -> Reference:
+        """Reference points ``w_i(t)``, ``w_i'(t)``, ``w_i''(t)`` for every robot.
+
+        Parameters
+        ----------
+        t
+            Time (s).
+        fleet_state
+            ``(n, 4)`` current states.
+        secure_zone
+            The current guaranteed secure zone, or ``None`` when
+            :attr:`needs_secure_zone` is false.
+        """
+
+    @property
+    def duration(self) -> float | None:
+        """The time the plan needs after ``t0`` (s), if it has an end; else ``None``."""
+        return None
+
+    def info(self) -> dict[str, Any]:
+        """Numbers describing the plan (JSON-serializable), for ``summary.json``."""
+        return {"name": self.name}
+
+    def curve(self, t: float) -> Array | None:
+        """A polyline ``(K, 2)`` to draw at time ``t`` (the barrier), or ``None``."""
+        return None

@@ -1,0 +1,108 @@
+"""Small runs for the escape and audit tests: tracks written as CSV, observed with
+:func:`securezone.commands.observe.observe_tracks` into a run folder.
+
+Worlds are irregular polygons (metric, never aligned with the grid) with an island.
+Each case: ``h`` the cell side, ``d`` the range, ``vbar`` and ``dt`` (one cell a step
+unless told), robots as ``(K, n, 2)`` positions.
+"""
+
+from __future__ import annotations
+
+import json
+from pathlib import Path
+
+import numpy as np
+import shapely
+
+H = 10.0  #: cell side (m)
+
+
+def bay(nx: int, ny: int, h: float = H, island: tuple[float, float, float] | None = None):
+    """An irregular bay of about ``nx x ny`` cells, with an optional island ``(u, v, r)``."""
+    w, hh = nx * h, ny * h
+    ring = [
+        (0.03, 0.04), (0.31, 0.02), (0.55, 0.011), (0.97, 0.063), (0.993, 0.38),
+        (0.985, 0.62), (0.931, 0.971), (0.71, 0.953), (0.41, 0.991), (0.021, 0.934),
+        (0.05, 0.71), (0.11, 0.66), (0.061, 0.52), (0.017, 0.31),
+    ]
+    outer = shapely.Polygon([(u * w + 0.137 * h, v * hh + 0.071 * h) for u, v in ring])
+    if island is None:
+        return outer
+    u, v, r = island
+    ang = np.linspace(0, 2 * np.pi, 9)[:-1] + 0.3
+    rad = r * w * np.array([1.0, 0.8, 1.1, 0.9, 1.0, 0.7, 1.2, 0.85])
+    hole = shapely.Polygon(np.column_stack([u * w + rad * np.cos(ang), v * hh + rad * np.sin(ang)]))
+    return outer.difference(hole)
+
+
+def line_case(steps: int = 60, c: float = 1.0):
+    """One robot crossing the bay on a straight line (about 1.3 cells a step)."""
+    world = bay(100, 60, island=(0.7, 0.3, 0.05))
+    a = np.array([0.1 * 100 * H, 0.4 * 60 * H])
+    b = np.array([0.9 * 100 * H, 0.6 * 60 * H])
+    s = np.linspace(0.0, 1.0, steps)
+    pos = (a + s[:, None] * (b - a))[:, None, :]
+    return dict(name="line", world=world, d=7 * H, vbar=c * H, dt=1.0, positions=pos)
+
+
+def barrier_case(steps: int = 70, c: float = 1.0):
+    """A chain of robots sweeping across the bay; one gap lets intruders through."""
+    nx, ny = 110, 70
+    world = bay(nx, ny, island=(0.35, 0.25, 0.03))
+    d = 6 * H
+    ys = [-0.05 * ny * H]
+    while ys[-1] < 1.05 * ny * H:
+        gap = 2.6 * d if abs(ys[-1] - 0.6 * ny * H) < 0.6 * d else 1.2 * d
+        ys.append(ys[-1] + gap)
+    ys_a = np.array(ys)
+    xs = np.linspace(0.08, 0.9, steps) * nx * H + 0.31 * H
+    pos = np.stack([np.column_stack([np.full(len(ys_a), x), ys_a]) for x in xs])
+    return dict(name="barrier", world=world, d=d, vbar=c * H, dt=1.0, positions=pos)
+
+
+def ring_case(steps: int = 80, c: float = 1.0):
+    """16 robots on a ring that contracts (radius 30 to 5 cells) and turns slowly."""
+    n = 90
+    world = bay(n, n)
+    centre = np.array([0.5 * n * H + 0.21 * H, 0.5 * n * H - 0.13 * H])
+    k = np.arange(steps)
+    radius = (17.5 + 12.5 * np.cos(np.pi * k / (steps - 1))) * H
+    phase = 0.0123 * k
+    ang = 2 * np.pi * np.arange(16) / 16
+    pos = np.stack([centre + r * np.column_stack([np.cos(ang + ph), np.sin(ang + ph)])
+                    for r, ph in zip(radius, phase, strict=True)])
+    return dict(name="ring", world=world, d=9 * H, vbar=c * H, dt=1.0, positions=pos)
+
+
+def write_case(case: dict, folder: Path) -> tuple[Path, Path]:
+    """Write ``tracks.csv`` and ``world.geojson`` (metric) for a case; return their paths."""
+    folder.mkdir(parents=True, exist_ok=True)
+    pos = case["positions"]
+    K, n = pos.shape[:2]
+    t = np.arange(K) * case["dt"]
+    tracks = folder / "tracks.csv"
+    with open(tracks, "w") as f:
+        f.write("t,robot,x,y\n")
+        for k in range(K):
+            for i in range(n):
+                f.write(f"{t[k]:.6f},r{i},{pos[k, i, 0]:.6f},{pos[k, i, 1]:.6f}\n")
+    world = folder / "world.geojson"
+    world.write_text(json.dumps({
+        "type": "FeatureCollection",
+        "crs": {"type": "name", "properties": {"name": "local metric"}},
+        "features": [{"type": "Feature", "properties": {},
+                      "geometry": shapely.geometry.mapping(case["world"])}],
+    }))
+    return tracks, world
+
+
+def observe_case(case: dict, folder: Path, *, range_m: float | None = None) -> Path:
+    """Observe a case into ``folder/run`` (``range_m`` overrides the case's range)."""
+    from securezone.commands.observe import observe_tracks
+
+    tracks, world = write_case(case, folder)
+    out = folder / "run"
+    observe_tracks(tracks, range_m=float(case["d"] if range_m is None else range_m),
+                   intruder_speed=float(case["vbar"]), out=out, world_spec=str(world), cell=H,
+                   progress=False, png=False)
+    return out
