@@ -50,8 +50,8 @@ def barrier_case(steps: int = 70, c: float = 1.0):
     nx, ny = 110, 70
     world = bay(nx, ny, island=(0.35, 0.25, 0.03))
     d = 6 * H
-    ys = [-0.05 * ny * H]
-    while ys[-1] < 1.05 * ny * H:
+    ys = [0.02 * ny * H]
+    while ys[-1] < 0.98 * ny * H - 1.2 * d:
         gap = 2.6 * d if abs(ys[-1] - 0.6 * ny * H) < 0.6 * d else 1.2 * d
         ys.append(ys[-1] + gap)
     ys_a = np.array(ys)

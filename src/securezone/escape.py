@@ -588,9 +588,13 @@ def _advance(Ax, Ay, Hx, Hy, r, k, rx, ry, order, bstart, bx0, by0, bs, nbx, nby
 def _step(proc, nproc, ax, ay, valid, hx, hy, ny, nx, m, r, cap, k,
           rx, ry, order, bstart, bx0, by0, bs, nbx, nby, dm2,
           x0, y0, h, has, estart, eids, E, eps, delta,
-          seed_cell, seed_x, seed_y,
+          seed_cell, seed_x, seed_y, max_eval,
           out_c, out_x, out_y, out_v, out_p):
-    """One step of the realized front; write the cells that change into ``out_*``."""
+    """One step of the realized front; write the cells that change into ``out_*``.
+
+    At most ``max_eval`` neighbour candidates are fully evaluated per cell, best
+    first by their distance to the home ignoring disks and coast.
+    """
     w = 2 * m + 1
     cand_c = np.empty(w * w, np.int64)
     cand_s = np.empty(w * w)
@@ -632,7 +636,9 @@ def _step(proc, nproc, ax, ay, valid, hx, hy, ny, nx, m, r, cap, k,
                         cand_c[n] = c2
                         cand_s[n] = raw
                         n += 1
-            while n > 0:
+            ne = 0
+            while n > 0 and ne < max_eval:
+                ne += 1
                 ib = 0
                 for t in range(1, n):
                     if cand_s[t] < cand_s[ib]:
@@ -885,10 +891,14 @@ class WitnessSearch:
         Neighbourhood radius (cells) of the candidates; default ``ceil(vbar dt / h) + 1``.
     cap_cells
         Anchors are kept up to ``vbar dt + cap_cells h`` from their cell's home.
+    max_eval
+        Most neighbour candidates fully evaluated per cell and step.
     """
 
-    def __init__(self, problem: EscapeProblem, *, m: int | None = None, cap_cells: float = 2.0):
+    def __init__(self, problem: EscapeProblem, *, m: int | None = None, cap_cells: float = 2.0,
+                 max_eval: int = 1000):
         self.p = problem
+        self.max_eval = int(max_eval)
         self.m_fixed = m
         self.cap_cells = float(cap_cells)
         g = problem.grid
@@ -1027,7 +1037,7 @@ class WitnessSearch:
                              hx, stamp, mark, proc, 0)
         nout = _step(proc, nproc, ax, ay, valid, hx, hy, g.ny, g.nx, m0, 0.0, cap0, 0, *rob,
                      x0, y0, h, has, estart, eids, E, eps, delta,
-                     np.zeros(0, np.int64), np.zeros(0), np.zeros(0),
+                     np.zeros(0, np.int64), np.zeros(0), np.zeros(0), self.max_eval,
                      out_c, out_x, out_y, out_v, out_p)
         mark += 1
         nnext, _ = _apply(nout, out_c, out_x, out_y, out_v, out_p, ax, ay, valid, hx, g.ny, g.nx,
@@ -1078,7 +1088,7 @@ class WitnessSearch:
             visited += nproc
             nout = _step(proc, nproc, ax, ay, valid, hx, hy, g.ny, g.nx, self._m(k - 1),
                          float(self.r[k - 1]), cap, k, *rob, x0, y0, h, has, estart, eids, E, eps,
-                         delta, self.seed_cell, self.seed_x, self.seed_y,
+                         delta, self.seed_cell, self.seed_x, self.seed_y, self.max_eval,
                          out_c, out_x, out_y, out_v, out_p)
             mark += 1
             nnext, nrec = _apply(nout, out_c, out_x, out_y, out_v, out_p, ax, ay, valid, hx, g.ny,

@@ -192,9 +192,9 @@ def boundary_cells(grid: Grid, geom: BaseGeometry) -> np.ndarray:
         ):
             pts_i.append(a)
             pts_j.append(b)
-        for s_along, t_along, s0, s1, t0, t1, vertical in (
-            (pu, pv, pu, qu, pv, qv, True),
-            (pv, pu, pv, qv, pu, qu, False),
+        for s0, s1, t0, t1, vertical in (
+            (pu, qu, pv, qv, True),
+            (pv, qv, pu, qu, False),
         ):
             lo = np.minimum(s0, s1)
             hi = np.maximum(s0, s1)

@@ -118,7 +118,8 @@ class World:
         vals = (xmin, ymin, xmax, ymax)
         if not all(math.isfinite(v) for v in vals) or xmax <= xmin or ymax <= ymin:
             raise InputError(
-                f"--bbox {xmin},{ymin},{xmax},{ymax} is not a box: give XMIN,YMIN,XMAX,YMAX with XMIN<XMAX, YMIN<YMAX"
+                f"--bbox {xmin},{ymin},{xmax},{ymax} is not a box: "
+                "give XMIN,YMIN,XMAX,YMAX with XMIN<XMAX, YMIN<YMAX"
             )
         return cls(geometry=shapely.box(xmin, ymin, xmax, ymax), name=name)
 

@@ -140,7 +140,8 @@ class ObserverModel:
     mouth_pts: np.ndarray  # (m, 2) sample points of the open boundary
     n_inner: np.ndarray  # O-inner cells per tile
     coastal_tiles: np.ndarray  # tiles with cells whose Xin test depends on the last reach
-    stamp: np.ndarray  # int32 scratch: cells already visited by the current detections
+    stamp: np.ndarray  # uint16 scratch: cells already visited at this step (values recycle
+    # every 32,767 steps; a stale match only skips a raise, which is safe)
 
     @property
     def grid(self) -> Grid:
@@ -150,15 +151,8 @@ class ObserverModel:
     def build(cls, world: WorldRaster, settings: ObserverSettings) -> ObserverModel:
         grid = world.grid
         h = grid.h
-        inner = world.inner.astype(np.uint8)
-        import cv2
-
-        e3 = cv2.erode(inner, np.ones((3, 3), np.uint8), borderValue=0).astype(bool)
-        e5 = cv2.erode(inner, np.ones((5, 5), np.uint8), borderValue=0).astype(bool)
-        Kp = np.zeros(grid.shape, np.float32)
-        Kp[world.inner] = 0.5 * h
-        Kp[e3] = 1.5 * h
-        Kp[e5] = 2.5 * h
+        Kp = np.empty(grid.shape, np.float32)
+        K.clamp_field(world.inner, h, Kp)
         nti = -(-grid.ny // TILE)
         ntj = -(-grid.nx // TILE)
         ti, tj = np.mgrid[0:nti, 0:ntj]
@@ -179,17 +173,13 @@ class ObserverModel:
             ok = (pi >= 0) & (pi < grid.ny) & (pj >= 0) & (pj < grid.nx)
             ok[ok] = world.outer[pi[ok], pj[ok]]
             pts = pts[ok]
-        pad = np.zeros((nti * TILE, ntj * TILE), np.int32)
-        pad[: grid.ny, : grid.nx] = world.inner
-        ninner = pad.reshape(nti, TILE, ntj, TILE).sum(axis=(1, 3)).astype(np.int64)
-        coastal = (Kp > 0) & (Kp < h / math.sqrt(2.0))
-        padc = np.zeros((nti * TILE, ntj * TILE), bool)
-        padc[: grid.ny, : grid.nx] = coastal
-        coastal_tiles = padc.reshape(nti, TILE, ntj, TILE).any(axis=(1, 3))
+        ninner = np.zeros((nti, ntj), np.int64)
+        coastal_tiles = np.zeros((nti, ntj), bool)
+        K.tile_setup(world.inner, Kp, h / math.sqrt(2.0), ninner, coastal_tiles)
         return cls(
             n_inner=ninner,
             coastal_tiles=coastal_tiles,
-            stamp=np.zeros(grid.shape, np.int32),
+            stamp=np.zeros(grid.shape, np.uint16),
             world=world,
             settings=settings,
             Kp=Kp,
@@ -264,7 +254,7 @@ def _retighten_near(model: ObserverModel, state: ObserverState, px, py, touched)
     s = model.settings
     tg = _tile_gap(model, state.tmin, state.R)  # stale tmin only flags more tiles: safe
     reach = s.inner_range + 2 * g.h
-    sval = -(state.k + 1) if state.k + 1 < 2**31 - 1 else -1
+    sval = 2 * (state.k % 32767) + 2
     K.retighten_near(
         state.E,
         state.R,
@@ -282,7 +272,7 @@ def _retighten_near(model: ObserverModel, state: ObserverState, px, py, touched)
         8 * g.h,
         touched,
         model.stamp,
-        np.int32(sval),
+        np.uint16(sval),
     )
 
 
@@ -340,7 +330,7 @@ def _observe_disks(
         K.apply_sources(state.E, state.R, ci, cj, touched)
     if len(px) and s.inner_range > 0:
         order, bstart, bend, bsize, bx0, by0 = _buckets(px, py, s.inner_range, g)
-        sval = state.k + 1 if state.k + 1 < 2**31 - 1 else 1
+        sval = 2 * (state.k % 32767) + 1
         K.seen_raise(
             state.E,
             state.R,
@@ -360,7 +350,7 @@ def _observe_disks(
             bx0,
             by0,
             model.stamp,
-            np.int32(sval),
+            np.uint16(sval),
         )
     _outer_sources(model, state, px, py, dirty)
     if len(px):
@@ -508,8 +498,9 @@ def _recount(model: ObserverModel, state: ObserverState, tiles: np.ndarray) -> N
 def init(model: ObserverModel, t0: float, positions, footprints=None) -> ObserverState:
     """The observer at the first sample: ``X(t0) = O`` minus what is seen at ``t0``."""
     w = model.world
-    E = np.where(w.outer, np.float32(0.0), np.float32(np.inf)).astype(np.float32)
-    F = np.where(model.Kp > 0, -model.Kp, np.float32(np.inf)).astype(np.float32)
+    E = np.empty(model.grid.shape, np.float32)
+    F = np.empty(model.grid.shape, np.float32)
+    K.initial_fields(w.outer, model.Kp, E, F)
     nt = model.ntiles
     state = ObserverState(
         t=float(t0),
@@ -601,7 +592,7 @@ def step(
     px, py = _positions(positions)
     touched, dirty = _observe_disks(model, st, px, py, footprints)
     _retighten_near(model, st, px, py, touched)
-    passes = int(math.ceil(ro / (2 * g.h))) + 1
+    passes = max(1, int(math.ceil(ro / (2 * g.h))))  # a pass carries bounds 2 cells
     changed = _relax(model, st, dirty, passes)
     # 4. tiles where the outer front crosses cells during this step
     crossing = st.fmin - st.Ro < -model.thr

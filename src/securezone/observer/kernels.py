@@ -482,3 +482,90 @@ def masks(E, F, Kp, R, Ro, thr, extra, outer_mask, inner_out, outer_out):
                 outer_out[i, j] = not (kp > 0.0 and max(F[i, j] - Ro, -kp - extra) < -thr)
             else:
                 outer_out[i, j] = False
+
+
+# --- set-up -----------------------------------------------------------------------
+@nb.njit(cache=True, parallel=True)
+def _row_runs(inner, h3, h5):
+    ny, nx = inner.shape
+    for i in nb.prange(ny):
+        for j in range(nx):
+            a3 = inner[i, j]
+            a5 = a3
+            for b in (-2, -1, 1, 2):
+                jj = j + b
+                ok = 0 <= jj < nx and inner[i, jj]
+                if not ok:
+                    a5 = False
+                    if b == -1 or b == 1:
+                        a3 = False
+            h3[i, j] = a3
+            h5[i, j] = a5
+
+
+@nb.njit(cache=True, parallel=True)
+def _clamp_cols(inner, h3, h5, h, Kp):
+    ny, nx = inner.shape
+    for i in nb.prange(ny):
+        for j in range(nx):
+            if not inner[i, j]:
+                Kp[i, j] = 0.0
+                continue
+            a3 = h3[i, j]
+            a5 = h5[i, j]
+            for a in (-2, -1, 1, 2):
+                ii = i + a
+                if ii < 0 or ii >= ny:
+                    a5 = False
+                    if a == -1 or a == 1:
+                        a3 = False
+                    continue
+                if not h5[ii, j]:
+                    a5 = False
+                if (a == -1 or a == 1) and not h3[ii, j]:
+                    a3 = False
+            Kp[i, j] = (0.5 + (1.0 if a3 else 0.0) + (1.0 if a5 else 0.0)) * h
+
+
+def clamp_field(inner, h, Kp):
+    """``Kp``: a lower bound of the distance from each centre of O to the outside of O.
+
+    0.5 h for a cell wholly in O, 1.5 h when its 3 x 3 neighbourhood is, 2.5 h when
+    its 5 x 5 neighbourhood is (outside the grid counts as outside O). Separable:
+    runs along rows, then along columns.
+    """
+    h3 = np.empty(inner.shape, np.bool_)
+    h5 = np.empty(inner.shape, np.bool_)
+    _row_runs(inner, h3, h5)
+    _clamp_cols(inner, h3, h5, h, Kp)
+
+
+@nb.njit(cache=True, parallel=True)
+def tile_setup(inner, Kp, thr, n_inner, coastal):
+    """Per tile: number of cells wholly in O, and whether any has ``0 < Kp < thr``."""
+    ny, nx = inner.shape
+    nti, ntj = n_inner.shape
+    for ti in nb.prange(nti):
+        for tj in range(ntj):
+            c = 0
+            co = False
+            for i in range(ti * TILE, min((ti + 1) * TILE, ny)):
+                for j in range(tj * TILE, min((tj + 1) * TILE, nx)):
+                    if inner[i, j]:
+                        c += 1
+                        if Kp[i, j] < thr:
+                            co = True
+            n_inner[ti, tj] = c
+            coastal[ti, tj] = co
+
+
+@nb.njit(cache=True, parallel=True)
+def initial_fields(outer, Kp, E, F):
+    """``X(t0) = O`` before detections: ``T = 0`` on cells touching O, ``+inf`` elsewhere;
+    ``U = -Kp`` at centres of cells wholly in O, ``+inf`` elsewhere."""
+    ny, nx = outer.shape
+    for i in nb.prange(ny):
+        for j in range(nx):
+            E[i, j] = np.float32(0.0) if outer[i, j] else INF32
+            k = Kp[i, j]
+            F[i, j] = up32(-np.float64(k)) if k > 0.0 else INF32

@@ -66,7 +66,14 @@ from ..errors import InputError
 from ..world import World
 from .base import SecureZoneView, Strategy
 
-__all__ = ["BarrierParams", "BarrierPlan", "BarrierStrategy", "ellipse_perimeter_points"]
+__all__ = [
+    "BarrierParams",
+    "BarrierPlan",
+    "BarrierStrategy",
+    "Sentinel",
+    "ellipse_perimeter_points",
+    "sea_path",
+]
 
 Array = np.ndarray
 
@@ -104,7 +111,20 @@ class BarrierParams:
         Refuse a plan whose chain is ever sparser than this (m of chord per robot);
         ``None``: no check.
     loiter_radius, loiter_speed
-        Circles the robots fly around their last points once the sweep is over (m, m/s).
+        Circles the robots fly around their last points once the sweep is over, and
+        around their stations for sentinels (m, m/s).
+    sentinels
+        Stations ``(x, y)`` (input frame) of robots that leave the start line at once,
+        sail through the sea to the narrow mouth of an inlet (an estuary, a lagoon) and
+        circle there for the rest of the mission, so that the barrier need not sweep
+        the inlet: what lies behind a sentinel's disk of radius ``seal_radius`` is
+        sealed (it stays unsecured, but no intruder can leave it unseen). The last
+        ``len(sentinels)`` robots are the sentinels.
+    seal_radius
+        Radius (m) a sentinel is sure to cover: the effective detection radius minus
+        the loiter radius (the mission sets it).
+    path_cell
+        Cell (m) of the raster on which sentinels find their way through the sea.
     plan_step
         Step of the front parameter ``s`` in the plan (m).
     knot_dt
@@ -123,6 +143,9 @@ class BarrierParams:
     max_spacing: float | None = None
     loiter_radius: float = 300.0
     loiter_speed: float = 0.5
+    sentinels: tuple[tuple[float, float], ...] = ()
+    seal_radius: float | None = None
+    path_cell: float = 2000.0
     plan_step: float = 250.0
     knot_dt: float = 60.0
 
@@ -139,6 +162,8 @@ class BarrierParams:
             "loiter_speed": self.loiter_speed > 0,
             "plan_step": self.plan_step > 0,
             "knot_dt": self.knot_dt > 0,
+            "path_cell": self.path_cell > 0,
+            "seal_radius": self.seal_radius is None or self.seal_radius > 0,
         }
         for key, ok in checks.items():
             if not ok:
@@ -304,6 +329,36 @@ def _minor(a, b0):
     return np.minimum(b0, 0.5 * np.asarray(a))
 
 
+@dataclass
+class Sentinel:
+    """A robot that guards the mouth of an inlet (see :attr:`BarrierParams.sentinels`).
+
+    Attributes
+    ----------
+    station
+        Centre of its loiter circle (metric).
+    path
+        ``(K, 2)`` route through the sea from its start point to the circle.
+    arrive
+        Time it reaches the circle (s).
+    passes
+        Time the front reaches the station (s); ``arrive <= passes``.
+    sealed_area
+        Area (m²) of the inlet it seals.
+    """
+
+    station: Array
+    path: Array
+    arrive: float
+    passes: float
+    sealed_area: float
+    cum: Array = field(default=None)  # type: ignore[assignment]
+
+    def __post_init__(self) -> None:
+        seg = np.linalg.norm(np.diff(self.path, axis=0), axis=1)
+        self.cum = np.concatenate([[0.0], np.cumsum(seg)])
+
+
 class BarrierStrategy(Strategy):
     """The flat-ellipse barrier sweep of section 4.3 (see the module docstring).
 
@@ -319,6 +374,8 @@ class BarrierStrategy(Strategy):
         self.params = params or BarrierParams()
         self.plan: BarrierPlan | None = None
         self.world: World | None = None
+        self.sentinels: list[Sentinel] = []
+        self.swept_region: BaseGeometry | None = None
         self._n = 0
         self._final: Array | None = None
 
@@ -338,31 +395,60 @@ class BarrierStrategy(Strategy):
         return c[0].astype(float), c[-1].astype(float)
 
     def reset(self, world: World, robots: int, *, t0: float = 0.0) -> Array:
-        """Plan the sweep of ``world`` with ``robots`` robots (all on the barrier).
+        """Plan the sweep of ``world`` with ``robots`` robots.
 
-        Returns the initial states: every robot on its reference point, heading along
-        the reference velocity, at the reference speed (the fleet is deployed on the
-        start line when the mission begins).
+        The first ``robots - len(sentinels)`` robots form the barrier, the others are
+        the sentinels. Returns the initial states: every robot on its reference point,
+        heading along the reference velocity, at the reference speed (the fleet is
+        deployed on the start line when the mission begins).
         """
-        if robots < 2:
-            raise InputError(f"the barrier needs at least 2 robots, got {robots}")
+        p = self.params
+        nb = int(robots) - len(p.sentinels)
+        if nb < 2:
+            raise InputError(
+                f"the barrier needs at least 2 robots besides its {len(p.sentinels)} sentinels, "
+                f"got {robots} robots in all"
+            )
         self.world = world
         self._n = int(robots)
-        self.plan = self._plan(world, int(robots), float(t0))
+        self._final = None
+        self.plan = self._plan(world, nb, float(t0))
         ref = self.references(t0, np.zeros((robots, 4)))
         v = np.linalg.norm(ref.dw, axis=1)
         theta = np.arctan2(ref.dw[:, 1], ref.dw[:, 0])
         return np.column_stack([ref.w, theta, np.maximum(v, 0.05)])
 
+    def _swept_polygon(self, world: World, mid: Array) -> tuple[BaseGeometry, float, list[float]]:
+        """The part of O the barrier sweeps: O minus what the sentinels seal."""
+        p = self.params
+        geom = world.geometry
+        parts = list(getattr(geom, "geoms", [geom]))
+        pt = shapely.Point(mid)
+        main = min(parts, key=lambda g: g.distance(pt))
+        if not p.sentinels:
+            return main, 0.0, []
+        if p.seal_radius is None:
+            raise InputError("barrier sentinels need a seal_radius (the mission sets it from d and the cell)")
+        sx, sy = world.frame.to_metric(np.array([q[0] for q in p.sentinels], float),
+                                       np.array([q[1] for q in p.sentinels], float))
+        stations = np.column_stack([sx, sy])
+        disks = shapely.buffer(shapely.points(stations), p.seal_radius, quad_segs=32)
+        rest = main.difference(shapely.union_all(disks))
+        comps = list(getattr(rest, "geoms", [rest]))
+        swept = min(comps, key=lambda g: g.distance(pt))
+        sealed_each = []
+        for d in disks:
+            a = sum(c.area for c in comps if c is not swept and c.distance(d) < 1.0)
+            sealed_each.append(float(a))
+        sealed = float(sum(c.area for c in comps if c is not swept))
+        return swept, sealed, sealed_each
+
     def _plan(self, world: World, n: int, t0: float) -> BarrierPlan:
         p = self.params
         a0, a1 = self._start_line(world)
-        geom = world.geometry
-        # the polygon that holds the start line is the one swept
-        parts = list(getattr(geom, "geoms", [geom]))
         mid = 0.5 * (a0 + a1)
-        shapely.prepare(geom)
-        main = min(parts, key=lambda g: g.distance(shapely.Point(mid)))
+        main, sealed, sealed_each = self._swept_polygon(world, mid)
+        self.swept_region = main
         segs = _ring_segments(main)
         u0 = (a1 - a0) / np.linalg.norm(a1 - a0)
         n0 = np.array([u0[1], -u0[0]])
@@ -396,9 +482,8 @@ class BarrierStrategy(Strategy):
         hull_hi[~valid] = hull_hi[last]
         hull_lo = _fill_nan(hull_lo)
         hull_hi = _fill_nan(hull_hi)
-        # every chord point must move forward when the front turns: dθ/ds σ < 1
         if turn != 0:
-            # d/ds (n(s).x - q(s)) = θ' u.(x - m0) - 1 for a point x of the line
+            # every chord point must move forward: d/ds (n(s).x - q(s)) = θ' u.(x - m0) - 1
             dth = turn / S
             pivot = -nrm[:, 1] * mid[0] + nrm[:, 0] * mid[1]
             worst = np.max(dth * np.stack([hull_lo - pivot, hull_hi - pivot]))
@@ -409,24 +494,21 @@ class BarrierStrategy(Strategy):
                 )
         # ends: anticipate the coast ahead, then smooth (never shorter than the hull)
         ahead = int(math.ceil(p.lookahead / (S / (P - 1))))
-        lo = _window(_window(hull_lo, 0, ahead, "min"), ahead // 2, 0, "mean") - p.overhang
-        hi = _window(_window(hull_hi, 0, ahead, "max"), ahead // 2, 0, "mean") + p.overhang
+        lo = _window(_window(hull_lo, 0, ahead, "min"), ahead, 0, "mean") - p.overhang
+        hi = _window(_window(hull_hi, 0, ahead, "max"), ahead, 0, "mean") + p.overhang
         # the chain stops getting denser than min_spacing: the sweep ends there
         L = hi - lo
         dense = np.flatnonzero(L / n < max(p.min_spacing, 1e-9))
-        k_end = int(dense[0]) if len(dense) else P - 1
-        k_end = max(k_end, 2)
+        k_end = max(int(dense[0]) if len(dense) else P - 1, 2)
         s_end = float(s[k_end])
-        if p.max_spacing is not None:
-            worst = float(np.max(L[: k_end + 1]) / n)
-            if worst > p.max_spacing:
-                need = int(math.ceil(np.max(L[: k_end + 1]) / p.max_spacing))
-                raise InputError(
-                    f"the barrier is up to {np.max(L[: k_end + 1]) / 1e3:.0f} km long: {n} robots "
-                    f"would be {worst / 1e3:.2f} km apart, more than the {p.max_spacing / 1e3:.2f} km "
-                    f"that keeps the chain closed; use at least {need} robots, a longer range or "
-                    "smaller cells"
-                )
+        Lmax = float(np.max(L[: k_end + 1]))
+        if p.max_spacing is not None and Lmax / n > p.max_spacing:
+            need = int(math.ceil(Lmax / p.max_spacing)) + len(p.sentinels)
+            raise InputError(
+                f"the barrier is up to {Lmax / 1e3:.0f} km long: {n} robots would be "
+                f"{Lmax / n / 1e3:.2f} km apart, more than the {p.max_spacing / 1e3:.2f} km that "
+                f"keeps the chain closed; use at least {need} robots, a longer range or smaller cells"
+            )
         # time law: fastest advance with every reference point under reference_speed
         W = self._points(s, nrm, off, lo, hi, n)  # (P, n, 2)
         ds = np.diff(s)
@@ -448,22 +530,66 @@ class BarrierStrategy(Strategy):
         spline = CubicSpline(t0 + knots, Wk.reshape(J, -1), bc_type="natural")
         chord = (hull_hi - hull_lo)[: k_end + 1]
         info = {
+            "barrier_robots": n,
+            "sentinel_robots": len(p.sentinels),
             "sweep_time_s": sweep_time,
             "sweep_depth_m": s_end,
             "start_chord_m": float(hull_hi[0] - hull_lo[0]),
-            "longest_chain_m": float(np.max(L[: k_end + 1])),
-            "chain_spacing_max_m": float(np.max(L[: k_end + 1]) / n),
+            "longest_chain_m": Lmax,
+            "chain_spacing_max_m": Lmax / n,
             "advance_speed_mean_mps": s_end / max(sweep_time, 1e-9),
             "advance_speed_min_mps": float(np.min(v[: k_end + 1])),
             "advance_speed_max_mps": float(np.max(v[: k_end + 1])),
             "chord_max_m": float(np.max(chord)),
-            "turn_deg": p.turn_deg,
+            "sealed_area_km2": sealed / 1e6,
         }
-        return BarrierPlan(
+        plan = BarrierPlan(
             s=s, normal=nrm, offset=off, lo=lo, hi=hi, hull_lo=hull_lo, hull_hi=hull_hi,
             t_of_s=t_of_s, speed=v, s_end=s_end, sweep_time=sweep_time, t0=t0, knots=t0 + knots,
             spline=spline, robots=n, minor_axis=p.minor_axis, phase=p.phase, info=info,
         )
+        self.sentinels = self._plan_sentinels(world, plan, a0, a1, sealed_each)
+        if self.sentinels:
+            info["sentinels"] = [
+                {"station_m": [float(x) for x in q.station], "arrive_s": q.arrive,
+                 "front_passes_s": q.passes, "sealed_km2": q.sealed_area / 1e6}
+                for q in self.sentinels
+            ]
+        return plan
+
+    def _plan_sentinels(self, world, plan, a0, a1, sealed_each) -> list[Sentinel]:
+        p = self.params
+        if not p.sentinels:
+            return []
+        sx, sy = world.frame.to_metric(np.array([q[0] for q in p.sentinels], float),
+                                       np.array([q[1] for q in p.sentinels], float))
+        out = []
+        line = shapely.LineString([a0, a1])
+        sea = world.geometry.buffer(-min(500.0, p.path_cell / 4))
+        for k, st in enumerate(np.column_stack([sx, sy])):
+            if not world.geometry.buffer(1.0).contains(shapely.Point(st)):
+                raise InputError(
+                    f"strategy.sentinels[{k}] ({p.sentinels[k][0]}, {p.sentinels[k][1]}) is not in the sea"
+                )
+            a = np.asarray(line.interpolate(line.project(shapely.Point(st))).coords[0])
+            a = a + 1e-3 * (st - a)  # just inside
+            path = sea_path(sea, a, st, p.path_cell)
+            seg = np.linalg.norm(np.diff(path, axis=0), axis=1)
+            arrive = plan.t0 + float(seg.sum()) / p.reference_speed
+            # the front passes the station when its line is a seal radius short of it
+            dist = (plan.normal @ st) - plan.offset
+            k_pass = np.flatnonzero(dist <= (p.seal_radius or 0.0))
+            passes = plan.t0 + (float(np.interp(plan.s[k_pass[0]], plan.s, plan.t_of_s))
+                                if len(k_pass) else plan.sweep_time)
+            if arrive > passes:
+                raise InputError(
+                    f"strategy.sentinels[{k}] arrives at its station after {(arrive - plan.t0) / 3600:.1f} h "
+                    f"but the front passes it after {(passes - plan.t0) / 3600:.1f} h: move it, or slow "
+                    "the front (reference_speed)"
+                )
+            out.append(Sentinel(station=st, path=path, arrive=arrive, passes=passes,
+                                sealed_area=sealed_each[k]))
+        return out
 
     def _points(self, s, nrm, off, lo, hi, n) -> Array:
         """Reference points ``(len(s), n, 2)`` on the flat ellipses of fronts ``s``."""
@@ -482,35 +608,53 @@ class BarrierStrategy(Strategy):
     def duration(self) -> float | None:
         return None if self.plan is None else self.plan.sweep_time
 
-    def references(self, t: float, fleet_state: Array, secure_zone: SecureZoneView | None = None) -> Reference:
-        """Reference points of the barrier at ``t`` (the spline of the plan), then loiter."""
+    def references(
+        self, t: float, fleet_state: Array, secure_zone: SecureZoneView | None = None
+    ) -> Reference:
+        """Reference points at ``t``: the barrier's spline (then loiter), and the sentinels'."""
         plan = self._need()
         n = plan.robots
         t_end = float(plan.knots[-1])
+        p = self.params
         if t <= t_end:
             tt = max(float(t), float(plan.knots[0]))
             w = plan.spline(tt).reshape(n, 2)
             dw = plan.spline(tt, 1).reshape(n, 2)
             ddw = plan.spline(tt, 2).reshape(n, 2)
-            return Reference(w, dw, ddw)
-        # hold: loiter circles around the last points, entered along the last velocity
-        p = self.params
-        if self._final is None:
-            w_end = plan.spline(t_end).reshape(n, 2)
-            v_end = plan.spline(t_end, 1).reshape(n, 2)
-            head = np.arctan2(v_end[:, 1], v_end[:, 0])
-            # circle centre to the left of the arriving robot, which starts on the circle
-            ctr = w_end + p.loiter_radius * np.column_stack([-np.sin(head), np.cos(head)])
-            self._final = np.column_stack([ctr, head - np.pi / 2])
-        ctr, ph0 = self._final[:, :2], self._final[:, 2]
-        om = p.loiter_speed / p.loiter_radius
-        ph = ph0 + om * (t - t_end)
-        cs, sn = np.cos(ph)[:, None], np.sin(ph)[:, None]
-        r = p.loiter_radius
-        w = ctr + r * np.hstack([cs, sn])
-        dw = r * om * np.hstack([-sn, cs])
-        ddw = -r * om * om * np.hstack([cs, sn])
+        else:  # hold: loiter circles around the last points, entered along the last velocity
+            if self._final is None:
+                w_end = plan.spline(t_end).reshape(n, 2)
+                v_end = plan.spline(t_end, 1).reshape(n, 2)
+                head = np.arctan2(v_end[:, 1], v_end[:, 0])
+                ctr = w_end + p.loiter_radius * np.column_stack([-np.sin(head), np.cos(head)])
+                self._final = np.column_stack([ctr, head - np.pi / 2])
+            w, dw, ddw = _loiter(self._final[:, :2], self._final[:, 2], t - t_end,
+                                 p.loiter_radius, p.loiter_speed)
+        if self.sentinels:
+            ws, dws, ddws = zip(*(self._sentinel_ref(q, t) for q in self.sentinels), strict=True)
+            w = np.vstack([w, np.array(ws)])
+            dw = np.vstack([dw, np.array(dws)])
+            ddw = np.vstack([ddw, np.array(ddws)])
         return Reference(w, dw, ddw)
+
+    def _sentinel_ref(self, q: Sentinel, t: float) -> tuple[Array, Array, Array]:
+        p = self.params
+        plan = self._need()
+        v = p.reference_speed
+        d = max(0.0, (t - plan.t0)) * v
+        if d < q.cum[-1]:
+            k = int(np.clip(np.searchsorted(q.cum, d, side="right") - 1, 0, len(q.cum) - 2))
+            a, b = q.path[k], q.path[k + 1]
+            L = q.cum[k + 1] - q.cum[k]
+            e = (b - a) / L
+            return a + (d - q.cum[k]) * e, v * e, np.zeros(2)
+        # on station: circle, entered along the last leg
+        e = q.path[-1] - q.path[-2]
+        head = math.atan2(e[1], e[0])
+        ctr = q.path[-1] + p.loiter_radius * np.array([-math.sin(head), math.cos(head)])
+        w, dw, ddw = _loiter(ctr[None, :], np.array([head - np.pi / 2]), t - q.arrive,
+                             p.loiter_radius, p.loiter_speed)
+        return w[0], dw[0], ddw[0]
 
     def _need(self) -> BarrierPlan:
         if self.plan is None:
@@ -518,7 +662,9 @@ class BarrierStrategy(Strategy):
         return self.plan
 
     def info(self) -> dict[str, Any]:
-        d = {"name": self.name, **{k: v for k, v in asdict(self.params).items() if k != "start"}}
+        d = {"name": self.name,
+             **{k: v for k, v in asdict(self.params).items() if k not in ("start", "sentinels")}}
+        d["sentinel_stations"] = [list(q) for q in self.params.sentinels]
         if self.plan is not None:
             d.update(self.plan.info)
         return _jsonable(d)
@@ -530,6 +676,70 @@ class BarrierStrategy(Strategy):
         c, u, nrm, a, b = self.plan.geometry_at(min(t, float(self.plan.knots[-1])))
         phi = np.linspace(0, 2 * np.pi, 201)
         return c + np.outer(a * np.cos(phi), u) - np.outer(b * np.sin(phi), nrm)
+
+
+def _loiter(ctr: Array, ph0: Array, tau: float, r: float, v: float) -> tuple[Array, Array, Array]:
+    """Points on circles of radius ``r`` about ``ctr`` at speed ``v``, ``tau`` s after phase ``ph0``."""
+    om = v / r
+    ph = ph0 + om * tau
+    cs, sn = np.cos(ph)[:, None], np.sin(ph)[:, None]
+    w = ctr + r * np.hstack([cs, sn])
+    dw = r * om * np.hstack([-sn, cs])
+    ddw = -r * om * om * np.hstack([cs, sn])
+    return w, dw, ddw
+
+
+def sea_path(sea: BaseGeometry, a: Array, b: Array, cell: float) -> Array:
+    """A short route from ``a`` to ``b`` through ``sea`` (polyline ``(K, 2)``).
+
+    The straight line when it stays in the sea; otherwise the shortest 8-connected path
+    between cells of side ``cell`` whose centres are in the sea (Dijkstra), simplified.
+    """
+    a = np.asarray(a, float)
+    b = np.asarray(b, float)
+    direct = shapely.LineString([a, b])
+    if sea.buffer(cell / 2).covers(direct):
+        return np.array([a, b])
+    from scipy.sparse import coo_matrix
+    from scipy.sparse.csgraph import dijkstra
+
+    x0, y0, x1, y1 = sea.bounds
+    nx = int(math.ceil((x1 - x0) / cell)) + 1
+    ny = int(math.ceil((y1 - y0) / cell)) + 1
+    xc = x0 + cell * np.arange(nx)
+    yc = y0 + cell * np.arange(ny)
+    ok = shapely.contains_xy(sea, xc[None, :], yc[:, None])
+    idx = -np.ones((ny, nx), np.int64)
+    idx[ok] = np.arange(int(ok.sum()))
+    rows, cols, wts = [], [], []
+    for di, dj in ((0, 1), (1, 0), (1, 1), (1, -1)):
+        src = idx[max(0, -di): ny - max(0, di), max(0, -dj): nx - max(0, dj)]
+        dst = idx[max(0, di): ny + min(0, di), max(0, dj): nx + min(0, dj)]
+        m = (src >= 0) & (dst >= 0)
+        rows.append(src[m])
+        cols.append(dst[m])
+        wts.append(np.full(int(m.sum()), cell * math.hypot(di, dj)))
+    r = np.concatenate(rows)
+    c = np.concatenate(cols)
+    wt = np.concatenate(wts)
+    nn = int(ok.sum())
+    G = coo_matrix((np.concatenate([wt, wt]), (np.concatenate([r, c]), np.concatenate([c, r]))),
+                   shape=(nn, nn)).tocsr()
+    XX, YY = np.meshgrid(xc, yc)
+    pts = np.column_stack([XX[ok], YY[ok]])
+    ia = int(np.argmin(np.hypot(pts[:, 0] - a[0], pts[:, 1] - a[1])))
+    ib = int(np.argmin(np.hypot(pts[:, 0] - b[0], pts[:, 1] - b[1])))
+    dist, pred = dijkstra(G, indices=ia, return_predecessors=True)
+    if not np.isfinite(dist[ib]):
+        raise InputError("no route through the sea to a sentinel's station")
+    chain = [ib]
+    while chain[-1] != ia:
+        chain.append(int(pred[chain[-1]]))
+    route = np.vstack([a, pts[chain[::-1]], b])
+    simple = shapely.LineString(route).simplify(cell, preserve_topology=False)
+    if sea.buffer(cell / 2).covers(simple):
+        return np.asarray(simple.coords)
+    return route
 
 
 def _fill_nan(a: Array) -> Array:
