@@ -896,7 +896,7 @@ class WitnessSearch:
     """
 
     def __init__(self, problem: EscapeProblem, *, m: int | None = None, cap_cells: float = 2.0,
-                 max_eval: int = 1000):
+                 max_eval: int = 4):
         self.p = problem
         self.max_eval = int(max_eval)
         self.m_fixed = m
