@@ -1461,3 +1461,85 @@ def witness_fraction(problem: EscapeProblem, possible: np.ndarray, k: int, n: in
         "check_failures": int(ans.check_failures),
         "classified": cl,
     }
+
+
+# =====================================================================================
+# Run folders: possible sets (stored or recomputed)
+# =====================================================================================
+def observer_settings(run):
+    """The :class:`~securezone.observer.ObserverSettings` a stored run was made with."""
+    from .observer import ObserverSettings
+
+    open_b = bool(run.meta.get("open_boundary", False))
+    return ObserverSettings(
+        range=float(run.range),
+        intruder_speed=float(run.intruder_speed),
+        position_error=float(run.position_error),
+        scale_min=float(run.world.frame.scale_min),
+        scale_max=float(run.world.frame.scale_max),
+        open_boundary=run.world.mouth if open_b else None,
+    )
+
+
+class PossibleSets:
+    """The possible sets of a run at every sample: stored ones, or recomputed.
+
+    Runs too large to store their sets (``possible`` is None in run.npz) are run
+    again through :func:`securezone.pipeline.run_pass` (forward, and backward when
+    the run was smoothed).
+
+    Parameters
+    ----------
+    run
+        A :class:`~securezone.runstore.RunRecord`.
+    raster
+        O on the run's grid (rasterized again if not given).
+    smoothed
+        Use forward ∩ backward when the run has the backward sets (default: when the
+        run was smoothed).
+    """
+
+    def __init__(self, run, raster: WorldRaster | None = None, *, smoothed: bool | None = None):
+        self.run = run
+        self.nx = run.grid.nx
+        self.raster = raster if raster is not None else rasterize(run.grid, run.world.geometry)
+        fwd, bwd = run.possible, run.possible_backward
+        want_bwd = bool(run.meta.get("smoothed", bwd is not None)) if smoothed is None else smoothed
+        if fwd is None or (want_bwd and bwd is None and run.meta.get("smoothed")):
+            from .pipeline import run_pass
+
+            s = observer_settings(run)
+            pos = positions_by_time(run.times, run.pos_t, run.pos_x, run.pos_y)
+            if fwd is None:
+                fwd = run_pass(self.raster, s, run.times, pos, store_possible=True).possible
+            if want_bwd and bwd is None:
+                bwd = run_pass(self.raster, s, run.times, pos, reverse=True,
+                               store_possible=True).possible
+        self.forward = fwd
+        self.backward = bwd if want_bwd else None
+        self.smoothed = self.backward is not None
+
+    def __len__(self) -> int:
+        return len(self.forward)
+
+    def mask(self, k: int, *, smoothed: bool | None = None) -> np.ndarray:
+        """Cells that may hold an undetected intruder at sample ``k`` (bool grid)."""
+        m = np.unpackbits(self.forward[k], axis=-1, count=self.nx).astype(bool)
+        if (self.smoothed if smoothed is None else smoothed) and self.backward is not None:
+            m &= np.unpackbits(self.backward[k], axis=-1, count=self.nx).astype(bool)
+        return m
+
+    def secure(self, k: int, *, smoothed: bool | None = None) -> np.ndarray:
+        """The reported (guaranteed) secure zone at ``k``: cells of O not possible."""
+        return self.raster.outer & ~self.mask(k, smoothed=smoothed)
+
+
+def sample_index(times: np.ndarray, t: float | None) -> int:
+    """Index of the sample time ``t`` (the last sample when ``t`` is None)."""
+    if t is None:
+        return len(times) - 1
+    hit = np.flatnonzero(np.isclose(times, t, rtol=0, atol=1e-9 * max(1.0, abs(t))))
+    if not len(hit):
+        raise InputError(f"--at {t:g} is not a sample time of the run (it has {len(times)} "
+                         f"from {times[0]:g} to {times[-1]:g} s)")
+    return int(hit[0])

@@ -66,6 +66,16 @@ def gap_offsets(max_cells: int) -> tuple[np.ndarray, np.ndarray, np.ndarray, flo
 
 # --- inner bound -------------------------------------------------------------------
 @nb.njit(cache=True, inline="always")
+def _window(ax, ay, reach, x0, y0, h, ny, nx):
+    """Rows and columns (inclusive) of the cells within ``reach`` of ``(ax, ay)``'s box."""
+    j0 = max(int(math.floor((ax - reach - x0) / h)), 0)
+    j1 = min(int(math.floor((ax + reach - x0) / h)), nx - 1)
+    i0 = max(int(math.floor((ay - reach - y0) / h)), 0)
+    i1 = min(int(math.floor((ay + reach - y0) / h)), ny - 1)
+    return i0, i1, j0, j1
+
+
+@nb.njit(cache=True, inline="always")
 def _far(xl, yb, h, ax, ay):
     dx = max(abs(xl - ax), abs(xl + h - ax))
     dy = max(abs(yb - ay), abs(yb + h - ay))
@@ -125,10 +135,7 @@ def seen_raise(
     for k in range(px.shape[0]):
         ax = px[k]
         ay = py[k]
-        j0 = max(int(math.floor((ax - radius - x0) / h)), 0)
-        j1 = min(int(math.floor((ax + radius - x0) / h)), nx - 1)
-        i0 = max(int(math.floor((ay - radius - y0) / h)), 0)
-        i1 = min(int(math.floor((ay + radius - y0) / h)), ny - 1)
+        i0, i1, j0, j1 = _window(ax, ay, radius, x0, y0, h, ny, nx)
         for i in range(i0, i1 + 1):
             yb = y0 + i * h
             for j in range(j0, j1 + 1):
@@ -244,10 +251,7 @@ def retighten_near(
     for k in range(px.shape[0]):
         ax = px[k]
         ay = py[k]
-        j0 = max(int(math.floor((ax - reach - x0) / h)), 0)
-        j1 = min(int(math.floor((ax + reach - x0) / h)), nx - 1)
-        i0 = max(int(math.floor((ay - reach - y0) / h)), 0)
-        i1 = min(int(math.floor((ay + reach - y0) / h)), ny - 1)
+        i0, i1, j0, j1 = _window(ax, ay, reach, x0, y0, h, ny, nx)
         for i in range(i0, i1 + 1):
             for j in range(j0, j1 + 1):
                 if stamp[i, j] == sval:
@@ -330,10 +334,7 @@ def outer_cut(F, Kp, R, px, py, radius, K, x0, y0, h, dirty):
     for k in range(px.shape[0]):
         ax = px[k]
         ay = py[k]
-        j0 = max(int(math.floor((ax - reach - x0) / h)), 0)
-        j1 = min(int(math.floor((ax + reach - x0) / h)), nx - 1)
-        i0 = max(int(math.floor((ay - reach - y0) / h)), 0)
-        i1 = min(int(math.floor((ay + reach - y0) / h)), ny - 1)
+        i0, i1, j0, j1 = _window(ax, ay, reach, x0, y0, h, ny, nx)
         for i in range(i0, i1 + 1):
             dy = y0 + (i + 0.5) * h - ay
             for j in range(j0, j1 + 1):
