@@ -106,3 +106,42 @@ def observe_case(case: dict, folder: Path, *, range_m: float | None = None) -> P
                    intruder_speed=float(case["vbar"]), out=out, world_spec=str(world), cell=H,
                    progress=False, png=False)
     return out
+
+
+def smoothed_case_run(case: dict, folder: Path, *, open_boundary: bool = False) -> Path:
+    """A run folder with the smoother's backward sets (what ``securezone run`` keeps).
+
+    With ``open_boundary`` the world's left edge is a mouth through which intruders
+    may enter at every sample (the observer is told so, and run.json says so).
+    """
+    from securezone.grid import Grid, rasterize
+    from securezone.observer import ObserverSettings
+    from securezone.pipeline import run_smoother
+    from securezone.runstore import save_run
+    from securezone.world import World
+
+    geom = case["world"]
+    mouth = None
+    if open_boundary:
+        ext = np.asarray(geom.exterior.coords)
+        # the ring's edge that is most to the left (smallest mean x)
+        mid = 0.5 * (ext[:-1, 0] + ext[1:, 0])
+        e = int(np.argmin(mid))
+        mouth = shapely.LineString([ext[e], ext[e + 1]])
+    world = World(geometry=geom, name=case["name"], mouth=mouth)
+    grid = Grid.covering(world.bounds, H)
+    wr = rasterize(grid, geom)
+    settings = ObserverSettings(range=case["d"], intruder_speed=case["vbar"],
+                                open_boundary=mouth if open_boundary else None)
+    pos = case["positions"]
+    K, n = pos.shape[:2]
+    times = np.arange(K) * case["dt"]
+    sm = run_smoother(wr, settings, times, list(pos))
+    out = folder / "run"
+    save_run(out, world=world, grid=grid, range=case["d"], intruder_speed=case["vbar"],
+             position_error=0.0, times=times, pos_t=np.repeat(times, n),
+             pos_x=pos[:, :, 0].ravel(), pos_y=pos[:, :, 1].ravel(),
+             pos_robot=np.tile([f"r{i}" for i in range(n)], K),
+             possible=sm.forward.possible, possible_backward=sm.backward.possible,
+             extra={"command": "test", "open_boundary": bool(open_boundary)})
+    return out

@@ -28,8 +28,9 @@ of the grid keeps at most one **anchor** ``A_k(c)``: a realized point near the c
 2. a candidate ending inside a detection disk at ``t_{k+1}`` is pulled back along its
    ray to just outside the disk (only sample times are observed, so jumping over a
    disk between samples is allowed, as in eq. 2); one whose segment would leave O
-   (tested against the polygon's edges, not the raster) is dropped;
-3. the cell keeps the valid candidate nearest to ``h(c)``.
+   (tested against the polygon's edges, not the raster) is shortened, down to staying;
+3. the cell keeps the valid candidate nearest to ``h(c)`` (candidates are tried best
+   first by their distance ignoring disks and coast, at most ``max_eval`` of them).
 
 The move toward ``h(c)`` shortens ``|A - h(c)|`` by exactly ``vbar dt``, which is what the
 dilation of eq. (2) does to the distance to X, so the realized front advances at the
@@ -68,17 +69,24 @@ from .errors import InputError
 from .grid import Grid, WorldRaster, rasterize
 
 __all__ = [
-    "EscapeProblem",
-    "Witness",
-    "WitnessSearch",
     "Classified",
-    "check_witness",
-    "find_witnesses",
+    "EdgeIndex",
+    "EscapeProblem",
+    "PossibleSets",
+    "Witness",
     "WitnessResult",
+    "WitnessSearch",
+    "check_path",
+    "check_witness",
     "classify_targets",
-    "sample_targets",
-    "witness_fraction",
+    "find_witnesses",
+    "near_secure",
+    "observer_settings",
     "positions_by_time",
+    "sample_index",
+    "sample_targets",
+    "secure_mask",
+    "witness_fraction",
 ]
 
 # --- margins (fractions of the cell side h) ------------------------------------------
@@ -151,7 +159,8 @@ def check_witness(
     if target is not None:
         tx, ty = float(target[0]), float(target[1])
         if not (q[-1, 0] == tx and q[-1, 1] == ty):
-            problems.append(f"ends at ({q[-1, 0]!r}, {q[-1, 1]!r}), not at the target ({tx!r}, {ty!r})")
+            problems.append(f"ends at ({float(q[-1, 0])!r}, {float(q[-1, 1])!r}), not at the "
+                            f"target ({tx!r}, {ty!r})")
     # speed
     if len(q) > 1:
         step = np.hypot(np.diff(q[:, 0]), np.diff(q[:, 1]))
@@ -159,7 +168,8 @@ def check_witness(
         bad = np.flatnonzero(~(step <= allowed))
         for k in bad[:5]:
             problems.append(
-                f"segment {k}->{k + 1}: {step[k]!r} m in {t[k + 1] - t[k]!r} s exceeds vbar*dt = {allowed[k]!r} m"
+                f"segment {k}->{k + 1}: {float(step[k])!r} m in {float(t[k + 1] - t[k])!r} s "
+                f"exceeds vbar*dt = {float(allowed[k])!r} m"
             )
         if len(bad) > 5:
             problems.append(f"... and {len(bad) - 5} more segments too fast")
@@ -182,22 +192,24 @@ def check_witness(
     if len(bad) > 5:
         problems.append(f"... and {len(bad) - 5} more segments leave O")
     # outside every detection disk at every sample time
-    nseen = 0
-    for k in range(len(q)):
-        p = np.asarray(positions_by_time[k], dtype=float).reshape(-1, 2)
-        if len(p) == 0:
-            continue
-        dist = np.hypot(p[:, 0] - q[k, 0], p[:, 1] - q[k, 1])
-        if not np.all(dist > d):
-            nseen += 1
-            if nseen <= 5:
-                i = int(np.argmin(dist))
+    rows = [np.asarray(p, dtype=float).reshape(-1, 2) for p in positions_by_time]
+    counts = np.array([len(r) for r in rows], np.int64)
+    if counts.sum():
+        rob = np.concatenate(rows)
+        owner = np.repeat(np.arange(len(q)), counts)
+        dist = np.hypot(rob[:, 0] - q[owner, 0], rob[:, 1] - q[owner, 1])
+        seen = ~(dist > d)
+        if seen.any():
+            ks = np.unique(owner[seen])
+            for k in ks[:5]:
+                sel = np.flatnonzero(owner == k)
+                i = sel[int(np.argmin(dist[sel]))]
                 problems.append(
-                    f"vertex {k} (t={t[k]:g}) is {dist[i]!r} m from robot position {p[i].tolist()}: "
-                    f"within the detection range {d!r}"
+                    f"vertex {k} (t={t[k]:g}) is {float(dist[i])!r} m from robot position "
+                    f"{rob[i].tolist()}: within the detection range {d!r}"
                 )
-    if nseen > 5:
-        problems.append(f"... and {nseen - 5} more vertices seen by a robot")
+            if len(ks) > 5:
+                problems.append(f"... and {len(ks) - 5} more vertices seen by a robot")
     return problems
 
 
@@ -205,7 +217,20 @@ def check_witness(
 # The problem (static data) and per-step robot buckets
 # =====================================================================================
 def positions_by_time(times: np.ndarray, pos_t, pos_x, pos_y) -> list[np.ndarray]:
-    """Group detection rows by sample time: one ``(n_k, 2)`` array per time."""
+    """Group detection rows by sample time.
+
+    Parameters
+    ----------
+    times
+        The run's sample times.
+    pos_t, pos_x, pos_y
+        One row per detection (time, metric position), in any order.
+
+    Returns
+    -------
+    list of numpy.ndarray
+        One ``(n_k, 2)`` array of robot positions per sample time.
+    """
     pos_t = np.asarray(pos_t, float)
     order = np.argsort(pos_t, kind="stable")
     st = pos_t[order]
@@ -542,7 +567,7 @@ def _advance(Ax, Ay, Hx, Hy, r, k, rx, ry, order, bstart, bx0, by0, bs, nbx, nby
     dx = Hx - Ax
     dy = Hy - Ay
     L = math.sqrt(dx * dx + dy * dy)
-    rr = r * (1.0 - 1e-9)
+    rr = r * (1.0 - SPEED_MARGIN)
     if L <= rr:
         s = L
     else:
@@ -579,7 +604,9 @@ def _advance(Ax, Ay, Hx, Hy, r, k, rx, ry, order, bstart, bx0, by0, bs, nbx, nby
             continue
         if s > 0.0:
             if not _clear(Ax, Ay, yx, yy, x0, y0, h, ny, nx, has, estart, eids, E, eps):
-                return False, Ax, Ay
+                # the coast is in the way: go less far (in the end, stay where it is)
+                s = 0.5 * s if s > 1e-3 * h else 0.0
+                continue
         return True, yx, yy
     return False, Ax, Ay
 
@@ -985,7 +1012,8 @@ class WitnessSearch:
                 self.nbx, self.nby, self.dm * self.dm)
 
     # -- the forward pass ----------------------------------------------------------
-    def run(self, queries: dict[int, np.ndarray], *, keep: int | None = None) -> dict[int, list[Witness | None]]:
+    def run(self, queries: dict[int, np.ndarray], *,
+            keep: int | None = None) -> dict[int, list[Witness | None]]:
         """Run the search up to the last queried sample; answer the queries.
 
         Parameters
@@ -1307,7 +1335,17 @@ def find_witnesses(problem: EscapeProblem, queries: dict[int, np.ndarray], *,
 
 
 def check_path(problem: EscapeProblem, w: Witness, *, target=None) -> list[str]:
-    """:func:`check_witness` on a :class:`Witness` of ``problem`` (plus its entry)."""
+    """:func:`check_witness` on a :class:`Witness` of ``problem``.
+
+    Also checks that the path passes through ``target`` (the last vertex of a forward
+    witness, an inner one of a complete witness), and that a path entering through the
+    open boundary starts within ``vbar dt`` of the mouth.
+
+    Returns
+    -------
+    list of str
+        The problems found; empty when the path is a witness.
+    """
     k0 = w.start_index
     pos = problem.positions[k0:k0 + len(w.points)]
     probs = check_witness(w.points, w.times, problem.geometry, pos, problem.d, problem.vbar)
@@ -1344,7 +1382,7 @@ class Classified:
 
 
 def secure_mask(raster: WorldRaster, possible: np.ndarray) -> np.ndarray:
-    """Guaranteed secure cells: cells of O (outer raster) not in the possible set."""
+    """Guaranteed secure cells (eq. 3): cells of O (outer raster) not in the possible set."""
     return raster.outer & ~possible
 
 
@@ -1361,9 +1399,26 @@ def classify_targets(problem: EscapeProblem, k: int, targets: np.ndarray, possib
                      witnesses: list[Witness | None], *, band_cells: int = 2) -> Classified:
     """Sort targets at sample ``k`` by what is known about them.
 
-    ``possible`` is the raster possible set at ``k`` (bool grid). A target with a
-    witness is ``"witness"``; without one, ``"secure"`` if its cell is reported secure,
-    else ``"band"`` (uncertainty band); ``"outside"`` if it is not in O.
+    Parameters
+    ----------
+    problem
+        :class:`EscapeProblem`.
+    k
+        Sample index.
+    targets
+        ``(n, 2)`` points (metric).
+    possible
+        The raster possible set at ``k`` (bool grid).
+    witnesses
+        One :class:`Witness` or None per target.
+    band_cells
+        Width of the band along the secure zone flagged in ``in_band_zone``.
+
+    Returns
+    -------
+    Classified
+        ``"witness"`` (a witness exists); without one ``"secure"`` (its cell is reported
+        secure) or ``"band"`` (the uncertainty band); ``"outside"`` if not in O.
     """
     g = problem.grid
     targets = np.asarray(targets, float).reshape(-1, 2)

@@ -219,6 +219,7 @@ class ObserverState:
     fmin: np.ndarray
     area_out: np.ndarray
     nxin: np.ndarray
+    xin: np.ndarray  # uint8: the cell's sea part is known wholly in X (persists until touched)
     dirty: np.ndarray
     stats: dict = field(default_factory=dict)
 
@@ -233,6 +234,7 @@ class ObserverState:
             fmin=self.fmin.copy(),
             area_out=self.area_out.copy(),
             nxin=self.nxin.copy(),
+            xin=self.xin.copy(),
             dirty=self.dirty.copy(),
             stats=dict(self.stats),
         )
@@ -355,7 +357,8 @@ def _observe_disks(
     _outer_sources(model, state, px, py, dirty)
     if len(px):
         K.outer_cut(
-            state.F, model.Kp, state.Ro, px, py, s.outer_range, model.K, g.x0, g.y0, g.h, dirty
+            state.F, model.Kp, state.xin, state.Ro, px, py, s.outer_range, model.K, g.x0, g.y0, g.h,
+            dirty,
         )
     for fp in footprints or ():
         _apply_footprint(model, state, fp, touched, dirty)
@@ -421,6 +424,8 @@ def _apply_footprint(model: ObserverModel, state: ObserverState, fp, touched, di
         big[ia - pa : ib - pa, ja - qa : jb - qa] = tou
         # centre-to-square distance >= centre-to-centre distance - h/sqrt(2)
         dist = ndimage.distance_transform_edt(~big) * g.h - g.h / math.sqrt(2.0)
+        xs = state.xin[pa:pb, qa:qb]
+        xs[big] = 0  # touched cells are no longer known wholly in X
         Fs = state.F[pa:pb, qa:qb]
         kp = model.Kp[pa:pb, qa:qb]
         fin = (kp > 0) & (Fs != np.inf)
@@ -482,6 +487,7 @@ def _recount(model: ObserverModel, state: ObserverState, tiles: np.ndarray) -> N
         K.tile_stats_outer(
             state.F,
             model.Kp,
+            state.xin,
             state.Ro,
             model.thr,
             state.ro_last,
@@ -500,7 +506,8 @@ def init(model: ObserverModel, t0: float, positions, footprints=None) -> Observe
     w = model.world
     E = np.empty(model.grid.shape, np.float32)
     F = np.empty(model.grid.shape, np.float32)
-    K.initial_fields(w.outer, model.Kp, E, F)
+    xin = np.empty(model.grid.shape, np.uint8)
+    K.initial_fields(w.outer, model.Kp, E, F, xin)
     nt = model.ntiles
     state = ObserverState(
         t=float(t0),
@@ -516,6 +523,7 @@ def init(model: ObserverModel, t0: float, positions, footprints=None) -> Observe
         fmin=np.zeros(nt),
         area_out=np.zeros(nt),
         nxin=np.zeros(nt, np.int64),
+        xin=xin,
         dirty=np.zeros(nt, bool),
     )
     px, py = _positions(positions)
@@ -614,6 +622,7 @@ def secure_masks(model: ObserverModel, state: ObserverState) -> tuple[np.ndarray
         state.E,
         state.F,
         model.Kp,
+        state.xin,
         state.R,
         state.Ro,
         model.thr,

@@ -324,11 +324,13 @@ def tile_stats_inner(E, R, tiles_i, tiles_j, fraction, tmin, tmax, area):
 
 # --- outer bound -------------------------------------------------------------------
 @nb.njit(cache=True)
-def outer_cut(F, Kp, R, px, py, radius, K, x0, y0, h, dirty):
+def outer_cut(F, Kp, xin, R, px, py, radius, K, x0, y0, h, dirty):
     """Remove the disks from X: centres inside get ``U = +inf`` (unknown, positive);
     centres within ``K`` outside get ``U >= -(distance to the disk)``, and a positive
     ``U`` (a point of X within ``U``) that reaches the disk is forgotten (``+inf``).
-    Positive bounds are only ever stored below ``Kp <= K``, so ``K`` is reach enough."""
+    Positive bounds are only ever stored below ``Kp <= K``, so ``K`` is reach enough.
+    ``xin`` (a cell's sea part known wholly inside X) is cleared where a disk touches
+    the cell's square: X(t_k) contains X(t_{k-1}) minus what is seen at t_k."""
     ny, nx = F.shape
     reach = radius + K
     for k in range(px.shape[0]):
@@ -337,7 +339,11 @@ def outer_cut(F, Kp, R, px, py, radius, K, x0, y0, h, dirty):
         i0, i1, j0, j1 = _window(ax, ay, reach, x0, y0, h, ny, nx)
         for i in range(i0, i1 + 1):
             dy = y0 + (i + 0.5) * h - ay
+            yb = y0 + i * h
             for j in range(j0, j1 + 1):
+                if xin[i, j] and _near(x0 + j * h, yb, h, ax, ay) <= radius:
+                    xin[i, j] = 0
+                    dirty[i // TILE, j // TILE] = True
                 if Kp[i, j] <= 0.0 or F[i, j] == INF32:
                     continue
                 dx = x0 + (j + 0.5) * h - ax
@@ -438,14 +444,15 @@ def outer_relax(F, Kp, R, tiles_i, tiles_j, h, changed, edge):
 
 @nb.njit(cache=True, parallel=True)
 def tile_stats_outer(
-    F, Kp, R, thr, extra, tiles_i, tiles_j, fraction, outer_mask, fmin, area, nxin
+    F, Kp, xin, R, thr, extra, tiles_i, tiles_j, fraction, outer_mask, fmin, area, nxin
 ):
     """Per tile: min ``F`` over cells not in Xin, and the area of the outer secure zone.
 
     A cell of O is in Xin (wholly inside X) when ``max(F - R, -Kp - extra) < -thr``
     with ``thr = h / sqrt(2)`` and ``extra`` the last step's reach: the ball of radius
     ``thr`` around its centre is then inside the dilated set of eq. (2), and no disk
-    touches the cell (see :func:`securezone.observer.bound.step`).
+    touches the cell (see :func:`securezone.observer.bound.step`); such a cell is then
+    marked in ``xin``, where it stays until a disk touches it.
     """
     ny, nx = F.shape
     for t in nb.prange(tiles_i.shape[0]):
@@ -460,7 +467,11 @@ def tile_stats_outer(
                     continue
                 f = F[i, j]
                 kp = Kp[i, j]
+                if xin[i, j]:
+                    cnt += 1
+                    continue  # known wholly in X, untouched since
                 if kp > 0.0 and max(f - R, -kp - extra) < -thr:
+                    xin[i, j] = 1
                     cnt += 1
                     continue  # in Xin
                 a += fraction[i, j]
@@ -472,7 +483,7 @@ def tile_stats_outer(
 
 
 @nb.njit(cache=True, parallel=True)
-def masks(E, F, Kp, R, Ro, thr, extra, outer_mask, inner_out, outer_out):
+def masks(E, F, Kp, xin, R, Ro, thr, extra, outer_mask, inner_out, outer_out):
     """Full-grid masks: guaranteed secure cells, and cells not wholly inside X."""
     ny, nx = E.shape
     for i in nb.prange(ny):
@@ -480,7 +491,8 @@ def masks(E, F, Kp, R, Ro, thr, extra, outer_mask, inner_out, outer_out):
             inner_out[i, j] = outer_mask[i, j] and E[i, j] > R
             if outer_mask[i, j]:
                 kp = Kp[i, j]
-                outer_out[i, j] = not (kp > 0.0 and max(F[i, j] - Ro, -kp - extra) < -thr)
+                in_x = xin[i, j] or (kp > 0.0 and max(F[i, j] - Ro, -kp - extra) < -thr)
+                outer_out[i, j] = not in_x
             else:
                 outer_out[i, j] = False
 
@@ -561,12 +573,14 @@ def tile_setup(inner, Kp, thr, n_inner, coastal):
 
 
 @nb.njit(cache=True, parallel=True)
-def initial_fields(outer, Kp, E, F):
+def initial_fields(outer, Kp, E, F, xin):
     """``X(t0) = O`` before detections: ``T = 0`` on cells touching O, ``+inf`` elsewhere;
-    ``U = -Kp`` at centres of cells wholly in O, ``+inf`` elsewhere."""
+    ``U = -Kp`` at centres of cells wholly in O, ``+inf`` elsewhere; every cell's sea
+    part is wholly in X."""
     ny, nx = outer.shape
     for i in nb.prange(ny):
         for j in range(nx):
             E[i, j] = np.float32(0.0) if outer[i, j] else INF32
             k = Kp[i, j]
             F[i, j] = up32(-np.float64(k)) if k > 0.0 else INF32
+            xin[i, j] = 1 if outer[i, j] else 0

@@ -19,10 +19,14 @@ Ends on the coasts
     Covering the hull, not only the segment through the middle of the bay, is what
     keeps the sweep sound where the coast is jagged: a ria or a bay behind a headland
     that the line cuts is swept with the rest (a chord that stopped at the headland
-    would let an intruder in the ria out behind the barrier). The ends reach
-    ``lookahead`` metres of advance ahead (a running maximum, then a moving average:
-    never shorter than the hull now) and ``overhang`` metres past the coast, so the
-    last detection disks overlap the land.
+    would let an intruder in the ria out behind the barrier). Where the hull jumps (the
+    line meets a new ria beyond its end), the ends cannot jump: they take the largest
+    crossing over the next ``lookahead`` metres of advance, averaged over the last
+    ``lookahead`` metres (never shorter than the hull), raised to the least envelope whose
+    slope along the front is at most ``end_slope`` per metre of advance (the ends reach
+    out before a big jump and come back slowly after it). Optionally the ends reach
+    ``overhang`` metres past the coast. They never leave the world's bounding box (there
+    is no sea beyond it).
 Perimeter spacing (the convoy's idea, section 2.3)
     The ellipse has semi-major axis ``a = L / 2`` along the chord and semi-minor axis
     ``b`` (``minor_axis``). Reference point ``i`` sits at arc length
@@ -95,7 +99,13 @@ class BarrierParams:
     overhang
         How far the ends reach past the coast (m).
     lookahead
-        Advance (m) over which the ends anticipate the coast ahead.
+        Advance (m) over which the ends anticipate the coast ahead (a running maximum of
+        the coast crossings over the next ``lookahead`` metres, then a moving average over
+        the last ``lookahead`` metres: never shorter than the hull).
+    end_slope
+        How fast the ends may move along the front per metre of advance (a slope): the
+        smoothed ends are raised to their least envelope with that slope, so they reach
+        out ahead of a large ria the front is about to cut and come back slowly after.
     phase
         Arc-length offset of point 0, as a fraction of the spacing (1/4 interleaves the
         two sides).
@@ -134,8 +144,9 @@ class BarrierParams:
     reference_speed: float = 1.7
     max_advance_speed: float = math.inf
     minor_axis: float = 1000.0
-    overhang: float = 3000.0
+    overhang: float = 0.0
     lookahead: float = 12000.0
+    end_slope: float = 2.0
     phase: float = 0.25
     turn_deg: float = 0.0
     start: tuple[tuple[float, float], tuple[float, float]] | None = None
@@ -155,6 +166,7 @@ class BarrierParams:
             "max_advance_speed": self.max_advance_speed > 0,
             "minor_axis": self.minor_axis > 0,
             "overhang": self.overhang >= 0,
+            "end_slope": self.end_slope > 0,
             "lookahead": self.lookahead >= 0,
             "phase": 0 <= self.phase < 1,
             "min_spacing": self.min_spacing >= 0,
@@ -492,10 +504,23 @@ class BarrierStrategy(Strategy):
                     f"barrier turn_deg = {p.turn_deg} turns the front faster than it advances "
                     "at its ends: use a smaller turn"
                 )
-        # ends: anticipate the coast ahead, then smooth (never shorter than the hull)
-        ahead = int(math.ceil(p.lookahead / (S / (P - 1))))
+        # ends: the least end_slope-Lipschitz envelope of the hull (never shorter than the
+        # hull; ramps out ahead of a ria the front is about to cut, and back slowly after)
+        step = S / (P - 1)
+        ahead = int(math.ceil(p.lookahead / step))
         lo = _window(_window(hull_lo, 0, ahead, "min"), ahead, 0, "mean") - p.overhang
         hi = _window(_window(hull_hi, 0, ahead, "max"), ahead, 0, "mean") + p.overhang
+        # there is no sea outside the world's bounding box: the chain need not go there
+        blo, bhi = _box_interval(nrm, off, main.bounds, margin=1000.0)
+        lo = np.minimum(np.maximum(lo, blo), hull_lo)
+        hi = np.maximum(np.minimum(hi, bhi), hull_hi)
+        lo = -_lipschitz_envelope(-lo, p.end_slope * step)
+        hi = _lipschitz_envelope(hi, p.end_slope * step)
+        # robots stay inside the box (an extreme point of O within 200 m of its edge is
+        # still seen from 200 m)
+        blo, bhi = _box_interval(nrm, off, world.geometry.bounds, margin=200.0)
+        lo = np.maximum(lo, blo)
+        hi = np.minimum(hi, bhi)
         # the chain stops getting denser than min_spacing: the sweep ends there
         L = hi - lo
         dense = np.flatnonzero(L / n < max(p.min_spacing, 1e-9))
@@ -740,6 +765,34 @@ def sea_path(sea: BaseGeometry, a: Array, b: Array, cell: float) -> Array:
     if sea.buffer(cell / 2).covers(simple):
         return np.asarray(simple.coords)
     return route
+
+
+def _lipschitz_envelope(e: Array, k: float) -> Array:
+    """The least function ``f >= e`` with ``|f[i+1] - f[i]| <= k``: ``max_j e[j] - k |i - j|``."""
+    f = np.asarray(e, float).copy()
+    for i in range(1, len(f)):  # forward pass: the decrease is at most k a step
+        f[i] = max(f[i], f[i - 1] - k)
+    for i in range(len(f) - 2, -1, -1):  # backward pass: the increase is at most k a step
+        f[i] = max(f[i], f[i + 1] - k)
+    return f
+
+
+def _box_interval(nrm: Array, off: Array, bounds, margin: float) -> tuple[Array, Array]:
+    """Interval of ``σ`` (along ``u``) where lines ``n . x = q`` lie in a box shrunk by ``margin``."""
+    x0, y0, x1, y1 = bounds
+    x0, y0, x1, y1 = x0 + margin, y0 + margin, x1 - margin, y1 - margin
+    nx, ny = nrm[:, 0], nrm[:, 1]
+    # points q n + σ u with u = (-ny, nx): x = q nx - σ ny, y = q ny + σ nx
+    lo = np.full(len(off), -np.inf)
+    hi = np.full(len(off), np.inf)
+    for c0, c1, base, slope in ((x0, x1, off * nx, -ny), (y0, y1, off * ny, nx)):
+        with np.errstate(divide="ignore", invalid="ignore"):
+            a = (c0 - base) / slope
+            b = (c1 - base) / slope
+        small = np.abs(slope) < 1e-12
+        lo = np.where(small, lo, np.maximum(lo, np.minimum(a, b)))
+        hi = np.where(small, hi, np.minimum(hi, np.maximum(a, b)))
+    return lo, hi
 
 
 def _fill_nan(a: Array) -> Array:

@@ -1,0 +1,44 @@
+"""``securezone run``: a whole mission from a scenario (paper section 4)."""
+
+from __future__ import annotations
+
+from pathlib import Path
+
+import typer
+
+__all__ = ["register"]
+
+
+def register(app: typer.Typer) -> None:
+    @app.command("run")
+    def run(
+        scenario: str | None = typer.Argument(
+            None,
+            help="A built-in scenario (see 'securezone scenarios'; default: biscay) or a .yaml/.toml file.",
+        ),
+        out: Path = typer.Option(Path("securezone-out"), "--out", help="Output folder."),
+        progress: bool | None = typer.Option(
+            None,
+            "--progress/--no-progress",
+            help="Progress bar with the secured fraction (default: on a terminal).",
+        ),
+    ) -> None:
+        """Sweep a sea with a fleet and prove where no intruder can be.
+
+        Simulates the fleet (strategy, eq. (1) tracking, speed limits), runs the guaranteed
+        observer (eq. 2) and the smoother (section 4.2), and writes into --out:
+        summary.json, map.png, animation.gif (.mp4 with ffmpeg), area.png,
+        secure_zone.geojson, tracks.csv, scenario.json and run.json/run.npz.
+        """
+        from ..mission import resolve_scenario, run_mission
+
+        sc = resolve_scenario(scenario)
+        res = run_mission(sc, out, progress=progress)
+        s = res.summary
+        frac = s["secured_fraction_final"]
+        msg = (f"{sc.name}: {100 * frac:.1f}% of {s['world_area_km2']:,.0f} km² proven secure after "
+               f"{s['duration_s'] / 86400:.2f} days ({s['robots']} robots, {s['samples']} samples, "
+               f"{s['elapsed_s']:.0f} s) -> {out}")
+        typer.echo(msg)
+        if s.get("tracking_warning"):
+            typer.echo(f"securezone: warning: {s['tracking_warning']}", err=True)
