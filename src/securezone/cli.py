@@ -53,7 +53,9 @@ def _is_click_error(e: Exception) -> bool:
 def main(argv: list[str] | None = None) -> int:
     """Entry point of the ``securezone`` console script."""
     try:
-        app(args=argv, standalone_mode=False)
+        rc = app(args=argv, standalone_mode=False)
+        if isinstance(rc, int):  # click returns typer.Exit codes instead of raising
+            return rc
     except InputError as e:
         typer.echo(f"securezone: error: {e}", err=True)
         return 2

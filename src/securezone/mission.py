@@ -15,8 +15,8 @@ scenarios live in ``securezone/data/scenarios/*.yaml`` (:func:`builtin_scenarios
 
 Outputs (:func:`run_mission`)
 -----------------------------
-``summary.json``, ``map.png``, ``animation.gif`` (or ``.mp4`` with ffmpeg), ``area.png``,
-``secure_zone.geojson`` (lon/lat), ``tracks.csv`` (``t,robot,lon,lat``, or ``x,y`` for a
+``summary.json``, ``map.png``, ``animation.gif`` (or ``.mp4`` with ffmpeg), ``frames.png``
+(four frames of it), ``area.png``, ``secure_zone.geojson`` (lon/lat), ``tracks.csv`` (``t,robot,lon,lat``, or ``x,y`` for a
 metric world), ``run.json`` / ``run.npz`` (for ``securezone escape`` and ``audit``) and
 ``scenario.json`` (the scenario as run). ``securezone observe DIR/tracks.csv --world W
 --range D --intruder-speed V --cell H`` recomputes the causal secure zone from the tracks.
@@ -325,7 +325,7 @@ def _validate(data: Any, path: str, line_of: Callable[[tuple], int | None], base
     if "base_dir" in data:
         raise InputError("unknown key 'base_dir'", path, line_of(("base_dir",)))
     try:
-        return Scenario(**{**data, "base_dir": base_dir})
+        sc = Scenario(**{**data, "base_dir": base_dir})
     except ValidationError as e:
         errs = e.errors()
         err = errs[0]
@@ -345,6 +345,15 @@ def _validate(data: Any, path: str, line_of: Callable[[tuple], int | None], base
             msg = "missing"
         more = f" (and {len(errs) - 1} more error{'s' if len(errs) > 2 else ''})" if len(errs) > 1 else ""
         raise InputError(f"{_format_loc(loc)}: {msg}{more}", path, line) from None
+    # the strategy checks its own parameters: report them with their line too
+    from .strategies import StrategyParamError, make_strategy
+
+    try:
+        make_strategy(sc.strategy.name, sc.strategy.params())
+    except StrategyParamError as e:
+        loc = ("strategy", e.key) if e.key else ("strategy", "name")
+        raise InputError(f"{_format_loc(loc)}: {e}", path, line_of(loc) or line_of(("strategy",))) from None
+    return sc
 
 
 def _known_keys(prefix: tuple) -> list[str]:
@@ -381,7 +390,10 @@ def load_scenario(path: str | Path) -> Scenario:
             data = tomllib.loads(text)
         except tomllib.TOMLDecodeError as e:
             m = re.search(r"line (\d+)", str(e))
-            raise InputError(f"not valid TOML: {e}", name, int(m.group(1)) if m else None) from None
+            line = int(m.group(1)) if m else None
+            if line is None and "end of document" in str(e):
+                line = len(text.splitlines()) or 1
+            raise InputError(f"not valid TOML: {e}", name, line) from None
         return _validate(data, name, lambda loc: _toml_line(text, loc), base)
     lines = _yaml_lines(text, name)
     try:
@@ -612,9 +624,11 @@ def run_mission(
 
         # --- the observer (eq. 2) and the smoother (section 4.2)
         def cb(stage):
+            what = "anticausal" if stage == "backward" else "secured"
+
             def f(k, t, frac):
                 if bar is not None:
-                    bar.set_postfix_str(f"{stage} t={t / 3600:.1f} h, secured {100 * frac:.1f}%",
+                    bar.set_postfix_str(f"{stage} t={t / 3600:.1f} h, {what} {100 * frac:.1f}%",
                                         refresh=False)
                     bar.update(1)
             return f
@@ -745,6 +759,9 @@ def _write_outputs(result: MissionResult, world, wr, grid, strategy, fwd, bwd) -
                                          fps=sc.outputs.animation_fps, open_boundary=sc.open_boundary,
                                          title=sc.name)
         summ["animation"] = path.name
+    ks = sorted({int(round(f * (K - 1))) for f in (0.1, 0.35, 0.6, 0.85)})
+    vm.save_frame_strip(out / "frames.png", world, wr, times, positions, masks, ks, curve=strategy.curve,
+                        open_boundary=sc.open_boundary, title=sc.name)
 
 
 def _title(sc: Scenario, summ: dict) -> str:

@@ -61,7 +61,7 @@ def _feature(frame, w, *, target_in, status: str, extra: dict) -> dict:
 
 
 def escape_to(run_dir: Path, to: tuple[float, float], at: float | None = None, *,
-              out: Path | None = None, causal: bool = False) -> dict:
+              out: Path | None = None, causal: bool = False, range_m: float | None = None) -> dict:
     """Search a witness to one point; write the GeoJSON Feature; return a summary.
 
     Parameters
@@ -77,6 +77,9 @@ def escape_to(run_dir: Path, to: tuple[float, float], at: float | None = None, *
     causal
         For smoothed runs, only require the path up to ``at`` (the forward sense),
         not an undetected continuation to the end.
+    range_m
+        Detection range the path must avoid (default: the run's range); for instance
+        ``range + position_error`` for paths that hold whatever the robots' errors.
     """
     from ..escape import (
         EscapeProblem,
@@ -95,7 +98,9 @@ def escape_to(run_dir: Path, to: tuple[float, float], at: float | None = None, *
     k = sample_index(run.times, at)
     px, py = frame.to_metric(np.array([to[0]]), np.array([to[1]]))
     p = np.array([[float(np.asarray(px).ravel()[0]), float(np.asarray(py).ravel()[0])]])
-    prob = EscapeProblem.from_run(run)
+    if range_m is not None and not (math.isfinite(range_m) and range_m > 0):
+        raise InputError(f"--range must be a positive number of metres, got {range_m!r}")
+    prob = EscapeProblem.from_run(run, d=range_m)
     sets = PossibleSets(run, prob.raster)
     complete = sets.smoothed and not causal
     res = find_witnesses(prob, {k: p}, complete=complete)
@@ -251,6 +256,8 @@ def register(app: typer.Typer) -> None:
         samples: int = typer.Option(600, "--samples", help="Targets sampled in X for --map."),
         seed: int = typer.Option(0, "--seed", help="Seed of the sampled targets (--map)."),
         causal: bool = typer.Option(False, "--causal", help="Smoothed runs: only require the path up to T."),
+        range_m: float | None = typer.Option(
+            None, "--range", help="Detection range the path avoids (m); default the run's range."),
     ) -> None:
         """Show an undetected intruder's way to a point (a witness), or say why there is none.
 
@@ -277,7 +284,7 @@ def register(app: typer.Typer) -> None:
             return
         if to is None:
             raise InputError("give the target with --to X,Y (lon,lat for geographic runs), or --map")
-        s = escape_to(run_dir, parse_point(to), at, out=out, causal=causal)
+        s = escape_to(run_dir, parse_point(to), at, out=out, causal=causal, range_m=range_m)
         if s["found"]:
             typer.echo(f"witness found: an undetected intruder reaches ({to}) at t={s['t']:g} s "
                        f"-> {s['out']}")

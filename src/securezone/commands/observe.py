@@ -54,6 +54,7 @@ def observe_tracks(
     at: list[str] | None = None,
     progress: bool | None = None,
     png: bool = True,
+    open_boundary: bool = False,
 ) -> dict:
     """Run the guaranteed observer on a tracks CSV and write the outputs into ``out``.
 
@@ -94,14 +95,15 @@ def observe_tracks(
 
             box = shapely.box(x0, y0, x1, y1)
             frame = Frame.local_for(box)
-            world = World(
-                geometry=frame.geometry_to_metric(box.segmentize(0.05)), frame=frame, name="bbox"
-            )
+            world = World(geometry=frame.geometry_to_metric(box.segmentize(0.05)), frame=frame, name="bbox")
         else:
             world = World.from_bbox(x0, y0, x1, y1)
     else:
+        raise InputError("give the world: --world FILE.geojson (or a built-in name such as biscay) or --bbox")
+    if open_boundary and world.mouth is None:
         raise InputError(
-            "give the world: --world FILE.geojson (or a built-in name such as biscay) or --bbox"
+            "--open-boundary needs a world with a mouth line (a LineString feature with "
+            "property mouth: true, as in the built-in biscay)"
         )
     frame = world.frame
     mx, my = frame.to_metric(tracks.x, tracks.y)
@@ -146,7 +148,7 @@ def observe_tracks(
         position_error=position_error,
         scale_min=frame.scale_min,
         scale_max=frame.scale_max,
-        open_boundary=world.mouth if getattr(world, "open_boundary", False) else None,
+        open_boundary=world.mouth if open_boundary else None,
     )
     positions = tracks.positions_by_time(mx, my)
     cb, close = _progress(len(times), "observe", progress)
@@ -198,7 +200,7 @@ def observe_tracks(
         pos_y=my[order],
         pos_robot=tracks.robot[order],
         possible=res.possible,
-        extra={"source": str(tracks_path), "command": "observe"},
+        extra={"source": str(tracks_path), "command": "observe", "open_boundary": bool(open_boundary)},
     )
     if png:
         from ..viz.maps import save_secure_zone_png
@@ -241,9 +243,7 @@ def register(app: typer.Typer) -> None:
         tracks: Path = typer.Argument(
             ..., help="CSV with header t,robot,x,y (metres) or t,robot,lon,lat (WGS 84)."
         ),
-        range_m: float = typer.Option(
-            ..., "--range", help="Detection range d of each robot (metres)."
-        ),
+        range_m: float = typer.Option(..., "--range", help="Detection range d of each robot (metres)."),
         intruder_speed: float = typer.Option(
             ..., "--intruder-speed", help="Maximum intruder speed vbar (m/s)."
         ),
@@ -270,6 +270,9 @@ def register(app: typer.Typer) -> None:
         progress: bool | None = typer.Option(
             None, "--progress/--no-progress", help="Progress bar (default: on a terminal)."
         ),
+        open_boundary: bool = typer.Option(
+            False, "--open-boundary", help="Intruders may enter through the world's mouth line at any time."
+        ),
     ) -> None:
         """Prove where no undetected intruder can be, from logged robot positions.
 
@@ -289,6 +292,7 @@ def register(app: typer.Typer) -> None:
             position_error=position_error,
             at=at,
             progress=progress,
+            open_boundary=open_boundary,
         )
         typer.echo(
             f"secure zone at t={s['times'][-1]:g} s: {s['secure_area'][-1] / 1e6:.6g} km² guaranteed, "

@@ -27,7 +27,7 @@ def register(app: typer.Typer) -> None:
 
         Simulates the fleet (strategy, eq. (1) tracking, speed limits), runs the guaranteed
         observer (eq. 2) and the smoother (section 4.2), and writes into --out:
-        summary.json, map.png, animation.gif (.mp4 with ffmpeg), area.png,
+        summary.json, map.png, animation.gif (.mp4 with ffmpeg), frames.png, area.png,
         secure_zone.geojson, tracks.csv, scenario.json and run.json/run.npz.
         """
         from ..mission import resolve_scenario, run_mission

@@ -25,6 +25,7 @@ __all__ = [
     "SecureZoneView",
     "Strategy",
     "ellipse_perimeter_points",
+    "StrategyParamError",
     "make_strategy",
 ]
 
@@ -34,26 +35,59 @@ STRATEGIES: dict[str, tuple[type[Strategy], type]] = {
 }
 
 
+class StrategyParamError(InputError):
+    """A bad strategy parameter; :attr:`key` names it (``None``: the strategy's name)."""
+
+    def __init__(self, message: str, key: str | None = None):
+        super().__init__(message)
+        self.key = key
+
+
+def _points(key: str, value: Any, count: int | None = None) -> tuple[tuple[float, float], ...]:
+    try:
+        pts = tuple((float(p[0]), float(p[1])) for p in value)
+        if any(len(p) != 2 for p in value):
+            raise ValueError
+    except (TypeError, ValueError, IndexError):
+        raise StrategyParamError(f"{key} must be a list of [x, y] points", key) from None
+    if count is not None and len(pts) != count:
+        raise StrategyParamError(f"{key} must have {count} points", key)
+    return pts
+
+
 def make_strategy(name: str, params: Mapping[str, Any] | None = None) -> Strategy:
     """The strategy ``name`` with parameters ``params`` (unknown keys are refused).
 
     Raises
     ------
-    InputError
-        For an unknown name or parameter, naming the valid ones.
+    StrategyParamError
+        For an unknown name or parameter (naming the valid ones) or a value out of range;
+        its ``key`` names the parameter.
     """
     try:
         cls, ptype = STRATEGIES[name]
     except KeyError:
-        raise InputError(f"unknown strategy {name!r}: choose one of {', '.join(STRATEGIES)}") from None
+        raise StrategyParamError(f"unknown strategy {name!r}: choose one of {', '.join(STRATEGIES)}",
+                                 None) from None
     params = dict(params or {})
-    known = {f.name for f in fields(ptype)}
-    bad = sorted(set(params) - known)
+    known = {f.name: f for f in fields(ptype)}
+    bad = sorted(set(params) - set(known))
     if bad:
-        raise InputError(
-            f"unknown parameter(s) {', '.join(bad)} for strategy {name!r}; "
-            f"known: {', '.join(sorted(known))}"
+        raise StrategyParamError(
+            f"unknown parameter {bad[0]!r} for strategy {name!r} (known: {', '.join(sorted(known))})",
+            bad[0],
         )
-    if params.get("start") is not None:
-        params["start"] = tuple(tuple(float(v) for v in pt) for pt in params["start"])
-    return cls(ptype(**params))
+    for key, value in list(params.items()):
+        if key == "start" and value is not None:
+            params[key] = _points(key, value, 2)
+        elif key == "sentinels":
+            params[key] = _points(key, value or [])
+        elif value is not None and known[key].type in ("float", "float | None") :
+            if isinstance(value, bool) or not isinstance(value, int | float):
+                raise StrategyParamError(f"{key} must be a number, got {value!r}", key)
+            params[key] = float(value)
+    try:
+        return cls(ptype(**params))
+    except InputError as e:
+        key = next((k for k in params if f" {k} " in f" {e} "), None)
+        raise StrategyParamError(str(e), key) from None

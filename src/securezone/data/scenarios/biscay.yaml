@@ -10,18 +10,20 @@
 #   d, so a 6 km disk clears d_eff = 6 - 1.41 = 4.59 km for sure;
 # - two neighbours c apart overlap on a waist 2 sqrt(d_eff^2 - c^2/4); asking for a 5-cell
 #   (5 km) waist allows c <= 7.7 km;
-# - the mouth is 523 km; with the ends reaching into rias the chain is at most 568 km:
-#   97 robots on it are 5.9 km apart (waist 7.2 km). A single row of 100 robots 12 km
-#   apart (2 d) would not close on the raster, and a flat ellipse has two sides: the
-#   points are spread by arc length with a quarter-spacing phase, so the two sides
-#   interleave and act as one row with half the spacing;
+# - the mouth is 523 km; with the ends reaching into rias the chain is at most 553 km:
+#   97 robots on it are 5.7 km apart (waist 7.2 km). A single row of 100 robots 12 km
+#   apart (2 d) would not close even in the continuum (the disks would only touch), and
+#   a flat ellipse has two sides: its points are spread by arc length with a
+#   quarter-spacing phase, so the two sides interleave and act as one row with half the
+#   spacing (2 x 553 km / 97 along the perimeter, 5.7 km along the chain);
 # - between two samples the front and an intruder close in by (ds/dt + vbar) dt
-#   = (1.6 + 1) x 600 s = 1.6 km, well inside the waist;
-# - the bay is about 450 km deep from the mouth to Bayonne; the front goes as fast as
-#   the robots allow (no reference point faster than 1.7 m/s): 1.3-1.6 m/s in the open
-#   bay, 0.6-0.8 m/s along the Landes, where the front meets the coast at 32 degrees and
-#   its end slides along it at twice the front's speed. The sweep takes about 5.5 days,
-#   inside the 7-day limit.
+#   = (1.54 + 1.5) x 600 s = 1.8 km, well inside the waist;
+# - the bay is 440 km deep from the mouth to Bayonne; the front goes as fast as the robots
+#   allow (no reference point faster than 1.7 m/s): up to 1.54 m/s in the open bay,
+#   0.73 m/s along the Landes, where the front meets the coast at a grazing angle and its
+#   end slides along it at twice the front's speed. The sweep takes 4.9 days, inside the
+#   7-day limit; in a closed bay the front need not outrun the intruder (it only has to
+#   stay closed), so the result does not depend on vbar (the same 99.7% at 1 m/s).
 name: biscay
 description: >-
   100 drones (d = 6 km, 2 m/s) sweep the Bay of Biscay from the Ortegal-Penmarc'h line to
@@ -52,14 +54,14 @@ robot:
   # 10 s time constant is plenty, and it lets RK4 take 10 s steps
   gains: {kp: 0.01, kd: 0.2}
 
-# a submarine creeping on batteries to stay quiet: about 2 knots (the brief: >= 1 m/s);
-# a faster one would be louder and heard farther than d
-intruder_speed_mps: 1.0
+# a diesel-electric submarine creeping on batteries to stay quiet: about 3 knots (the
+# brief asks for >= 1 m/s); a faster one is louder and would be heard farther than d
+intruder_speed_mps: 1.5
 
 dt_s: 600              # observer samples every 10 minutes (positions reported by acoustic modem)
 control_dt_s: 30       # the strategy updates the reference points every 30 s
 max_substep_s: 10      # RK4 sub-steps of the fleet dynamics
-duration_s: auto       # the plan's own length (about 5.5 days) plus hold_s
+duration_s: auto       # the plan's own length (4.9 days) plus hold_s
 hold_s: 1 h
 cell_m: 1000           # 1 km cells: 518 x 592 = 0.31 M cells, ~16 ms an observer step
 waist_cells: 5         # overlaps of neighbouring disks at least 5 cells thick
@@ -79,7 +81,7 @@ strategy:
   end_slope: 2.0
   overhang: 0
   # the front turns by 10 degrees (counter-clockwise) on its way to the Bayonne corner:
-  # its ends meet the inner coasts at better angles (the sweep is 3 h shorter)
+  # its ends meet the inner coasts at better angles (the sweep is 3 hours shorter)
   turn_deg: 10
   # sentinels: robots that sail at once to the narrow mouth of a large estuary and
   # circle there for the rest of the mission, so the barrier need not reach 30 km

@@ -1,0 +1,110 @@
+"""The smoother of section 4.2 against an exact vector-geometry oracle.
+
+The oracle is the paper's recursion on shapely polygons, written here and sharing nothing
+with the code under test (cells are turned into polygons by this module too)::
+
+    forward:  X_0 = O \\ U_0,          X_k = (O ∩ (X_{k-1} ⊕ D(0, vbar dt))) \\ U_k
+    backward: Y_{K-1} = O \\ U_{K-1},  Y_k = (O ∩ (Y_{k+1} ⊕ D(0, vbar dt))) \\ U_k
+    smoothed possible set: X_k ∩ Y_k;  complete secure zone: O \\ (X_k ∩ Y_k)
+
+with ``U_k`` the union of the detection disks at ``t_k``. The raster's complete secure zone
+(causal ∪ anticausal) must contain its causal one and lie inside the oracle's complete
+secure zone, up to 0.1% of its area (arcs are polygonized with 32 segments a quarter).
+"""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+import shapely
+
+from securezone.grid import Grid, rasterize
+from securezone.observer import ObserverSettings
+from securezone.pipeline import run_smoother, unpack
+
+QUAD = 32
+
+
+def _disks(points, d):
+    return shapely.union_all(shapely.buffer(shapely.points(np.asarray(points)), d, quad_segs=QUAD))
+
+
+def _oracle_pass(world, times, positions, d, vbar):
+    X = [None] * len(times)
+    X[0] = world.difference(_disks(positions[0], d))
+    for k in range(1, len(times)):
+        grown = shapely.buffer(X[k - 1], vbar * abs(times[k] - times[k - 1]), quad_segs=QUAD)
+        X[k] = world.intersection(grown).difference(_disks(positions[k], d))
+    return X
+
+
+def _cells(grid: Grid, mask: np.ndarray):
+    ii, jj = np.nonzero(mask)
+    h = grid.h
+    boxes = shapely.box(grid.x0 + jj * h, grid.y0 + ii * h, grid.x0 + (jj + 1) * h, grid.y0 + (ii + 1) * h)
+    return shapely.union_all(boxes)
+
+
+def _case():
+    """A 60 x 40 m sea with an island; a closed chain of five robots 8 m apart (d = 6 m) sweeps
+    it left to right at 1.2 m/s for 40 s; the east end is never swept."""
+    world = shapely.box(0, 0, 60, 40).difference(shapely.box(25, 15, 32, 22))
+    times = np.arange(41, dtype=float)
+    ys = np.array([4.0, 12.0, 20.0, 28.0, 36.0])
+    positions = [np.column_stack([np.full(5, 2.0 + 1.2 * t), ys]) for t in times]
+    return world, times, positions, 6.0, 0.4
+
+
+@pytest.fixture(scope="module")
+def smoothed():
+    world, times, positions, d, vbar = _case()
+    grid = Grid.covering(world.bounds, 0.5)
+    wr = rasterize(grid, world)
+    res = run_smoother(wr, ObserverSettings(range=d, intruder_speed=vbar), times, positions)
+    X = _oracle_pass(world, times, positions, d, vbar)
+    Yr = _oracle_pass(world, times[::-1], positions[::-1], d, vbar)
+    Y = Yr[::-1]
+    return world, grid, wr, res, X, Y
+
+
+@pytest.mark.parametrize("k", [0, 10, 20, 30, 40])
+def test_smoothed_contains_causal_and_lies_in_the_oracle(smoothed, k):
+    world, grid, wr, res, X, Y = smoothed
+    nx = grid.nx
+    pf = unpack(res.forward.possible[k], nx)
+    pb = unpack(res.backward.possible[k], nx)
+    causal = wr.outer & ~pf
+    complete = wr.outer & ~(pf & pb)
+    # the smoother only adds: causal ⊆ complete, in cells and in area
+    assert not (causal & ~complete).any()
+    assert res.smoothed_area[k] >= res.forward.secure_area[k] - 1e-9
+    # complete ⊆ O \ (X ∩ Y) of the oracle, up to 0.1%
+    oracle_possible = X[k].intersection(Y[k])
+    oracle_secure = world.difference(oracle_possible)
+    raster_secure = _cells(grid, complete).intersection(world)
+    violation = raster_secure.intersection(oracle_possible).area
+    assert violation <= 1e-3 * oracle_secure.area + 1e-9, (violation, oracle_secure.area)
+    # the pass areas reported are the ones of these masks
+    assert res.smoothed_area[k] == pytest.approx(wr.area_of(complete), rel=1e-9)
+    # not vacuous: the raster proves most of what the oracle proves
+    assert raster_secure.area >= 0.8 * oracle_secure.area
+
+
+def test_the_anticausal_part_is_real(smoothed):
+    """Mid-sweep, the water ahead of the chain will be swept: the backward pass proves it."""
+    world, grid, wr, res, X, Y = smoothed
+    k = 15
+    assert res.smoothed_area[k] > res.forward.secure_area[k] + 0.2 * world.area
+    oracle_causal = world.difference(X[k]).area
+    oracle_complete = world.difference(X[k].intersection(Y[k])).area
+    assert oracle_complete > oracle_causal + 0.2 * world.area
+    # at the last sample the backward pass knows nothing more than its start (the disks)
+    assert res.smoothed_area[-1] == pytest.approx(res.forward.secure_area[-1], rel=0.05)
+
+
+def test_backward_pass_alone_lies_in_the_backward_oracle(smoothed):
+    world, grid, wr, res, X, Y = smoothed
+    for k in (5, 25):
+        anticausal = wr.outer & ~unpack(res.backward.possible[k], grid.nx)
+        raster = _cells(grid, anticausal).intersection(world)
+        assert raster.intersection(Y[k]).area <= 1e-3 * world.difference(Y[k]).area + 1e-9
