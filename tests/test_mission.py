@@ -243,8 +243,9 @@ def test_run_command_writes_to_out(tmp_path, capsys):
 
 def test_open_boundary_lets_intruders_in_through_the_mouth(quick, tmp_path):
     sc, out, res, _ = quick
-    sc2 = sc.model_copy(update={"open_boundary": True, "smoother": False})
-    r2 = run_mission(sc2, tmp_path, progress=False, outputs=False)
+    sc2 = sc.model_copy(update={"open_boundary": True, "smoother": False,
+                                "outputs": OutputSpec(animation=False)})
+    r2 = run_mission(sc2, tmp_path / "open", progress=False)
     closed = np.array(res.summary["secure_area_km2"])
     opened = np.array(r2.summary["secure_area_km2"])
     assert np.all(opened <= closed + 1e-6)
@@ -255,6 +256,13 @@ def test_open_boundary_lets_intruders_in_through_the_mouth(quick, tmp_path):
 
     mouth = boundary_cells(r2.raster.grid, r2.world.mouth.buffer(1.0)) & r2.raster.outer
     assert not (causal & mouth).any()
+    # and the tracks give the same answer through `securezone observe --open-boundary`
+    o = tmp_path / "obs"
+    assert main(["observe", str(tmp_path / "open" / "tracks.csv"), "--world", "biscay", "--open-boundary",
+                 "--range", f"{sc.range_m:g}", "--intruder-speed", f"{sc.intruder_speed_mps:g}",
+                 "--cell", f"{sc.cell_m:g}", "--out", str(o), "--no-progress"]) == 0
+    b = np.array(json.loads((o / "summary.json").read_text())["secure_area"]) / 1e6
+    np.testing.assert_allclose(b, opened, rtol=0.005)
 
 
 def test_a_strategy_that_needs_the_secure_zone_gets_it(tmp_path):

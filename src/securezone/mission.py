@@ -16,10 +16,11 @@ scenarios live in ``securezone/data/scenarios/*.yaml`` (:func:`builtin_scenarios
 Outputs (:func:`run_mission`)
 -----------------------------
 ``summary.json``, ``map.png``, ``animation.gif`` (or ``.mp4`` with ffmpeg), ``frames.png``
-(four frames of it), ``area.png``, ``secure_zone.geojson`` (lon/lat), ``tracks.csv`` (``t,robot,lon,lat``, or ``x,y`` for a
-metric world), ``run.json`` / ``run.npz`` (for ``securezone escape`` and ``audit``) and
-``scenario.json`` (the scenario as run). ``securezone observe DIR/tracks.csv --world W
---range D --intruder-speed V --cell H`` recomputes the causal secure zone from the tracks.
+(four frames of it), ``area.png``, ``secure_zone.geojson`` (lon/lat), ``tracks.csv``
+(``t,robot,lon,lat``, or ``x,y`` for a metric world), ``run.json`` / ``run.npz`` (for
+``securezone escape`` and ``audit``) and ``scenario.json`` (the scenario as run).
+``securezone observe DIR/tracks.csv --world W --range D --intruder-speed V --cell H``
+recomputes the causal secure zone from the tracks.
 
 Memory: the smoother keeps the possible sets one bit per cell and per sample and per
 pass, ``2 K N / 8`` bytes for ``K`` samples of ``N`` cells: a 7-day mission sampled every
@@ -680,6 +681,9 @@ def run_mission(
         "secured_fraction_final": float(area[-1] / world_area),
         "secured_fraction_outer_final": float(fwd.secure_area_outer[-1] / world_area),
         "secured_fraction_smoothed_final": None if smoothed is None else float(smoothed[-1] / world_area),
+        "time_to_80_percent_s": _first_time(times, area / world_area, 0.8),
+        "time_to_80_percent_smoothed_s": (None if smoothed is None
+                                          else _first_time(times, smoothed / world_area, 0.8)),
         "sweep_efficiency": float(area[-1] / swept_max[-1]),
         "sweep_efficiency_note": "secured area / (2 n d V t), V = robot_speed_mps, at the last time",
         "duration_s": t_last,
@@ -762,6 +766,11 @@ def _write_outputs(result: MissionResult, world, wr, grid, strategy, fwd, bwd) -
     ks = sorted({int(round(f * (K - 1))) for f in (0.1, 0.35, 0.6, 0.85)})
     vm.save_frame_strip(out / "frames.png", world, wr, times, positions, masks, ks, curve=strategy.curve,
                         open_boundary=sc.open_boundary, title=sc.name)
+
+
+def _first_time(times: Array, frac: Array, level: float) -> float | None:
+    k = np.flatnonzero(np.asarray(frac) >= level)
+    return float(times[k[0]]) if len(k) else None
 
 
 def _title(sc: Scenario, summ: dict) -> str:

@@ -7,8 +7,8 @@ set is the intersection of the forward and backward possible sets.
 
 The possible sets are stored one bit per cell and per sample (``np.packbits``), so a
 run of K samples on N cells keeps ``K N / 8`` bytes: a 7-day mission sampled every
-10 minutes on the 1 km Bay of Biscay grid (1,008 samples, 0.45 M cells) keeps 57 MB
-per pass.
+10 minutes on the 1 km Bay of Biscay grid (1,009 samples, 518 x 592 = 0.31 M cells)
+keeps 38.7 MB per pass, 77 MB with the smoother.
 """
 
 from __future__ import annotations

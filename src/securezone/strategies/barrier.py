@@ -22,11 +22,11 @@ Ends on the coasts
     would let an intruder in the ria out behind the barrier). Where the hull jumps (the
     line meets a new ria beyond its end), the ends cannot jump: they take the largest
     crossing over the next ``lookahead`` metres of advance, averaged over the last
-    ``lookahead`` metres (never shorter than the hull), raised to the least envelope whose
-    slope along the front is at most ``end_slope`` per metre of advance (the ends reach
-    out before a big jump and come back slowly after it). Optionally the ends reach
-    ``overhang`` metres past the coast. They never leave the world's bounding box (there
-    is no sea beyond it).
+    ``smooth_fraction * lookahead`` metres (never shorter than the hull), raised to the
+    least envelope whose slope along the front is at most ``end_slope`` per metre of
+    advance (the ends reach out before a big jump and come back after it). Optionally
+    the ends reach ``overhang`` metres past the coast. They never leave the world's
+    bounding box (there is no sea beyond it).
 Perimeter spacing (the convoy's idea, section 2.3)
     The ellipse has semi-major axis ``a = L / 2`` along the chord and semi-minor axis
     ``b`` (``minor_axis``). Reference point ``i`` sits at arc length
@@ -42,8 +42,10 @@ Time law
     sampled every ``knot_dt`` seconds and joined by a cubic spline, which gives
     ``w, w', w''`` for equation (1).
 Hold
-    At the end of the sweep (or when the chain would be denser than ``min_spacing``)
-    the robots circle slowly on small loiter circles around their last points.
+    At the end of the sweep (the last front, or when the chain would be denser than
+    ``min_spacing``, or when only ``stop_fraction`` of the sea is left ahead) the chain
+    may close in on the last chord (``close_in``), and then the robots circle slowly on
+    small loiter circles around their last points.
 
 Arithmetic for a closed barrier (what :func:`securezone.mission.run_mission` checks):
 with detection range ``d`` and cells of side ``h`` the observer is sure to see a cell
@@ -101,11 +103,16 @@ class BarrierParams:
     lookahead
         Advance (m) over which the ends anticipate the coast ahead (a running maximum of
         the coast crossings over the next ``lookahead`` metres, then a moving average over
-        the last ``lookahead`` metres: never shorter than the hull).
+        the last ``smooth_fraction * lookahead`` metres: never shorter than the hull).
+    smooth_fraction
+        Length of that moving average as a fraction of ``lookahead`` (at most 1, or the
+        average could fall short of the hull): longer is smoother (faster robots' work,
+        a faster sweep) but reaches farther over land where the coast is at a grazing
+        angle to the front.
     end_slope
         How fast the ends may move along the front per metre of advance (a slope): the
         smoothed ends are raised to their least envelope with that slope, so they reach
-        out ahead of a large ria the front is about to cut and come back slowly after.
+        out ahead of a large ria the front is about to cut, and come back after it.
     phase
         Arc-length offset of point 0, as a fraction of the spacing (1/4 interleaves the
         two sides).
@@ -117,6 +124,15 @@ class BarrierParams:
         geographic world); default: the world's mouth.
     min_spacing
         The sweep stops when the chain would be denser than this (m of chord per robot).
+    stop_fraction
+        The sweep also stops when less than this fraction of the swept sea is left ahead
+        of the front (the last corner), which the chain then guards.
+    close_in
+        After the sweep, bring the chain's ends in along the last front to its chord in
+        the sea (at most ``min_spacing`` per robot) before loitering. At the end of a
+        sweep the front only touches the last corner, so most of the chain is over land;
+        closing in puts the robots back in the water, but takes hours (the ends are tens
+        of kilometres out).
     max_spacing
         Refuse a plan whose chain is ever sparser than this (m of chord per robot);
         ``None``: no check.
@@ -146,11 +162,14 @@ class BarrierParams:
     minor_axis: float = 1000.0
     overhang: float = 0.0
     lookahead: float = 12000.0
+    smooth_fraction: float = 1.0
     end_slope: float = 2.0
     phase: float = 0.25
     turn_deg: float = 0.0
     start: tuple[tuple[float, float], tuple[float, float]] | None = None
-    min_spacing: float = 500.0
+    min_spacing: float = 250.0
+    stop_fraction: float = 0.0
+    close_in: bool = False
     max_spacing: float | None = None
     loiter_radius: float = 300.0
     loiter_speed: float = 0.5
@@ -168,8 +187,10 @@ class BarrierParams:
             "overhang": self.overhang >= 0,
             "end_slope": self.end_slope > 0,
             "lookahead": self.lookahead >= 0,
+            "smooth_fraction": 0 <= self.smooth_fraction <= 1,
             "phase": 0 <= self.phase < 1,
             "min_spacing": self.min_spacing >= 0,
+            "stop_fraction": 0 <= self.stop_fraction < 1,
             "loiter_radius": self.loiter_radius > 0,
             "loiter_speed": self.loiter_speed > 0,
             "plan_step": self.plan_step > 0,
@@ -296,6 +317,9 @@ class BarrierPlan:
         Seconds from ``t0`` to the end of the sweep.
     knots, spline
         Knot times and the cubic spline of the barrier robots' reference points.
+    close
+        ``(duration, lo0, lo1, hi0, hi1)`` of the chain closing in on the last chord after
+        the sweep, or ``None``.
     """
 
     s: Array
@@ -316,6 +340,7 @@ class BarrierPlan:
     minor_axis: float
     phase: float
     info: dict[str, Any] = field(default_factory=dict)
+    close: tuple[float, float, float, float, float] | None = None
 
     def front_at(self, t: float) -> float:
         """Front parameter ``s`` reached at time ``t``."""
@@ -331,6 +356,11 @@ class BarrierPlan:
         q = (1 - w) * self.offset[k - 1] + w * self.offset[k]
         lo = (1 - w) * self.lo[k - 1] + w * self.lo[k]
         hi = (1 - w) * self.hi[k - 1] + w * self.hi[k]
+        tc = t - self.t0 - self.sweep_time
+        if self.close is not None and tc > 0:  # the chain closes in on the last chord
+            dur, lo0, lo1, hi0, hi1 = self.close
+            f = float(_ramp(np.array([min(tc, dur)]), dur, 900.0)[0])
+            lo, hi = lo0 + f * (lo1 - lo0), hi0 + f * (hi1 - hi0)
         u = np.array([-nrm[1], nrm[0]])
         a = 0.5 * (hi - lo)
         c = q * nrm + 0.5 * (hi + lo) * u
@@ -508,23 +538,29 @@ class BarrierStrategy(Strategy):
         # hull; ramps out ahead of a ria the front is about to cut, and back slowly after)
         step = S / (P - 1)
         ahead = int(math.ceil(p.lookahead / step))
-        lo = _window(_window(hull_lo, 0, ahead, "min"), ahead, 0, "mean") - p.overhang
-        hi = _window(_window(hull_hi, 0, ahead, "max"), ahead, 0, "mean") + p.overhang
+        back = int(round(p.smooth_fraction * ahead))
+        lo = _window(_window(hull_lo, 0, ahead, "min"), back, 0, "mean") - p.overhang
+        hi = _window(_window(hull_hi, 0, ahead, "max"), back, 0, "mean") + p.overhang
         # there is no sea outside the world's bounding box: the chain need not go there
         blo, bhi = _box_interval(nrm, off, main.bounds, margin=1000.0)
         lo = np.minimum(np.maximum(lo, blo), hull_lo)
         hi = np.maximum(np.minimum(hi, bhi), hull_hi)
-        lo = -_lipschitz_envelope(-lo, p.end_slope * step)
-        hi = _lipschitz_envelope(hi, p.end_slope * step)
+        lo = -_lipschitz_envelope(-lo, p.end_slope * step, p.end_slope * step)
+        hi = _lipschitz_envelope(hi, p.end_slope * step, p.end_slope * step)
         # robots stay inside the box (an extreme point of O within 200 m of its edge is
         # still seen from 200 m)
         blo, bhi = _box_interval(nrm, off, world.geometry.bounds, margin=200.0)
         lo = np.maximum(lo, blo)
         hi = np.minimum(hi, bhi)
-        # the chain stops getting denser than min_spacing: the sweep ends there
+        # the sweep ends when the chain would get denser than min_spacing, or when less
+        # than stop_fraction of the sea is left ahead (the last corner: the chain, then
+        # mostly over land, closes in on its chord and guards it)
         L = hi - lo
-        dense = np.flatnonzero(L / n < max(p.min_spacing, 1e-9))
-        k_end = max(int(dense[0]) if len(dense) else P - 1, 2)
+        chord = np.maximum(hull_hi - hull_lo, 0.0)
+        seg = 0.5 * (chord[1:] + chord[:-1]) * np.diff(s)
+        ahead_area = np.concatenate([np.cumsum(seg[::-1])[::-1], [0.0]])
+        done = (L / n < max(p.min_spacing, 1e-9)) | (ahead_area < p.stop_fraction * main.area)
+        k_end = max(int(np.flatnonzero(done)[0]) if done.any() else P - 1, 2)
         s_end = float(s[k_end])
         Lmax = float(np.max(L[: k_end + 1]))
         if p.max_spacing is not None and Lmax / n > p.max_spacing:
@@ -551,10 +587,33 @@ class BarrierStrategy(Strategy):
         sk = np.interp(knots, t_of_s[: k_end + 1], s[: k_end + 1])
         nk = np.column_stack([np.interp(sk, s, nrm[:, 0]), np.interp(sk, s, nrm[:, 1])])
         nk /= np.linalg.norm(nk, axis=1, keepdims=True)
-        Wk = self._points(sk, nk, np.interp(sk, s, off), np.interp(sk, s, lo), np.interp(sk, s, hi), n)
-        spline = CubicSpline(t0 + knots, Wk.reshape(J, -1), bc_type="natural")
-        chord = (hull_hi - hull_lo)[: k_end + 1]
+        ok, lk, hk = np.interp(sk, s, off), np.interp(sk, s, lo), np.interp(sk, s, hi)
+        # at the end the chain closes in on the last chord (its ends may be over land
+        # after the last ria): nothing is ahead of it any more, so nothing is lost
+        mid_h = 0.5 * (hull_lo[k_end] + hull_hi[k_end])
+        half = 0.5 * max(hull_hi[k_end] - hull_lo[k_end], n * p.min_spacing)
+        lo_t = max(mid_h - half, lo[k_end])
+        hi_t = min(mid_h + half, hi[k_end])
+        move = max(lo_t - lo[k_end], hi[k_end] - hi_t)
+        close_time = 0.0
+        if p.close_in and move > 1.0:
+            close_time = move / (0.9 * p.reference_speed) + 1800.0
+            Jc = max(int(math.ceil(close_time / p.knot_dt)), 3)
+            tc = np.linspace(0.0, close_time, Jc + 1)[1:]
+            w = _ramp(tc, close_time, 900.0)
+            ones = np.ones_like(w)
+            Wc = self._points(ones * s[k_end], np.tile(nrm[k_end], (Jc, 1)), ones * off[k_end],
+                              lo[k_end] + w * (lo_t - lo[k_end]), hi[k_end] + w * (hi_t - hi[k_end]), n)
+            knots = np.concatenate([knots, sweep_time + tc])
+            Wk = self._points(sk, nk, ok, lk, hk, n)
+            Wk = np.concatenate([Wk, Wc])
+        else:
+            Wk = self._points(sk, nk, ok, lk, hk, n)
+        spline = CubicSpline(t0 + knots, Wk.reshape(len(knots), -1), bc_type="natural")
+        chord = chord[: k_end + 1]
         info = {
+            "left_ahead_km2": float(ahead_area[k_end]) / 1e6,
+            "close_time_s": close_time,
             "barrier_robots": n,
             "sentinel_robots": len(p.sentinels),
             "sweep_time_s": sweep_time,
@@ -572,6 +631,7 @@ class BarrierStrategy(Strategy):
             s=s, normal=nrm, offset=off, lo=lo, hi=hi, hull_lo=hull_lo, hull_hi=hull_hi,
             t_of_s=t_of_s, speed=v, s_end=s_end, sweep_time=sweep_time, t0=t0, knots=t0 + knots,
             spline=spline, robots=n, minor_axis=p.minor_axis, phase=p.phase, info=info,
+            close=(close_time, lo[k_end], lo_t, hi[k_end], hi_t) if close_time > 0 else None,
         )
         self.sentinels = self._plan_sentinels(world, plan, a0, a1, sealed_each)
         if self.sentinels:
@@ -631,7 +691,8 @@ class BarrierStrategy(Strategy):
     # ------------------------------------------------------------------ running
     @property
     def duration(self) -> float | None:
-        return None if self.plan is None else self.plan.sweep_time
+        """The sweep and the closing of the chain on the last chord (s)."""
+        return None if self.plan is None else float(self.plan.knots[-1] - self.plan.t0)
 
     def references(
         self, t: float, fleet_state: Array, secure_zone: SecureZoneView | None = None
@@ -699,6 +760,8 @@ class BarrierStrategy(Strategy):
         if self.plan is None:
             return None
         c, u, nrm, a, b = self.plan.geometry_at(min(t, float(self.plan.knots[-1])))
+        if t > float(self.plan.knots[-1]):
+            return None  # loitering: no formation
         phi = np.linspace(0, 2 * np.pi, 201)
         return c + np.outer(a * np.cos(phi), u) - np.outer(b * np.sin(phi), nrm)
 
@@ -767,13 +830,22 @@ def sea_path(sea: BaseGeometry, a: Array, b: Array, cell: float) -> Array:
     return route
 
 
-def _lipschitz_envelope(e: Array, k: float) -> Array:
-    """The least function ``f >= e`` with ``|f[i+1] - f[i]| <= k``: ``max_j e[j] - k |i - j|``."""
+def _ramp(t: Array, T: float, tau: float) -> Array:
+    """0 to 1 over ``[0, T]`` at constant rate, with ``tau``-second quadratic blends at both ends."""
+    t = np.clip(np.asarray(t, float), 0.0, T)
+    tau = min(tau, T / 2)
+    v = 1.0 / (T - tau)  # plateau rate: the blends lose tau/2 each
+    f = np.where(t < tau, 0.5 * v * t * t / tau, v * (t - tau / 2))
+    return np.where(t > T - tau, 1.0 - 0.5 * v * (T - t) ** 2 / tau, f)
+
+
+def _lipschitz_envelope(e: Array, up: float, down: float) -> Array:
+    """The least ``f >= e`` rising at most ``up`` and falling at most ``down`` a step."""
     f = np.asarray(e, float).copy()
-    for i in range(1, len(f)):  # forward pass: the decrease is at most k a step
-        f[i] = max(f[i], f[i - 1] - k)
-    for i in range(len(f) - 2, -1, -1):  # backward pass: the increase is at most k a step
-        f[i] = max(f[i], f[i + 1] - k)
+    for i in range(1, len(f)):  # forward pass: the decrease is at most `down` a step
+        f[i] = max(f[i], f[i - 1] - down)
+    for i in range(len(f) - 2, -1, -1):  # backward pass: the increase is at most `up` a step
+        f[i] = max(f[i], f[i + 1] - up)
     return f
 
 

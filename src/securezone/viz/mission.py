@@ -263,7 +263,7 @@ def save_area_plot(path: str | Path, times: Array, causal_km2, outer_km2, smooth
 def _render_frames(world: World, wr: WorldRaster, times: Array, positions: Array,
                    masks: Callable[[int], tuple[Array, Array | None]], idx: Array, *,
                    curve: Callable[[float], Array | None] | None, open_boundary: bool, title: str,
-                   size: float = 5.0, dpi: int = 72) -> list[Array]:
+                   size: float = 5.0, dpi: int = 88) -> list[Array]:
     g = wr.grid
     ocean = _ocean_mask(world, wr)
     aspect = g.ny / g.nx
@@ -340,7 +340,7 @@ def save_mission_animation(path: str | Path, world: World, wr: WorldRaster, time
 def save_frame_strip(path: str | Path, world: World, wr: WorldRaster, times: Array, positions: Array,
                      masks: Callable[[int], tuple[Array, Array | None]], ks: Sequence[int], *,
                      curve: Callable[[float], Array | None] | None = None, open_boundary: bool = False,
-                     title: str = "", size: float = 3.4, dpi: int = 80) -> None:
+                     title: str = "", size: float = 3.8, dpi: int = 90) -> None:
     """A row of animation frames at samples ``ks`` (a small picture for the docs)."""
     from PIL import Image
 

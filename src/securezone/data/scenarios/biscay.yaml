@@ -80,6 +80,12 @@ strategy:
   # 1.6: the front meets it at 32 degrees), so they never jump
   end_slope: 2.0
   overhang: 0
+  # the sweep goes into the Bayonne corner (stop_fraction: 0): stopping short would leave
+  # a pocket where an intruder ahead of the front could wait, and the smoother could then
+  # prove nothing ahead of the front. At the end the last front only touches the corner,
+  # so much of the chain is over land; a real fleet would be recovered there
+  stop_fraction: 0
+  close_in: false
   # the front turns by 10 degrees (counter-clockwise) on its way to the Bayonne corner:
   # its ends meet the inner coasts at better angles (the sweep is 3 hours shorter)
   turn_deg: 10
