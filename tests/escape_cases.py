@@ -9,6 +9,7 @@ unless told), robots as ``(K, n, 2)`` positions.
 from __future__ import annotations
 
 import json
+import sys
 from pathlib import Path
 
 import numpy as np
@@ -16,23 +17,13 @@ import shapely
 
 H = 10.0  #: cell side (m)
 
+sys.path.insert(0, str(Path(__file__).resolve().parent / "observer"))
+from scenarios import bay as _observer_bay  # noqa: E402
+
 
 def bay(nx: int, ny: int, h: float = H, island: tuple[float, float, float] | None = None):
-    """An irregular bay of about ``nx x ny`` cells, with an optional island ``(u, v, r)``."""
-    w, hh = nx * h, ny * h
-    ring = [
-        (0.03, 0.04), (0.31, 0.02), (0.55, 0.011), (0.97, 0.063), (0.993, 0.38),
-        (0.985, 0.62), (0.931, 0.971), (0.71, 0.953), (0.41, 0.991), (0.021, 0.934),
-        (0.05, 0.71), (0.11, 0.66), (0.061, 0.52), (0.017, 0.31),
-    ]
-    outer = shapely.Polygon([(u * w + 0.137 * h, v * hh + 0.071 * h) for u, v in ring])
-    if island is None:
-        return outer
-    u, v, r = island
-    ang = np.linspace(0, 2 * np.pi, 9)[:-1] + 0.3
-    rad = r * w * np.array([1.0, 0.8, 1.1, 0.9, 1.0, 0.7, 1.2, 0.85])
-    hole = shapely.Polygon(np.column_stack([u * w + rad * np.cos(ang), v * hh + rad * np.sin(ang)]))
-    return outer.difference(hole)
+    """The observer tests' irregular bay of about ``nx x ny`` cells (optional island ``(u, v, r)``)."""
+    return _observer_bay(nx, ny, h=h, island=island)
 
 
 def line_case(steps: int = 60, c: float = 1.0):

@@ -16,22 +16,12 @@ import numpy as np
 import typer
 
 from ..errors import InputError
+from ._args import parse_point
 
 __all__ = ["register", "escape_to", "escape_map", "parse_point"]
 
 #: exit status when the point is secure or in the uncertainty band
 NO_WITNESS = 3
-
-
-def parse_point(text: str, what: str = "--to") -> tuple[float, float]:
-    """``"X,Y"`` to two finite floats."""
-    try:
-        vals = tuple(float(v) for v in text.split(","))
-    except ValueError:
-        raise InputError(f"{what} {text!r}: expected two numbers X,Y (lon,lat for geographic runs)") from None
-    if len(vals) != 2 or not all(math.isfinite(v) for v in vals):
-        raise InputError(f"{what} {text!r}: expected two finite numbers X,Y (lon,lat for geographic runs)")
-    return vals  # type: ignore[return-value]
 
 
 def _to_input(frame, pts: np.ndarray) -> np.ndarray:

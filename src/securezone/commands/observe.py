@@ -11,18 +11,9 @@ import numpy as np
 import typer
 
 from ..errors import InputError
+from ._args import parse_bbox
 
 __all__ = ["register", "observe_tracks", "parse_bbox"]
-
-
-def parse_bbox(text: str, what: str = "--bbox") -> tuple[float, float, float, float]:
-    try:
-        vals = tuple(float(v) for v in text.split(","))
-    except ValueError:
-        raise InputError(f"{what} {text!r}: expected four numbers XMIN,YMIN,XMAX,YMAX") from None
-    if len(vals) != 4 or not all(math.isfinite(v) for v in vals):
-        raise InputError(f"{what} {text!r}: expected four finite numbers XMIN,YMIN,XMAX,YMAX")
-    return vals  # type: ignore[return-value]
 
 
 def _progress(total: int, label: str, enabled: bool | None):

@@ -31,6 +31,7 @@ from shapely.geometry.base import BaseGeometry
 
 from ..errors import InputError
 from ..grid import Grid, WorldRaster, mask_to_geometry, rasterize
+from ._args import parse_bbox
 
 #: Relative tolerance of the containment checks (floating-point noise in GEOS).
 CHECK_RTOL = 1e-9
@@ -312,17 +313,6 @@ def _draw(
 
 
 # --- the command ----------------------------------------------------------------------------
-def _parse_bbox(text: str) -> tuple[float, float, float, float]:
-    parts = text.split(",")
-    if len(parts) != 4:
-        raise InputError(f"--bbox {text!r}: give four numbers XMIN,YMIN,XMAX,YMAX")
-    try:
-        vals = tuple(float(p) for p in parts)
-    except ValueError:
-        raise InputError(f"--bbox {text!r}: give four numbers XMIN,YMIN,XMAX,YMAX") from None
-    return vals  # type: ignore[return-value]
-
-
 def _positions_at(tracks, t: float, world) -> np.ndarray:
     times = tracks.times
     k = int(np.argmin(np.abs(times - t)))
@@ -384,7 +374,7 @@ def run_static(
     world = (
         World.from_geojson(world_path)
         if world_path is not None
-        else World.from_bbox(*_parse_bbox(bbox))
+        else World.from_bbox(*parse_bbox(bbox))
     )
     tracks = read_tracks(tracks_path)
     positions = _positions_at(tracks, at, world)

@@ -28,7 +28,7 @@ ANTICAUSAL = "#2fa84f"
 ROBOT = "#ffd400"
 
 #: class codes of :func:`classify`
-CODES = {"outside": 0, "possible": 1, "band": 2, "secure": 3, "anticausal": 4}
+CODES = {"outside": 0, "possible": 1, "band": 2, "secure": 3, "anticausal": 4, "ocean": 5}
 
 
 def classify(
@@ -36,9 +36,13 @@ def classify(
     inner: np.ndarray,
     outer: np.ndarray | None = None,
     anticausal: np.ndarray | None = None,
+    ocean: np.ndarray | None = None,
 ) -> np.ndarray:
-    """Per cell: 0 outside O, 1 possible (X), 2 band, 3 secure (causal), 4 anticausal only."""
+    """Per cell: 0 outside O, 1 possible (X), 2 band, 3 secure (causal), 4 anticausal only,
+    5 sea outside O (``ocean``, drawn by the mission maps)."""
     c = np.zeros(world.grid.shape, np.uint8)
+    if ocean is not None:
+        c[ocean] = 5
     c[world.outer] = 1
     if outer is not None:
         c[world.outer & outer & ~inner] = 2

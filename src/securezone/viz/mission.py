@@ -82,17 +82,11 @@ def _ocean_mask(world: World, wr: WorldRaster) -> Array:
 
 def class_raster(wr: WorldRaster, secure: Array, outer: Array | None = None,
                  anticausal: Array | None = None, ocean: Array | None = None) -> Array:
-    """Per cell: 0 land, 1 X, 2 band, 3 secure (causal), 4 anticausal only, 5 sea outside O."""
-    c = np.zeros(wr.grid.shape, np.uint8)
-    if ocean is not None:
-        c[ocean] = 5
-    c[wr.outer] = 1
-    if outer is not None:
-        c[wr.outer & outer & ~secure] = 2
-    if anticausal is not None:
-        c[wr.outer & anticausal & ~secure] = 4
-    c[wr.outer & secure] = 3
-    return c
+    """Per cell: 0 land, 1 X, 2 band, 3 secure (causal), 4 anticausal only, 5 sea outside O
+    (:func:`securezone.viz.maps.classify`)."""
+    from .maps import classify
+
+    return classify(wr, secure, outer, anticausal, ocean)
 
 
 def _nice_step(span_deg: float) -> float:
