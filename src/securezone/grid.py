@@ -351,8 +351,17 @@ def mask_to_geometry(grid: Grid, mask: np.ndarray) -> BaseGeometry:
     and the resulting rectangles are unioned by GEOS.
     """
     mask = np.asarray(mask, dtype=bool)
-    if not mask.any():
+    rows = np.flatnonzero(mask.any(axis=1))
+    if not len(rows):
         return shapely.MultiPolygon()
+    cols = np.flatnonzero(mask.any(axis=0))
+    if rows[0] > 0 or cols[0] > 0 or rows[-1] < mask.shape[0] - 1 or cols[-1] < mask.shape[1] - 1:
+        # work on the bounding box of the cells only
+        sub = Grid(
+            x0=grid.x0 + cols[0] * grid.h, y0=grid.y0 + rows[0] * grid.h, h=grid.h,
+            ny=int(rows[-1] - rows[0] + 1), nx=int(cols[-1] - cols[0] + 1),
+        )
+        return mask_to_geometry(sub, mask[rows[0] : rows[-1] + 1, cols[0] : cols[-1] + 1])
     padded = np.zeros((mask.shape[0], mask.shape[1] + 2), dtype=np.int8)
     padded[:, 1:-1] = mask
     diff = np.diff(padded, axis=1)

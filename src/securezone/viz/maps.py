@@ -40,7 +40,7 @@ def classify(
 ) -> np.ndarray:
     """Per cell: 0 outside O, 1 possible (X), 2 band, 3 secure (causal), 4 anticausal only,
     5 sea outside O (``ocean``, drawn by the mission maps)."""
-    c = np.zeros(world.grid.shape, np.uint8)
+    c = np.zeros(world.outer.shape, np.uint8)
     if ocean is not None:
         c[ocean] = 5
     c[world.outer] = 1
@@ -98,12 +98,16 @@ def save_secure_zone_png(
 
     ``graticule`` is an optional callable ``graticule(ax)`` drawing lon/lat lines.
     """
-    classes = classify(world, inner, outer, anticausal)
     g = world.grid
-    # a picture needs no more than ~2000 pixels a side: sample larger grids
+    # a picture needs no more than ~2000 pixels a side: sample larger grids first
     stride = max(1, int(np.ceil(max(g.nx, g.ny) / 2000)))
     if stride > 1:
-        classes = classes[::stride, ::stride]
+        sl = (slice(None, None, stride), slice(None, None, stride))
+        world = WorldRaster(grid=g, inner=world.inner[sl], outer=world.outer[sl], fraction=world.fraction[sl])
+        inner = inner[sl]
+        outer = outer[sl] if outer is not None else None
+        anticausal = anticausal[sl] if anticausal is not None else None
+    classes = classify(world, inner, outer, anticausal)
     w, h = g.nx, g.ny
     fig_w = 7.5
     fig, ax = plt.subplots(figsize=(fig_w, max(3.0, fig_w * h / max(w, 1))))
