@@ -44,7 +44,7 @@ Both fields are stored against the cumulative reach ``R = sum r`` (see
 from __future__ import annotations
 
 import math
-from dataclasses import dataclass, field, replace
+from dataclasses import dataclass, replace
 
 import numpy as np
 from scipy import ndimage
@@ -221,7 +221,6 @@ class ObserverState:
     nxin: np.ndarray
     xin: np.ndarray  # uint8: the cell's sea part is known wholly in X (persists until touched)
     dirty: np.ndarray
-    stats: dict = field(default_factory=dict)
 
     def copy(self) -> ObserverState:
         return replace(
@@ -236,7 +235,6 @@ class ObserverState:
             nxin=self.nxin.copy(),
             xin=self.xin.copy(),
             dirty=self.dirty.copy(),
-            stats=dict(self.stats),
         )
 
 
@@ -290,12 +288,6 @@ def _tiles(mask: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
     return ti.astype(np.int64), tj.astype(np.int64)
 
 
-def _mouth_caps(model: ObserverModel) -> tuple[np.ndarray, np.ndarray]:
-    # The open boundary is a permanent source of X for the inner bound (an intruder
-    # may arrive there at any step): never raised, and it caps every raise.
-    return model.mouth_i, model.mouth_j
-
-
 def _outer_sources(model: ObserverModel, state: ObserverState, px, py, dirty) -> None:
     pts = model.mouth_pts
     if len(pts) == 0:
@@ -327,7 +319,9 @@ def _observe_disks(
     s = model.settings
     touched = np.zeros(model.ntiles, dtype=bool)
     dirty = np.zeros(model.ntiles, dtype=bool)
-    ci, cj = _mouth_caps(model)
+    # The open boundary is a permanent source of X for the inner bound (an intruder
+    # may arrive there at any step): never raised, and it caps every raise.
+    ci, cj = model.mouth_i, model.mouth_j
     if len(ci):
         K.apply_sources(state.E, state.R, ci, cj, touched)
     if len(px) and s.inner_range > 0:
