@@ -143,6 +143,9 @@ def register(app: typer.Typer) -> None:
         ),
         seed: int = typer.Option(0, "--seed", help="Seed of the random initial states."),
     ) -> None:
-        """Simulate a fleet of the paper's section 2: trajectories.csv, snapshots.png and an
-        animation (GIF, or MP4 with ffmpeg) in --out."""
+        """Simulate a fleet of the paper's section 2 (flocking, circle, ellipse, convoy).
+
+        Writes trajectories.csv, snapshots.png and an animation (GIF, or MP4 with
+        ffmpeg) in --out.
+        """
         simulate_command(scenario, out, robots, duration, dt, seed)
