@@ -92,6 +92,25 @@ def _near(xl, yb, h, ax, ay):
 SUB = 4  # sub-squares per side for the union-of-disks test
 
 
+@nb.njit(cache=True, inline="always")
+def _disk_bound(xl, yb, size, radius, px, py, order, bstart, bend, qa, qb, ra, rb):
+    """For the square ``[xl, xl+size] x [yb, yb+size]`` and the robots in buckets
+    ``qa..qb x ra..rb``: the best single-disk bound ``max_i (radius - farthest corner)``
+    and the number of disks touching the square."""
+    b = -np.inf
+    ntouch = 0
+    for q in range(qa, qb + 1):
+        for rr in range(ra, rb + 1):
+            for m in range(bstart[q, rr], bend[q, rr]):
+                o = order[m]
+                bb = radius - _far(xl, yb, size, px[o], py[o])
+                if bb > b:
+                    b = bb
+                if _near(xl, yb, size, px[o], py[o]) <= radius:
+                    ntouch += 1
+    return b, ntouch
+
+
 @nb.njit(cache=True)
 def seen_raise(
     E,
@@ -153,33 +172,28 @@ def seen_raise(
                 qb = min(int(math.floor((yb + h + radius - by0) / bsize)), nby - 1)
                 ra = max(int(math.floor((xl - radius - bx0) / bsize)), 0)
                 rb = min(int(math.floor((xl + h + radius - bx0) / bsize)), nbx - 1)
-                b = -np.inf
-                ntouch = 0
-                for q in range(qa, qb + 1):
-                    for rr in range(ra, rb + 1):
-                        for m in range(bstart[q, rr], bend[q, rr]):
-                            o = order[m]
-                            bb = radius - _far(xl, yb, h, px[o], py[o])
-                            if bb > b:
-                                b = bb
-                            if _near(xl, yb, h, px[o], py[o]) <= radius:
-                                ntouch += 1
+                b, ntouch = _disk_bound(xl, yb, h, radius, px, py, order, bstart, bend, qa, qb, ra, rb)
                 if b <= 0.0:
                     if ntouch < 2:
                         continue
                     b = np.inf
                     for si in range(SUB):
                         for sj in range(SUB):
-                            sx = xl + sj * sub
-                            sy = yb + si * sub
-                            bs = -np.inf
-                            for q in range(qa, qb + 1):
-                                for rr in range(ra, rb + 1):
-                                    for m in range(bstart[q, rr], bend[q, rr]):
-                                        o = order[m]
-                                        bb = radius - _far(sx, sy, sub, px[o], py[o])
-                                        if bb > bs:
-                                            bs = bb
+                            bs, _ = _disk_bound(
+                                xl + sj * sub,
+                                yb + si * sub,
+                                sub,
+                                radius,
+                                px,
+                                py,
+                                order,
+                                bstart,
+                                bend,
+                                qa,
+                                qb,
+                                ra,
+                                rb,
+                            )
                             if bs < b:
                                 b = bs
                             if b <= 0.0:
@@ -263,9 +277,7 @@ def retighten_near(
                 T = e - R
                 if T >= lim:
                     continue
-                best = _gap_search(
-                    E, R, i, j, T, tile_gap[i // TILE, j // TILE], di, dj, g, complete, h
-                )
+                best = _gap_search(E, R, i, j, T, tile_gap[i // TILE, j // TILE], di, dj, g, complete, h)
                 if best > T:
                     E[i, j] = down32(R + best)
                     touched[i // TILE, j // TILE] = True
@@ -443,9 +455,7 @@ def outer_relax(F, Kp, R, tiles_i, tiles_j, h, changed, edge):
 
 
 @nb.njit(cache=True, parallel=True)
-def tile_stats_outer(
-    F, Kp, xin, R, thr, extra, tiles_i, tiles_j, fraction, outer_mask, fmin, area, nxin
-):
+def tile_stats_outer(F, Kp, xin, R, thr, extra, tiles_i, tiles_j, fraction, outer_mask, fmin, area, nxin):
     """Per tile: min ``F`` over cells not in Xin, and the area of the outer secure zone.
 
     A cell of O is in Xin (wholly inside X) when ``max(F - R, -Kp - extra) < -thr``
