@@ -221,6 +221,7 @@ class ObserverState:
     nxin: np.ndarray
     xin: np.ndarray  # uint8: the cell's sea part is known wholly in X (persists until touched)
     dirty: np.ndarray
+    tile_gap: np.ndarray | None = None  # tile gaps to X at the end of the last step
 
     def copy(self) -> ObserverState:
         return replace(
@@ -248,11 +249,14 @@ def _tile_gap(model: ObserverModel, tmin: np.ndarray, R: float) -> np.ndarray:
 
 
 def _retighten_near(model: ObserverModel, state: ObserverState, px, py, touched) -> None:
+    state.tile_gap = None  # a gap from an older step (smaller reach) would be too large
     if not len(px):
         return
     g = model.grid
     s = model.settings
     tg = _tile_gap(model, state.tmin, state.R)  # stale tmin only flags more tiles: safe
+    # the next step's lazy pass needs the same set (tmin only grows until then: safe)
+    state.tile_gap = tg
     reach = s.inner_range + 2 * g.h
     sval = 2 * (state.k % 32767) + 2
     K.retighten_near(
@@ -361,13 +365,15 @@ def _observe_disks(
 
 def _buckets(px, py, radius, grid: Grid):
     """Robots sorted into square buckets of side >= 2 radius (CSR over a bucket grid)."""
+    # The bucket grid covers the robots only (plus one bucket): the cells visited lie
+    # within ``radius`` of a robot, and the kernel clamps bucket ranges to the grid.
     bsize = max(2.0 * radius, 32 * grid.h)
-    bx0 = float(min(px.min(), grid.x0)) - bsize
-    by0 = float(min(py.min(), grid.y0)) - bsize
+    bx0 = float(px.min()) - bsize
+    by0 = float(py.min()) - bsize
     bx = np.floor((px - bx0) / bsize).astype(np.int64)
     by = np.floor((py - by0) / bsize).astype(np.int64)
-    nbx = int(max(bx.max() + 2, (grid.x0 + grid.nx * grid.h - bx0) // bsize + 2))
-    nby = int(max(by.max() + 2, (grid.y0 + grid.ny * grid.h - by0) // bsize + 2))
+    nbx = int(bx.max()) + 2
+    nby = int(by.max()) + 2
     key = by * nbx + bx
     order = np.argsort(key, kind="stable").astype(np.int64)
     counts = np.bincount(key, minlength=nbx * nby)
@@ -568,7 +574,7 @@ def step(
     # 1. re-tighten the cells that this dilation would bring into X (lazy step 3)
     risky = (st.tmin - st.R <= r) & (st.tmax > st.R)
     if risky.any():
-        tg = _tile_gap(model, st.tmin, st.R)
+        tg = st.tile_gap if st.tile_gap is not None else _tile_gap(model, st.tmin, st.R)
         ti, tj = _tiles(risky)
         K.retighten(
             st.E,
