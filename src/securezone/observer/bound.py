@@ -151,8 +151,6 @@ class ObserverModel:
     def build(cls, world: WorldRaster, settings: ObserverSettings) -> ObserverModel:
         grid = world.grid
         h = grid.h
-        Kp = np.empty(grid.shape, np.float32)
-        K.clamp_field(world.inner, h, Kp)
         nti = -(-grid.ny // TILE)
         ntj = -(-grid.nx // TILE)
         ti, tj = np.mgrid[0:nti, 0:ntj]
@@ -173,9 +171,10 @@ class ObserverModel:
             ok = (pi >= 0) & (pi < grid.ny) & (pj >= 0) & (pj < grid.nx)
             ok[ok] = world.outer[pi[ok], pj[ok]]
             pts = pts[ok]
+        Kp = np.empty(grid.shape, np.float32)
         ninner = np.zeros((nti, ntj), np.int64)
         coastal_tiles = np.zeros((nti, ntj), bool)
-        K.tile_setup(world.inner, Kp, h / math.sqrt(2.0), ninner, coastal_tiles)
+        K.clamp_field(world.inner, h, Kp, ninner, coastal_tiles)
         return cls(
             n_inner=ninner,
             coastal_tiles=coastal_tiles,

@@ -527,59 +527,50 @@ def _row_runs(inner, h3, h5):
 
 
 @nb.njit(cache=True, parallel=True)
-def _clamp_cols(inner, h3, h5, h, Kp):
+def _clamp_cols(inner, h3, h5, h, thr, Kp, n_inner, coastal):
     ny, nx = inner.shape
-    for i in nb.prange(ny):
-        for j in range(nx):
-            if not inner[i, j]:
-                Kp[i, j] = 0.0
-                continue
-            a3 = h3[i, j]
-            a5 = h5[i, j]
-            for a in (-2, -1, 1, 2):
-                ii = i + a
-                if ii < 0 or ii >= ny:
-                    a5 = False
-                    if a == -1 or a == 1:
-                        a3 = False
+    nti, ntj = n_inner.shape
+    for ti in nb.prange(nti):  # one band of tile rows per task: no shared writes
+        for tj in range(ntj):
+            n_inner[ti, tj] = 0
+            coastal[ti, tj] = False
+        for i in range(ti * TILE, min((ti + 1) * TILE, ny)):
+            for j in range(nx):
+                if not inner[i, j]:
+                    Kp[i, j] = 0.0
                     continue
-                if not h5[ii, j]:
-                    a5 = False
-                if (a == -1 or a == 1) and not h3[ii, j]:
-                    a3 = False
-            Kp[i, j] = (0.5 + (1.0 if a3 else 0.0) + (1.0 if a5 else 0.0)) * h
+                a3 = h3[i, j]
+                a5 = h5[i, j]
+                for a in (-2, -1, 1, 2):
+                    ii = i + a
+                    if ii < 0 or ii >= ny:
+                        a5 = False
+                        if a == -1 or a == 1:
+                            a3 = False
+                        continue
+                    if not h5[ii, j]:
+                        a5 = False
+                    if (a == -1 or a == 1) and not h3[ii, j]:
+                        a3 = False
+                k = (0.5 + (1.0 if a3 else 0.0) + (1.0 if a5 else 0.0)) * h
+                Kp[i, j] = k
+                n_inner[ti, j // TILE] += 1
+                if k < thr:
+                    coastal[ti, j // TILE] = True
 
 
-def clamp_field(inner, h, Kp):
+def clamp_field(inner, h, Kp, n_inner, coastal):
     """``Kp``: a lower bound of the distance from each centre of O to the outside of O.
 
     0.5 h for a cell wholly in O, 1.5 h when its 3 x 3 neighbourhood is, 2.5 h when
     its 5 x 5 neighbourhood is (outside the grid counts as outside O). Separable:
-    runs along rows, then along columns.
+    runs along rows, then along columns. Also fills, per tile, the number of cells
+    wholly in O (``n_inner``) and whether any has ``Kp < h / sqrt(2)`` (``coastal``).
     """
     h3 = np.empty(inner.shape, np.bool_)
     h5 = np.empty(inner.shape, np.bool_)
     _row_runs(inner, h3, h5)
-    _clamp_cols(inner, h3, h5, h, Kp)
-
-
-@nb.njit(cache=True, parallel=True)
-def tile_setup(inner, Kp, thr, n_inner, coastal):
-    """Per tile: number of cells wholly in O, and whether any has ``0 < Kp < thr``."""
-    ny, nx = inner.shape
-    nti, ntj = n_inner.shape
-    for ti in nb.prange(nti):
-        for tj in range(ntj):
-            c = 0
-            co = False
-            for i in range(ti * TILE, min((ti + 1) * TILE, ny)):
-                for j in range(tj * TILE, min((tj + 1) * TILE, nx)):
-                    if inner[i, j]:
-                        c += 1
-                        if Kp[i, j] < thr:
-                            co = True
-            n_inner[ti, tj] = c
-            coastal[ti, tj] = co
+    _clamp_cols(inner, h3, h5, h, h / math.sqrt(2.0), Kp, n_inner, coastal)
 
 
 @nb.njit(cache=True, parallel=True)
