@@ -304,6 +304,12 @@ def save_animation(
                 images.append(np.asarray(canvas.buffer_rgba())[:, :, :3].copy())
     finally:
         plt.close(fig)
+    return write_movie(path, images, fps)
+
+
+def write_movie(path: Path, images: list[Array], fps: int) -> Path:
+    """Write frames as ``path.mp4`` when ffmpeg is available, else as ``path.gif``."""
+    path = Path(path)
     ffmpeg = shutil.which("ffmpeg")
     if ffmpeg:
         out = path.with_suffix(".mp4")

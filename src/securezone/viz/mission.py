@@ -89,6 +89,16 @@ def class_raster(wr: WorldRaster, secure: Array, outer: Array | None = None,
     return classify(wr, secure, outer, anticausal, ocean)
 
 
+def _crossing(u: Array, v: Array, level: float) -> float | None:
+    """``v`` where the polyline ``(u, v)`` first crosses ``u = level`` (linear), or None."""
+    k = np.flatnonzero(np.diff(np.sign(u - level)))
+    if not len(k):
+        return None
+    i = k[0]
+    w = (level - u[i]) / (u[i + 1] - u[i])
+    return float(v[i] + w * (v[i + 1] - v[i]))
+
+
 def _nice_step(span_deg: float) -> float:
     for st in (0.25, 0.5, 1.0, 2.0, 5.0, 10.0):
         if span_deg / st <= 8:
@@ -124,27 +134,18 @@ def draw_graticule(ax, world: World, step: float | None = None) -> None:
         la = np.linspace(lat0 - 1, lat1 + 1, 200)
         mx, my = fr.to_metric(np.full_like(la, lo), la)
         ax.plot(mx, my, color="k", lw=0.3, alpha=0.35, zorder=2)
-        # where it crosses the bottom edge
-        k = np.flatnonzero(np.diff(np.sign(np.asarray(my) - y0)))
-        if len(k):
-            i = k[0]
-            w = (y0 - my[i]) / (my[i + 1] - my[i])
-            xx = mx[i] + w * (mx[i + 1] - mx[i])
-            if x0 <= xx <= x1:
-                xt.append(xx)
-                xl.append(_fmt(lo, "E", "W"))
+        xx = _crossing(np.asarray(my), np.asarray(mx), y0)  # where it meets the bottom edge
+        if xx is not None and x0 <= xx <= x1:
+            xt.append(xx)
+            xl.append(_fmt(lo, "E", "W"))
     for la in np.arange(np.ceil(lat0 / st) * st, lat1 + 1e-9, st):
         lo = np.linspace(lon0 - 1, lon1 + 1, 200)
         mx, my = fr.to_metric(lo, np.full_like(lo, la))
         ax.plot(mx, my, color="k", lw=0.3, alpha=0.35, zorder=2)
-        k = np.flatnonzero(np.diff(np.sign(np.asarray(mx) - x0)))
-        if len(k):
-            i = k[0]
-            w = (x0 - mx[i]) / (mx[i + 1] - mx[i])
-            yy = my[i] + w * (my[i + 1] - my[i])
-            if y0 <= yy <= y1:
-                yt.append(yy)
-                yl.append(_fmt(la, "N", "S"))
+        yy = _crossing(np.asarray(mx), np.asarray(my), x0)  # where it meets the left edge
+        if yy is not None and y0 <= yy <= y1:
+            yt.append(yy)
+            yl.append(_fmt(la, "N", "S"))
     ax.set_xticks(xt, xl, fontsize=7)
     ax.set_yticks(yt, yl, fontsize=7)
     ax.set_xlim(x0, x1)
@@ -307,7 +308,7 @@ def save_mission_animation(path: str | Path, world: World, wr: WorldRaster, time
     ``masks(k)`` gives the causal secure cells and the anticausal-only cells at sample ``k``.
     At most ``frames`` evenly spaced samples are drawn (the last one always).
     """
-    from .fleet import _write_gif, _write_mp4
+    from .fleet import write_movie
 
     path = Path(path)
     K = len(times)
@@ -315,20 +316,7 @@ def save_mission_animation(path: str | Path, world: World, wr: WorldRaster, time
     images = _render_frames(world, wr, times, positions, masks, idx, curve=curve,
                             open_boundary=open_boundary, title=title)
     images += [images[-1]] * max(1, fps)  # rest on the last frame for a second
-    import shutil
-    import subprocess
-
-    ffmpeg = shutil.which("ffmpeg")
-    if ffmpeg:
-        out = path.with_suffix(".mp4")
-        try:
-            _write_mp4(ffmpeg, out, images, fps)
-            return out
-        except (OSError, subprocess.CalledProcessError):
-            pass
-    out = path.with_suffix(".gif")
-    _write_gif(out, images, fps)
-    return out
+    return write_movie(path, images, fps)
 
 
 def save_frame_strip(path: str | Path, world: World, wr: WorldRaster, times: Array, positions: Array,
