@@ -112,8 +112,9 @@ def test_secure_points_get_no_witness(runs, name):
 
 
 def test_search_is_complete_against_oracle(tmp_path):
-    """Where the observer is pessimistic (a barrier a little faster than vbar), points
-    without a witness are outside the true X: the search misses nothing real."""
+    """Behind a barrier a little faster than vbar, every point without a witness is
+    either outside the true X (the observer's pessimism) or within a cell of its
+    boundary (the raster search's own resolution): the search misses nothing deep."""
     sys.path.insert(0, str(Path(__file__).parent / "observer"))
     import oracle as orc
 
@@ -132,10 +133,12 @@ def test_search_is_complete_against_oracle(tmp_path):
     deep = shapely.contains_xy(o.X.buffer(-prob.grid.h), tg[:, 0], tg[:, 1])
     truly_x = shapely.contains_xy(o.X, tg[:, 0], tg[:, 1])
     print(f"barrier c=1: witnesses for {has.mean():.3f} of X (raster); {has[deep].mean():.4f} of the "
-          f"points 1 cell inside the oracle's X; {np.mean(~truly_x[~has]):.3f} of the points "
-          "without a witness are outside the oracle's X")
+          f"points 1 cell inside the oracle's X; of the {int((~has).sum())} points without a "
+          f"witness, {int((~truly_x[~has]).sum())} are outside the oracle's X and "
+          f"{int((truly_x & ~deep & ~has).sum())} within a cell of its boundary")
+    assert has.mean() >= 0.9
     assert has[deep].mean() >= 0.99
-    assert np.mean(~truly_x[~has]) >= 0.9
+    assert np.mean((~truly_x | ~deep)[~has]) >= 0.95
 
 
 def test_possible_sets_recomputed_when_not_stored(runs):

@@ -151,6 +151,24 @@ def chain(c: float, steps: int = 100) -> Scenario:
     return Scenario("chain", world, h, d, vbar, times, pos)
 
 
+def shuttle(c: float, steps: int = 200, period: int = 200) -> Scenario:
+    """The chain of :func:`chain` sweeping back and forth across the bay (period 200 steps).
+
+    At ``vbar·dt = 1`` cell the chain runs at about 1.24 vbar, the hard case behind a
+    barrier; the motion is periodic, so steps 200 and 1,000 see the same chain.
+    """
+    base = chain(c, steps=2)
+    h = base.h
+    vbar, times = _regular(c, steps)
+    ys = base.positions[0][:, 1]
+    nx = 150
+    u = (np.arange(steps) % period) / (period / 2)
+    u = np.where(u <= 1.0, u, 2.0 - u)  # triangle wave 0 -> 1 -> 0
+    xs = (0.08 + 0.82 * u) * nx * h + 0.31 * h
+    pos = tuple(np.column_stack([np.full(len(ys), x), ys]) for x in xs)
+    return Scenario("shuttle", base.world, h, base.d, vbar, times, pos)
+
+
 def irregular(seed: int = 7, steps: int = 80) -> Scenario:
     """A wiper (five robots on a rotating arm) sampled at irregular times.
 
@@ -218,4 +236,6 @@ def make(name: str, c: float | None, **kw) -> Scenario:
         return irregular(**kw)
     if name == "wiper":
         return wiper(c, **kw)  # type: ignore[arg-type]
+    if name == "shuttle":
+        return shuttle(c, **kw)  # type: ignore[arg-type]
     return REGULAR[name](c, **kw)

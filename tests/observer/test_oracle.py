@@ -61,22 +61,7 @@ def test_inner_inside_oracle(name, c, record_property):
         )
 
 
-# Known limitation (see docs/observer.md, "Where the raster loses"): behind a barrier
-# that advances only a little faster than vbar, re-tightening from whole cells loses
-# up to a cell per generation of the front, and the band grows (4.5 cells at step 99
-# on chain-1.0). Strict: this starts failing the day the observer gets tight there.
-BAND_XFAIL = {
-    ("chain", 1.0): "barrier barely faster than vbar: the band grows by whole-cell generations",
-}
-BAND_CASES = [
-    pytest.param(n, c, marks=pytest.mark.xfail(reason=BAND_XFAIL[(n, c)], strict=True))
-    if (n, c) in BAND_XFAIL
-    else (n, c)
-    for n, c in CASES
-]
-
-
-@pytest.mark.parametrize(("name", "c"), BAND_CASES, ids=IDS)
+@pytest.mark.parametrize(("name", "c"), CASES, ids=IDS)
 def test_inner_misses_at_most_two_cells(name, c, record_property):
     r = result(name, c)
     bands = {k: s.inner.band for k, s in r.snapshots.items()}
@@ -175,15 +160,27 @@ def test_baseline_is_not_guaranteed(name, c, why):
 
 
 # --- no growth of the band ----------------------------------------------------------------
-@pytest.mark.slow
-@pytest.mark.parametrize(("name", "c"), [("ring", 0.4), ("ring", 1.0), ("wiper", 1.0)])
-def test_band_does_not_grow(name, c):
-    """Band at step 100 vs step 1,000 on periodic motions (period 100 steps).
+#: periodic motions for the no-growth check: (name, vbar·dt, pairs of steps in phase)
+LONG = [
+    ("ring", 0.4, ((99, 999), (149, 949))),
+    ("ring", 1.0, ((99, 999), (149, 949))),
+    ("wiper", 1.0, ((99, 999), (149, 949))),
+    # a barrier only 1.24x faster than vbar, sweeping back and forth (period 200)
+    ("shuttle", 1.0, ((199, 999), (99, 899))),
+]
 
-    Also step 150 vs step 950: the ring at its smallest, where the band is widest.
+
+@pytest.mark.slow
+@pytest.mark.parametrize(("name", "c", "pairs"), LONG, ids=[f"{n}-{c}" for n, c, _ in LONG])
+def test_band_does_not_grow(name, c, pairs):
+    """Band at step 100 (or 200) vs step 1,000, at the same phase of a periodic motion.
+
+    The ring is also compared at its smallest (steps 150 and 950), where the band is
+    widest; the shuttle also half-way through its sweep (steps 100 and 900).
     """
-    r = harness.simulate(sc.make(name, c, steps=1000), checkpoints=[99, 149, 949, 999])
-    for early, late in ((99, 999), (149, 949)):
+    steps = sorted({k for pair in pairs for k in pair})
+    r = harness.simulate(sc.make(name, c, steps=1000), checkpoints=steps)
+    for early, late in pairs:
         s0, s1 = r.snapshots[early], r.snapshots[late]
         print(
             f"{_label(r)}: band {s0.inner.band:.2f} cells at step {early + 1}, "

@@ -92,6 +92,7 @@ def _near(xl, yb, h, ax, ay):
 SUB = 4  # sub-squares per side for the union-of-disks test
 
 
+
 @nb.njit(cache=True, inline="always")
 def _disk_bound(xl, yb, size, radius, px, py, order, bstart, bend, qa, qb, ra, rb):
     """For the square ``[xl, xl+size] x [yb, yb+size]`` and the robots in buckets
@@ -229,20 +230,111 @@ def apply_sources(E, R, src_i, src_j, touched):
 
 
 @nb.njit(cache=True, inline="always")
+def _strip(E, R, ii, jj, h):
+    """Width of the strip of a neighbouring cell's square known free of X: the
+    cell's own bound ``T`` clamped to ``[0, h]`` (0 outside the grid or O: a cell
+    that holds no point of O says nothing about how near X comes to it)."""
+    ny, nx = E.shape
+    if ii < 0 or jj < 0 or ii >= ny or jj >= nx:
+        return 0.0
+    e = E[ii, jj]
+    if e == INF32:
+        return 0.0
+    t = e - R
+    if t <= 0.0:
+        return 0.0
+    return min(t, h)
+
+
+@nb.njit(cache=True, inline="always")
+def _part_dist(E, R, i, j, ii, jj, h, cap):
+    """Lower bound of the distance from square (i, j) to the part of square (ii, jj)
+    that may hold X.
+
+    Each neighbour m of (ii, jj) has ``dist(m, X) >= T(m)``: an edge neighbour
+    frees the strip of width ``T(m)`` along the shared edge, a corner neighbour the
+    quarter disk of radius ``T(m)`` around the shared corner. X within (ii, jj)
+    lies in the box left by the four strips (empty box: no X at all), minus the
+    quarter disks (applied on ``SUB x SUB`` sub-boxes). This keeps the sub-cell
+    position of the front that whole-cell gaps lose at every generation behind a
+    barrier.
+    """
+    aw = _strip(E, R, ii, jj - 1, h)
+    ae = _strip(E, R, ii, jj + 1, h)
+    as_ = _strip(E, R, ii - 1, jj, h)
+    an = _strip(E, R, ii + 1, jj, h)
+    bx0 = jj * h + aw
+    bx1 = (jj + 1) * h - ae
+    by0 = ii * h + as_
+    by1 = (ii + 1) * h - an
+    if bx0 > bx1 or by0 > by1:
+        return np.inf
+    cx0 = j * h
+    cy0 = i * h
+    dx = max(bx0 - (cx0 + h), cx0 - bx1, 0.0)
+    dy = max(by0 - (cy0 + h), cy0 - by1, 0.0)
+    d0 = math.sqrt(dx * dx + dy * dy)
+    if d0 >= cap:
+        return d0  # no nearer than the best already found: refining cannot matter
+    rsw = _strip(E, R, ii - 1, jj - 1, h)
+    rse = _strip(E, R, ii - 1, jj + 1, h)
+    rnw = _strip(E, R, ii + 1, jj - 1, h)
+    rne = _strip(E, R, ii + 1, jj + 1, h)
+    if rsw == 0.0 and rse == 0.0 and rnw == 0.0 and rne == 0.0:
+        return d0
+    rsw *= rsw
+    rse *= rse
+    rnw *= rnw
+    rne *= rne
+    xw = jj * h
+    xe = xw + h
+    ys = ii * h
+    yn = ys + h
+    sx = (bx1 - bx0) / SUB
+    sy = (by1 - by0) / SUB
+    best = np.inf
+    for a in range(SUB):
+        y0 = by0 + a * sy
+        y1 = y0 + sy
+        ey = max(y0 - (cy0 + h), cy0 - y1, 0.0)
+        fs = (y1 - ys) * (y1 - ys)
+        fn = (yn - y0) * (yn - y0)
+        for b in range(SUB):
+            x0 = bx0 + b * sx
+            x1 = x0 + sx
+            ex = max(x0 - (cx0 + h), cx0 - x1, 0.0)
+            dd = ex * ex + ey * ey
+            if dd >= best:
+                continue
+            # a sub-box wholly within a corner neighbour's quarter disk holds no X
+            fw = (x1 - xw) * (x1 - xw)
+            fe = (xe - x0) * (xe - x0)
+            if fw + fs < rsw or fe + fs < rse or fw + fn < rnw or fe + fn < rne:
+                continue
+            best = dd
+    return math.sqrt(best)
+
+
+@nb.njit(cache=True, inline="always")
 def _gap_search(E, R, i, j, T, tg, di, dj, g, complete, h):
-    """Lower bound of the gap from cell (i, j) to the cells with ``E <= R``."""
+    """Lower bound of the distance from cell (i, j) to X, from the cells with
+    ``E <= R`` (those that may hold X) and the part of each that may (see
+    :func:`_part_dist`), searched in order of gap up to ``complete`` cells."""
     ny, nx = E.shape
     best = tg
     if best <= T:
         best = complete * h
         for o in range(di.shape[0]):
+            if g[o] * h >= best:
+                break
             ii = i + di[o]
             jj = j + dj[o]
             if ii < 0 or jj < 0 or ii >= ny or jj >= nx:
                 continue
             if E[ii, jj] <= R:
-                best = g[o] * h
-                break
+                d = _part_dist(E, R, i, j, ii, jj, h, best)
+                if d < best:
+                    best = d
         if best < tg:
             best = tg
     return best
