@@ -247,7 +247,7 @@ def _strip(E, R, ii, jj, h):
 
 
 @nb.njit(cache=True, inline="always")
-def _part_dist(E, R, i, j, ii, jj, h, cap):
+def _part_dist(E, R, i, j, ii, jj, h, cap, floor):
     """Lower bound of the distance from square (i, j) to the part of square (ii, jj)
     that may hold X.
 
@@ -257,7 +257,8 @@ def _part_dist(E, R, i, j, ii, jj, h, cap):
     lies in the box left by the four strips (empty box: no X at all), minus the
     quarter disks (applied on ``SUB x SUB`` sub-boxes). This keeps the sub-cell
     position of the front that whole-cell gaps lose at every generation behind a
-    barrier.
+    barrier. Stops early at ``cap`` (no nearer than a part already found) and at
+    ``floor`` (a distance the caller's bound already reaches).
     """
     aw = _strip(E, R, ii, jj - 1, h)
     ae = _strip(E, R, ii, jj + 1, h)
@@ -292,6 +293,7 @@ def _part_dist(E, R, i, j, ii, jj, h, cap):
     yn = ys + h
     sx = (bx1 - bx0) / SUB
     sy = (by1 - by0) / SUB
+    floor2 = floor * floor if floor > 0.0 else 0.0
     best = np.inf
     for a in range(SUB):
         y0 = by0 + a * sy
@@ -312,6 +314,8 @@ def _part_dist(E, R, i, j, ii, jj, h, cap):
             if fw + fs < rsw or fe + fs < rse or fw + fn < rnw or fe + fn < rne:
                 continue
             best = dd
+            if dd <= floor2:
+                return math.sqrt(dd)
     return math.sqrt(best)
 
 
@@ -332,9 +336,11 @@ def _gap_search(E, R, i, j, T, tg, di, dj, g, complete, h):
             if ii < 0 or jj < 0 or ii >= ny or jj >= nx:
                 continue
             if E[ii, jj] <= R:
-                d = _part_dist(E, R, i, j, ii, jj, h, best)
+                d = _part_dist(E, R, i, j, ii, jj, h, best, T)
                 if d < best:
                     best = d
+                    if best <= T:
+                        return best  # the bound already holds: no raise
         if best < tg:
             best = tg
     return best
