@@ -314,10 +314,11 @@ def rasterize(grid: Grid, geom: BaseGeometry, tile: int = 64) -> WorldRaster:
     """
     crossed = boundary_cells(grid, geom)
     inside = _center_fill(grid, geom)
-    inner = inside & ~crossed
-    outer = inside | crossed
-    fraction = inner.astype(np.float32)
     ii, jj = np.nonzero(crossed)
+    # in place (no grid-sized temporaries): inner = inside minus crossed, outer = both
+    inner = np.greater(inside, crossed, out=inside)
+    outer = np.logical_or(inner, crossed, out=crossed)
+    fraction = inner.astype(np.float32)
     if len(ii):
         shapely.prepare(geom)
         order = np.lexsort((jj // tile, ii // tile))
@@ -344,6 +345,50 @@ def rasterize(grid: Grid, geom: BaseGeometry, tile: int = 64) -> WorldRaster:
 
 
 # --- from cells back to vector geometry ----------------------------------------------
+@_njit(cache=True)
+def _count_runs(mask):
+    n = 0
+    ny, nx = mask.shape
+    for i in range(ny):
+        prev = False
+        for j in range(nx):
+            v = mask[i, j]
+            if v and not prev:
+                n += 1
+            prev = v
+    return n
+
+
+@_njit(cache=True)
+def _fill_runs(mask, ri, rs, re_):
+    n = 0
+    ny, nx = mask.shape
+    for i in range(ny):
+        prev = False
+        for j in range(nx):
+            v = mask[i, j]
+            if v and not prev:
+                ri[n] = i
+                rs[n] = j
+            elif prev and not v:
+                re_[n] = j
+                n += 1
+            prev = v
+        if prev:
+            re_[n] = nx
+            n += 1
+
+
+def _row_runs(mask: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """Runs of True cells along each row: (row, first column, one past the last)."""
+    n = _count_runs(mask)
+    ri = np.empty(n, np.int64)
+    rs = np.empty(n, np.int64)
+    re_ = np.empty(n, np.int64)
+    _fill_runs(mask, ri, rs, re_)
+    return ri, rs, re_
+
+
 def mask_to_geometry(grid: Grid, mask: np.ndarray) -> BaseGeometry:
     """The exact union of the cell squares in ``mask`` as a (Multi)Polygon.
 
@@ -362,11 +407,7 @@ def mask_to_geometry(grid: Grid, mask: np.ndarray) -> BaseGeometry:
             ny=int(rows[-1] - rows[0] + 1), nx=int(cols[-1] - cols[0] + 1),
         )
         return mask_to_geometry(sub, mask[rows[0] : rows[-1] + 1, cols[0] : cols[-1] + 1])
-    padded = np.zeros((mask.shape[0], mask.shape[1] + 2), dtype=np.int8)
-    padded[:, 1:-1] = mask
-    diff = np.diff(padded, axis=1)
-    ri, rs = np.nonzero(diff == 1)
-    _, re_ = np.nonzero(diff == -1)
+    ri, rs, re_ = _row_runs(mask)
     # runs (row, start, end) sorted by row then start; merge identical runs vertically
     runs: dict[tuple[int, int], int] = {}
     rects: list[tuple[int, int, int, int]] = []  # (row0, row1, c0, c1)

@@ -125,7 +125,8 @@ class ObserverModel:
 
     world: WorldRaster
     settings: ObserverSettings
-    Kp: np.ndarray  # float32, lower bound of centre-to-outside-of-O distance, clamp K
+    Kp: np.ndarray  # uint8 level of the clamp (lower bound of centre-to-outside-of-O
+    # distance, see kernels.kp_of)
     K: float
     thr: float
     tiles_i: np.ndarray
@@ -139,6 +140,7 @@ class ObserverModel:
     mouth_j: np.ndarray
     mouth_pts: np.ndarray  # (m, 2) sample points of the open boundary
     n_inner: np.ndarray  # O-inner cells per tile
+    n_outer: np.ndarray  # cells touching O per tile
     coastal_tiles: np.ndarray  # tiles with cells whose Xin test depends on the last reach
     stamp: np.ndarray  # uint16 scratch: cells already visited at this step (values recycle
     # every 32,767 steps; a stale match only skips a raise, which is safe)
@@ -171,12 +173,14 @@ class ObserverModel:
             ok = (pi >= 0) & (pi < grid.ny) & (pj >= 0) & (pj < grid.nx)
             ok[ok] = world.outer[pi[ok], pj[ok]]
             pts = pts[ok]
-        Kp = np.empty(grid.shape, np.float32)
+        Kp = np.empty(grid.shape, np.uint8)
         ninner = np.zeros((nti, ntj), np.int64)
+        nouter = np.zeros((nti, ntj), np.int64)
         coastal_tiles = np.zeros((nti, ntj), bool)
-        K.clamp_field(world.inner, h, Kp, ninner, coastal_tiles)
+        K.clamp_field(world.inner, world.outer, h, Kp, ninner, nouter, coastal_tiles)
         return cls(
             n_inner=ninner,
+            n_outer=nouter,
             coastal_tiles=coastal_tiles,
             stamp=np.zeros(grid.shape, np.uint16),
             world=world,
@@ -497,6 +501,7 @@ def _recount(model: ObserverModel, state: ObserverState, tiles: np.ndarray) -> N
             state.fmin,
             state.area_out,
             state.nxin,
+            model.grid.h,
         )
 
 
@@ -506,7 +511,7 @@ def init(model: ObserverModel, t0: float, positions, footprints=None) -> Observe
     E = np.empty(model.grid.shape, np.float32)
     F = np.empty(model.grid.shape, np.float32)
     xin = np.empty(model.grid.shape, np.uint8)
-    K.initial_fields(w.outer, model.Kp, E, F, xin)
+    K.initial_fields(w.outer, model.Kp, E, F, xin, model.grid.h)
     nt = model.ntiles
     state = ObserverState(
         t=float(t0),
@@ -525,13 +530,19 @@ def init(model: ObserverModel, t0: float, positions, footprints=None) -> Observe
         xin=xin,
         dirty=np.zeros(nt, bool),
     )
+    # tile statistics of X(t0) = O before detections, without reading the cells
+    has = model.n_outer > 0
+    state.tmin[:] = np.where(has, 0.0, np.inf)
+    state.tmax[:] = np.where(has, 0.0, -np.inf)
+    state.fmin[:] = np.inf
+    state.nxin[:] = model.n_outer
     px, py = _positions(positions)
     touched, dirty = _observe_disks(model, state, px, py, footprints)
     _recount(model, state, touched)
     _retighten_near(model, state, px, py, touched)
     passes = 2
-    _relax(model, state, dirty, passes)
-    _recount(model, state, np.ones(nt, bool))
+    changed = _relax(model, state, dirty, passes)
+    _recount(model, state, touched | dirty | changed | state.dirty)
     return state
 
 
@@ -629,6 +640,10 @@ def secure_masks(model: ObserverModel, state: ObserverState) -> tuple[np.ndarray
         model.world.outer,
         inner,
         outer,
+        model.grid.h,
+        state.tmax,
+        state.nxin,
+        model.n_outer,
     )
     return inner, outer
 

@@ -40,6 +40,12 @@ def up32(v):
     return f
 
 
+@nb.njit(cache=True, inline="always")
+def kp_of(level, h):
+    """The clamp ``Kp`` (metres) of a level of :func:`clamp_field`: 0, h/2, 3h/2, 5h/2."""
+    return (np.float64(level) - 0.5) * h if level > 0 else 0.0
+
+
 def gap_offsets(max_cells: int) -> tuple[np.ndarray, np.ndarray, np.ndarray, float]:
     """Offsets ``(di, dj)`` sorted by the gap between two cells at that offset.
 
@@ -454,7 +460,7 @@ def outer_cut(F, Kp, xin, R, px, py, radius, K, x0, y0, h, dirty):
                 if xin[i, j] and _near(x0 + j * h, yb, h, ax, ay) <= radius:
                     xin[i, j] = 0
                     dirty[i // TILE, j // TILE] = True
-                if Kp[i, j] <= 0.0 or F[i, j] == INF32:
+                if Kp[i, j] == 0 or F[i, j] == INF32:
                     continue
                 dx = x0 + (j + 0.5) * h - ax
                 rho = math.sqrt(dx * dx + dy * dy)
@@ -483,12 +489,12 @@ def outer_sources(F, Kp, R, sx, sy, x0, y0, h, dirty):
         i0 = int(math.floor((sy[k] - y0) / h))
         for i in range(max(i0 - 2, 0), min(i0 + 3, ny)):
             for j in range(max(j0 - 2, 0), min(j0 + 3, nx)):
-                if Kp[i, j] <= 0.0:
+                if Kp[i, j] == 0:
                     continue
                 dx = x0 + (j + 0.5) * h - sx[k]
                 dy = y0 + (i + 0.5) * h - sy[k]
                 dd = math.sqrt(dx * dx + dy * dy) + 1e-6 * h
-                if dd >= Kp[i, j]:
+                if dd >= kp_of(Kp[i, j], h):
                     continue  # positive bounds are kept below Kp only (see outer_relax)
                 v = up32(R + dd)
                 if v < F[i, j]:
@@ -516,9 +522,9 @@ def outer_relax(F, Kp, R, tiles_i, tiles_j, h, changed, edge):
         jb = min((tj + 1) * TILE, nx)
         for i in range(ia, ib):
             for j in range(ja, jb):
-                kp = Kp[i, j]
-                if kp <= 0.0:
+                if Kp[i, j] == 0:
                     continue
+                kp = kp_of(Kp[i, j], h)
                 f = F[i, j]
                 u = f - R
                 if u < -kp:
@@ -533,9 +539,9 @@ def outer_relax(F, Kp, R, tiles_i, tiles_j, h, changed, edge):
                         if jj < 0 or jj >= nx or (a == 0 and b == 0):
                             continue
                         fq = F[ii, jj]
-                        if fq == INF32 or Kp[ii, jj] <= 0.0:
+                        if fq == INF32 or Kp[ii, jj] == 0:
                             continue
-                        uq = max(fq - R, -Kp[ii, jj]) + h * math.sqrt(a * a + b * b)
+                        uq = max(fq - R, -kp_of(Kp[ii, jj], h)) + h * math.sqrt(a * a + b * b)
                         if uq < best:
                             best = uq
                 # A positive bound u (a point of X within u) may only be carried to
@@ -553,7 +559,9 @@ def outer_relax(F, Kp, R, tiles_i, tiles_j, h, changed, edge):
 
 
 @nb.njit(cache=True, parallel=True)
-def tile_stats_outer(F, Kp, xin, R, thr, extra, tiles_i, tiles_j, fraction, outer_mask, fmin, area, nxin):
+def tile_stats_outer(
+    F, Kp, xin, R, thr, extra, tiles_i, tiles_j, fraction, outer_mask, fmin, area, nxin, h
+):
     """Per tile: min ``F`` over cells not in Xin, and the area of the outer secure zone.
 
     A cell of O is in Xin (wholly inside X) when ``max(F - R, -Kp - extra) < -thr``
@@ -574,7 +582,7 @@ def tile_stats_outer(F, Kp, xin, R, thr, extra, tiles_i, tiles_j, fraction, oute
                 if not outer_mask[i, j]:
                     continue
                 f = F[i, j]
-                kp = Kp[i, j]
+                kp = kp_of(Kp[i, j], h)
                 if xin[i, j]:
                     cnt += 1
                     continue  # known wholly in X, untouched since
@@ -591,23 +599,45 @@ def tile_stats_outer(F, Kp, xin, R, thr, extra, tiles_i, tiles_j, fraction, oute
 
 
 @nb.njit(cache=True, parallel=True)
-def masks(E, F, Kp, xin, R, Ro, thr, extra, outer_mask, inner_out, outer_out):
-    """Full-grid masks: guaranteed secure cells, and cells not wholly inside X."""
+def masks(E, F, Kp, xin, R, Ro, thr, extra, outer_mask, inner_out, outer_out, h, tmax, nxin, n_outer):
+    """Full-grid masks: guaranteed secure cells, and cells not wholly inside X.
+
+    Tiles whose statistics settle them (``tmax <= R``: no secure cell; ``nxin ==
+    n_outer``: every cell in Xin) are filled without reading their cells.
+    """
     ny, nx = E.shape
-    for i in nb.prange(ny):
-        for j in range(nx):
-            inner_out[i, j] = outer_mask[i, j] and E[i, j] > R
-            if outer_mask[i, j]:
-                kp = Kp[i, j]
-                in_x = xin[i, j] or (kp > 0.0 and max(F[i, j] - Ro, -kp - extra) < -thr)
-                outer_out[i, j] = not in_x
+    nti, ntj = tmax.shape
+    for t in nb.prange(nti * ntj):
+        ti = t // ntj
+        tj = t % ntj
+        ia = ti * TILE
+        ib = min(ia + TILE, ny)
+        ja = tj * TILE
+        jb = min(ja + TILE, nx)
+        none_in = n_outer[ti, tj] == 0 or tmax[ti, tj] <= R
+        all_x = nxin[ti, tj] == n_outer[ti, tj]
+        for i in range(ia, ib):
+            if none_in:
+                inner_out[i, ja:jb] = False
             else:
-                outer_out[i, j] = False
+                for j in range(ja, jb):
+                    inner_out[i, j] = outer_mask[i, j] and E[i, j] > R
+            if all_x:
+                outer_out[i, ja:jb] = False
+            else:
+                for j in range(ja, jb):
+                    if outer_mask[i, j]:
+                        kp = kp_of(Kp[i, j], h)
+                        in_x = xin[i, j] or (kp > 0.0 and max(F[i, j] - Ro, -kp - extra) < -thr)
+                        outer_out[i, j] = not in_x
+                    else:
+                        outer_out[i, j] = False
 
 
 # --- set-up -----------------------------------------------------------------------
 @nb.njit(cache=True, parallel=True)
-def _row_runs(inner, h3, h5):
+def _row_runs(inner, runs):
+    """Bit 0: the cell and its row neighbours at +-1 are wholly in O; bit 1: at +-2 too."""
     ny, nx = inner.shape
     for i in nb.prange(ny):
         for j in range(nx):
@@ -620,25 +650,27 @@ def _row_runs(inner, h3, h5):
                     a5 = False
                     if b == -1 or b == 1:
                         a3 = False
-            h3[i, j] = a3
-            h5[i, j] = a5
+            runs[i, j] = (1 if a3 else 0) | (2 if a5 else 0)
 
 
 @nb.njit(cache=True, parallel=True)
-def _clamp_cols(inner, h3, h5, h, thr, Kp, n_inner, coastal):
+def _clamp_cols(inner, runs, h, thr, Kp, n_inner, n_outer, outer, coastal):
     ny, nx = inner.shape
     nti, ntj = n_inner.shape
     for ti in nb.prange(nti):  # one band of tile rows per task: no shared writes
         for tj in range(ntj):
             n_inner[ti, tj] = 0
+            n_outer[ti, tj] = 0
             coastal[ti, tj] = False
         for i in range(ti * TILE, min((ti + 1) * TILE, ny)):
             for j in range(nx):
+                if outer[i, j]:
+                    n_outer[ti, j // TILE] += 1
                 if not inner[i, j]:
-                    Kp[i, j] = 0.0
+                    Kp[i, j] = 0
                     continue
-                a3 = h3[i, j]
-                a5 = h5[i, j]
+                a3 = (runs[i, j] & 1) != 0
+                a5 = (runs[i, j] & 2) != 0
                 for a in (-2, -1, 1, 2):
                     ii = i + a
                     if ii < 0 or ii >= ny:
@@ -646,33 +678,34 @@ def _clamp_cols(inner, h3, h5, h, thr, Kp, n_inner, coastal):
                         if a == -1 or a == 1:
                             a3 = False
                         continue
-                    if not h5[ii, j]:
+                    if not (runs[ii, j] & 2):
                         a5 = False
-                    if (a == -1 or a == 1) and not h3[ii, j]:
+                    if (a == -1 or a == 1) and not (runs[ii, j] & 1):
                         a3 = False
-                k = (0.5 + (1.0 if a3 else 0.0) + (1.0 if a5 else 0.0)) * h
-                Kp[i, j] = k
+                level = 1 + (1 if a3 else 0) + (1 if a5 else 0)
+                Kp[i, j] = level
                 n_inner[ti, j // TILE] += 1
-                if k < thr:
+                if kp_of(level, h) < thr:
                     coastal[ti, j // TILE] = True
 
 
-def clamp_field(inner, h, Kp, n_inner, coastal):
-    """``Kp``: a lower bound of the distance from each centre of O to the outside of O.
+def clamp_field(inner, outer, h, Kp, n_inner, n_outer, coastal):
+    """``Kp``: a lower bound of the distance from each centre of O to the outside of O,
+    stored as a level (uint8, see :func:`kp_of`).
 
-    0.5 h for a cell wholly in O, 1.5 h when its 3 x 3 neighbourhood is, 2.5 h when
-    its 5 x 5 neighbourhood is (outside the grid counts as outside O). Separable:
-    runs along rows, then along columns. Also fills, per tile, the number of cells
-    wholly in O (``n_inner``) and whether any has ``Kp < h / sqrt(2)`` (``coastal``).
+    0.5 h (level 1) for a cell wholly in O, 1.5 h (2) when its 3 x 3 neighbourhood
+    is, 2.5 h (3) when its 5 x 5 neighbourhood is (outside the grid counts as outside
+    O), 0 elsewhere. Separable: runs along rows, then along columns. Also fills, per
+    tile, the number of cells wholly in O (``n_inner``), touching O (``n_outer``),
+    and whether any has ``Kp < h / sqrt(2)`` (``coastal``).
     """
-    h3 = np.empty(inner.shape, np.bool_)
-    h5 = np.empty(inner.shape, np.bool_)
-    _row_runs(inner, h3, h5)
-    _clamp_cols(inner, h3, h5, h, h / math.sqrt(2.0), Kp, n_inner, coastal)
+    runs = np.empty(inner.shape, np.uint8)
+    _row_runs(inner, runs)
+    _clamp_cols(inner, runs, h, h / math.sqrt(2.0), Kp, n_inner, n_outer, outer, coastal)
 
 
 @nb.njit(cache=True, parallel=True)
-def initial_fields(outer, Kp, E, F, xin):
+def initial_fields(outer, Kp, E, F, xin, h):
     """``X(t0) = O`` before detections: ``T = 0`` on cells touching O, ``+inf`` elsewhere;
     ``U = -Kp`` at centres of cells wholly in O, ``+inf`` elsewhere; every cell's sea
     part is wholly in X."""
@@ -680,6 +713,5 @@ def initial_fields(outer, Kp, E, F, xin):
     for i in nb.prange(ny):
         for j in range(nx):
             E[i, j] = np.float32(0.0) if outer[i, j] else INF32
-            k = Kp[i, j]
-            F[i, j] = up32(-np.float64(k)) if k > 0.0 else INF32
+            F[i, j] = up32(-kp_of(Kp[i, j], h)) if Kp[i, j] > 0 else INF32
             xin[i, j] = 1 if outer[i, j] else 0
