@@ -10,8 +10,10 @@ margin of at least one cell that does not touch O.
 from __future__ import annotations
 
 import math
+import mmap
 import os
 from dataclasses import dataclass
+from functools import cached_property
 
 import numpy as np
 import shapely
@@ -275,6 +277,19 @@ def _scanline_fill(u0, v0, u1, v1, ny, nx):
     return out
 
 
+def lazy_zeros(shape, dtype) -> np.ndarray:
+    """A zeroed array whose memory the OS provides on first write.
+
+    An anonymous mapping without huge pages: the pages of a large grid that no
+    computation writes (open sea far from every robot) are never touched, which on
+    a virtual machine is most of the cost of a large array.
+    """
+    n = int(np.prod(shape)) * np.dtype(dtype).itemsize
+    if n < 1 << 22:
+        return np.zeros(shape, dtype)
+    return np.frombuffer(mmap.mmap(-1, n), dtype=dtype).reshape(shape)
+
+
 @dataclass(frozen=True)
 class WorldRaster:
     """The world O on a grid, rounded both ways.
@@ -285,23 +300,34 @@ class WorldRaster:
         Cells entirely inside O (closed squares inside the closed set O).
     outer
         Cells that touch O.
-    fraction
-        Area of ``cell ∩ O`` divided by the cell area (exact, from shapely).
+    boundary_fraction
+        Area of ``cell ∩ O`` divided by the cell area (exact, from shapely) on the
+        cells that touch O without being wholly inside it, 0 elsewhere.
     """
 
     grid: Grid
     inner: np.ndarray
     outer: np.ndarray
-    fraction: np.ndarray
+    boundary_fraction: np.ndarray
+
+    @cached_property
+    def fraction(self) -> np.ndarray:
+        """Area of ``cell ∩ O`` divided by the cell area, for every cell (float32)."""
+        f = self.inner.astype(np.float32)
+        f += self.boundary_fraction
+        return f
 
     @property
     def area(self) -> float:
         """Area of O in m² (exact up to floating point)."""
-        return float(self.fraction.sum(dtype=np.float64) * self.grid.cell_area)
+        n = np.count_nonzero(self.inner)
+        return float((n + self.boundary_fraction.sum(dtype=np.float64)) * self.grid.cell_area)
 
     def area_of(self, mask: np.ndarray) -> float:
         """Area in m² of ``O ∩ union(cells in mask)``."""
-        return float(self.fraction[mask].sum(dtype=np.float64) * self.grid.cell_area)
+        n = np.count_nonzero(self.inner & mask)
+        b = self.boundary_fraction[mask].sum(dtype=np.float64)
+        return float((n + b) * self.grid.cell_area)
 
 
 def rasterize(grid: Grid, geom: BaseGeometry, tile: int = 64) -> WorldRaster:
@@ -318,7 +344,7 @@ def rasterize(grid: Grid, geom: BaseGeometry, tile: int = 64) -> WorldRaster:
     # in place (no grid-sized temporaries): inner = inside minus crossed, outer = both
     inner = np.greater(inside, crossed, out=inside)
     outer = np.logical_or(inner, crossed, out=crossed)
-    fraction = inner.astype(np.float32)
+    fraction = lazy_zeros(grid.shape, np.float32)  # written on boundary cells only
     if len(ii):
         shapely.prepare(geom)
         order = np.lexsort((jj // tile, ii // tile))
@@ -341,7 +367,7 @@ def rasterize(grid: Grid, geom: BaseGeometry, tile: int = 64) -> WorldRaster:
                 grid.x0 + cj * h, grid.y0 + ci * h, grid.x0 + (cj + 1) * h, grid.y0 + (ci + 1) * h
             )
             fraction[ci, cj] = shapely.area(shapely.intersection(boxes, piece)) / (h * h)
-    return WorldRaster(grid=grid, inner=inner, outer=outer, fraction=fraction)
+    return WorldRaster(grid=grid, inner=inner, outer=outer, boundary_fraction=fraction)
 
 
 # --- from cells back to vector geometry ----------------------------------------------

@@ -50,7 +50,7 @@ import numpy as np
 from scipy import ndimage
 
 from ..errors import InputError
-from ..grid import Grid, WorldRaster, boundary_cells
+from ..grid import Grid, WorldRaster, boundary_cells, lazy_zeros
 from . import kernels as K
 from .kernels import TILE
 
@@ -141,6 +141,7 @@ class ObserverModel:
     mouth_pts: np.ndarray  # (m, 2) sample points of the open boundary
     n_inner: np.ndarray  # O-inner cells per tile
     n_outer: np.ndarray  # cells touching O per tile
+    tile_cells: np.ndarray  # cells per tile (fewer at the grid's far edges)
     coastal_tiles: np.ndarray  # tiles with cells whose Xin test depends on the last reach
     stamp: np.ndarray  # uint16 scratch: cells already visited at this step (values recycle
     # every 32,767 steps; a stale match only skips a raise, which is safe)
@@ -181,6 +182,10 @@ class ObserverModel:
         return cls(
             n_inner=ninner,
             n_outer=nouter,
+            tile_cells=np.outer(
+                np.minimum(TILE, grid.ny - TILE * np.arange(nti)),
+                np.minimum(TILE, grid.nx - TILE * np.arange(ntj)),
+            ),
             coastal_tiles=coastal_tiles,
             stamp=np.zeros(grid.shape, np.uint16),
             world=world,
@@ -205,7 +210,7 @@ class ObserverModel:
 class ObserverState:
     """The observer's state after the sample at time ``t`` (index ``k``).
 
-    ``E``, ``F`` and the tile summaries are owned by the state; :func:`step` copies
+    ``E``, ``G`` and the tile summaries are owned by the state; :func:`step` copies
     them unless told to work in place.
     """
 
@@ -215,14 +220,14 @@ class ObserverState:
     Ro: float  # cumulative outer reach (metres)
     ro_last: float  # outer reach of the last step (the Y-clamp of the Xin test)
     E: np.ndarray
-    F: np.ndarray
+    G: np.ndarray  # the outer bound F stored as F + Kp (see kernels)
     tmin: np.ndarray
     tmax: np.ndarray
     area_in: np.ndarray
     fmin: np.ndarray
     area_out: np.ndarray
     nxin: np.ndarray
-    xin: np.ndarray  # uint8: the cell's sea part is known wholly in X (persists until touched)
+    left: np.ndarray  # uint8: 0 while the cell's sea part is known wholly in X, 1 once touched
     dirty: np.ndarray
     tile_gap: np.ndarray | None = None  # tile gaps to X at the end of the last step
 
@@ -230,14 +235,14 @@ class ObserverState:
         return replace(
             self,
             E=self.E.copy(),
-            F=self.F.copy(),
+            G=self.G.copy(),
             tmin=self.tmin.copy(),
             tmax=self.tmax.copy(),
             area_in=self.area_in.copy(),
             fmin=self.fmin.copy(),
             area_out=self.area_out.copy(),
             nxin=self.nxin.copy(),
-            xin=self.xin.copy(),
+            left=self.left.copy(),
             dirty=self.dirty.copy(),
         )
 
@@ -306,7 +311,7 @@ def _outer_sources(model: ObserverModel, state: ObserverState, px, py, dirty) ->
     if len(pts):
         g = model.grid
         K.outer_sources(
-            state.F,
+            state.G,
             model.Kp,
             state.Ro,
             np.ascontiguousarray(pts[:, 0]),
@@ -358,7 +363,7 @@ def _observe_disks(
     _outer_sources(model, state, px, py, dirty)
     if len(px):
         K.outer_cut(
-            state.F, model.Kp, state.xin, state.Ro, px, py, s.outer_range, model.K, g.x0, g.y0, g.h,
+            state.G, model.Kp, state.left, state.Ro, px, py, s.outer_range, model.K, g.x0, g.y0, g.h,
             dirty,
         )
     for fp in footprints or ():
@@ -427,19 +432,19 @@ def _apply_footprint(model: ObserverModel, state: ObserverState, fp, touched, di
         big[ia - pa : ib - pa, ja - qa : jb - qa] = tou
         # centre-to-square distance >= centre-to-centre distance - h/sqrt(2)
         dist = ndimage.distance_transform_edt(~big) * g.h - g.h / math.sqrt(2.0)
-        xs = state.xin[pa:pb, qa:qb]
-        xs[big] = 0  # touched cells are no longer known wholly in X
-        Fs = state.F[pa:pb, qa:qb]
-        kp = model.Kp[pa:pb, qa:qb]
-        fin = (kp > 0) & (Fs != np.inf)
-        Fs[fin & big] = np.inf
+        xs = state.left[pa:pb, qa:qb]
+        xs[big] = 1  # touched cells are no longer known wholly in X
+        Gs = state.G[pa:pb, qa:qb]  # F + Kp
+        lev = model.Kp[pa:pb, qa:qb]
+        kpm = np.where(lev > 0, (lev.astype(np.float64) - 0.5) * g.h, 0.0)
+        fin = (lev > 0) & (Gs != np.inf)
+        Gs[fin & big] = np.inf
         ring = fin & ~big & (dist < model.K)
-        lb = (state.Ro - np.maximum(dist, 0.0)).astype(np.float32)
-        lb = np.where(
-            lb.astype(np.float64) < state.Ro - np.maximum(dist, 0.0), np.nextafter(lb, np.inf), lb
-        )
-        upd = ring & (lb > Fs)
-        Fs[upd] = lb[upd]
+        want = state.Ro - np.maximum(dist, 0.0) + kpm  # G for U >= -(distance to the cells)
+        lb = want.astype(np.float32)
+        lb = np.where(lb.astype(np.float64) < want, np.nextafter(lb, np.inf), lb)
+        upd = ring & (lb > Gs)
+        Gs[upd] = lb[upd]
         dirty[pa // TILE : (pb - 1) // TILE + 1, qa // TILE : (qb - 1) // TILE + 1] = True
 
 
@@ -467,7 +472,7 @@ def _relax(
         if not cur.any():
             break
         ti, tj = _tiles(cur)
-        K.outer_relax(state.F, model.Kp, state.Ro, ti, tj, model.grid.h, changed, edge)
+        K.outer_relax(state.G, model.Kp, state.Ro, ti, tj, model.grid.h, changed, edge)
         changed &= cur
         edge &= cur
         changed_any |= changed
@@ -485,18 +490,20 @@ def _recount(model: ObserverModel, state: ObserverState, tiles: np.ndarray) -> N
     if tiles.any():
         ti, tj = _tiles(tiles)
         K.tile_stats_inner(
-            state.E, state.R, ti, tj, w.fraction, state.tmin, state.tmax, state.area_in
+            state.E, state.R, ti, tj, w.inner, w.boundary_fraction, state.tmin, state.tmax,
+            state.area_in,
         )
         K.tile_stats_outer(
-            state.F,
+            state.G,
             model.Kp,
-            state.xin,
+            state.left,
             state.Ro,
             model.thr,
             state.ro_last,
             ti,
             tj,
-            w.fraction,
+            w.inner,
+            w.boundary_fraction,
             w.outer,
             state.fmin,
             state.area_out,
@@ -508,10 +515,12 @@ def _recount(model: ObserverModel, state: ObserverState, tiles: np.ndarray) -> N
 def init(model: ObserverModel, t0: float, positions, footprints=None) -> ObserverState:
     """The observer at the first sample: ``X(t0) = O`` minus what is seen at ``t0``."""
     w = model.world
-    E = np.empty(model.grid.shape, np.float32)
-    F = np.empty(model.grid.shape, np.float32)
-    xin = np.empty(model.grid.shape, np.uint8)
-    K.initial_fields(w.outer, model.Kp, E, F, xin, model.grid.h)
+    # zeros are X(t0) = O on cells wholly in O: only tiles with other cells are written
+    E = lazy_zeros(model.grid.shape, np.float32)
+    G = lazy_zeros(model.grid.shape, np.float32)
+    left = lazy_zeros(model.grid.shape, np.uint8)
+    ti, tj = _tiles(model.n_inner < model.tile_cells)
+    K.initial_fields(w.outer, model.Kp, E, G, ti, tj)
     nt = model.ntiles
     state = ObserverState(
         t=float(t0),
@@ -520,14 +529,14 @@ def init(model: ObserverModel, t0: float, positions, footprints=None) -> Observe
         Ro=0.0,
         ro_last=0.0,
         E=E,
-        F=F,
+        G=G,
         tmin=np.zeros(nt),
         tmax=np.zeros(nt),
         area_in=np.zeros(nt),
         fmin=np.zeros(nt),
         area_out=np.zeros(nt),
         nxin=np.zeros(nt, np.int64),
-        xin=xin,
+        left=left,
         dirty=np.zeros(nt, bool),
     )
     # tile statistics of X(t0) = O before detections, without reading the cells
@@ -626,13 +635,13 @@ def step(
 def secure_masks(model: ObserverModel, state: ObserverState) -> tuple[np.ndarray, np.ndarray]:
     """``(inner, outer)``: guaranteed secure cells of O, and cells of O that may hold
     truly secure points (the inner and outer approximations of S)."""
-    inner = np.empty(model.grid.shape, bool)
-    outer = np.empty(model.grid.shape, bool)
+    inner = lazy_zeros(model.grid.shape, np.bool_)
+    outer = lazy_zeros(model.grid.shape, np.bool_)
     K.masks(
         state.E,
-        state.F,
+        state.G,
         model.Kp,
-        state.xin,
+        state.left,
         state.R,
         state.Ro,
         model.thr,

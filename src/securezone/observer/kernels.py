@@ -7,7 +7,11 @@ Two float32 fields are stored "lazily" against the cumulative reach
   to the possible set X; ``T <= 0`` means the cell may hold an intruder. The
   dilation ``T <- T - vbar dt`` of eq. (2) is then free: ``E`` does not change.
 - ``F``: ``U = max(F - R, -Kp)`` is an upper bound of the signed distance from the
-  cell centre to X (negative inside X), clamped at ``-Kp``.
+  cell centre to X (negative inside X), clamped at ``-Kp``. It is stored as
+  ``G = F + Kp``, so that the initial ``F = -Kp`` is 0: a grid allocated as zeros
+  already holds X(t0) = O where the world is sea, and untouched memory stays untouched.
+- ``left``: per cell, 0 while the cell's sea part is known wholly inside X (the
+  initial state), 1 once a disk has touched it (see :func:`outer_cut`).
 
 Values written to ``E`` are rounded down and values written to ``F`` rounded up,
 so that float32 storage stays on the safe side.
@@ -38,6 +42,15 @@ def up32(v):
     if f < v:
         f = np.nextafter(f, np.float32(np.inf))
     return f
+
+
+@nb.njit(cache=True, inline="always")
+def _f(G, Kp, i, j, h):
+    """``F`` of cell (i, j) from its stored ``G = F + Kp`` (``+inf`` stays ``+inf``)."""
+    g = G[i, j]
+    if g == INF32:
+        return np.inf
+    return np.float64(g) - kp_of(Kp[i, j], h)
 
 
 @nb.njit(cache=True, inline="always")
@@ -413,7 +426,7 @@ def retighten(E, R, r, tiles_i, tiles_j, tile_gap, di, dj, g, complete, h):
 
 
 @nb.njit(cache=True, parallel=True)
-def tile_stats_inner(E, R, tiles_i, tiles_j, fraction, tmin, tmax, area):
+def tile_stats_inner(E, R, tiles_i, tiles_j, inner, bfrac, tmin, tmax, area):
     """Per tile: min and max of ``E`` over O cells, and the secure area (in cells)."""
     ny, nx = E.shape
     for t in nb.prange(tiles_i.shape[0]):
@@ -432,7 +445,7 @@ def tile_stats_inner(E, R, tiles_i, tiles_j, fraction, tmin, tmax, area):
                 if e > hi:
                     hi = e
                 if e > R:
-                    a += fraction[i, j]
+                    a += 1.0 if inner[i, j] else bfrac[i, j]
         tmin[ti, tj] = lo
         tmax[ti, tj] = hi
         area[ti, tj] = a
@@ -440,14 +453,14 @@ def tile_stats_inner(E, R, tiles_i, tiles_j, fraction, tmin, tmax, area):
 
 # --- outer bound -------------------------------------------------------------------
 @nb.njit(cache=True)
-def outer_cut(F, Kp, xin, R, px, py, radius, K, x0, y0, h, dirty):
+def outer_cut(G, Kp, left, R, px, py, radius, K, x0, y0, h, dirty):
     """Remove the disks from X: centres inside get ``U = +inf`` (unknown, positive);
     centres within ``K`` outside get ``U >= -(distance to the disk)``, and a positive
     ``U`` (a point of X within ``U``) that reaches the disk is forgotten (``+inf``).
     Positive bounds are only ever stored below ``Kp <= K``, so ``K`` is reach enough.
-    ``xin`` (a cell's sea part known wholly inside X) is cleared where a disk touches
-    the cell's square: X(t_k) contains X(t_{k-1}) minus what is seen at t_k."""
-    ny, nx = F.shape
+    A cell whose square a disk touches has ``left`` set (no longer known wholly
+    inside X): X(t_k) contains X(t_{k-1}) minus what is seen at t_k."""
+    ny, nx = G.shape
     reach = radius + K
     for k in range(px.shape[0]):
         ax = px[k]
@@ -457,33 +470,34 @@ def outer_cut(F, Kp, xin, R, px, py, radius, K, x0, y0, h, dirty):
             dy = y0 + (i + 0.5) * h - ay
             yb = y0 + i * h
             for j in range(j0, j1 + 1):
-                if xin[i, j] and _near(x0 + j * h, yb, h, ax, ay) <= radius:
-                    xin[i, j] = 0
+                if left[i, j] == 0 and _near(x0 + j * h, yb, h, ax, ay) <= radius:
+                    left[i, j] = 1
                     dirty[i // TILE, j // TILE] = True
-                if Kp[i, j] == 0 or F[i, j] == INF32:
+                if Kp[i, j] == 0 or G[i, j] == INF32:
                     continue
+                kp = kp_of(Kp[i, j], h)
                 dx = x0 + (j + 0.5) * h - ax
                 rho = math.sqrt(dx * dx + dy * dy)
                 if rho <= radius:
-                    F[i, j] = INF32
+                    G[i, j] = INF32
                     dirty[i // TILE, j // TILE] = True
                 elif rho < reach:
-                    u = F[i, j] - R
+                    u = np.float64(G[i, j]) - kp - R
                     if u > 0.0 and u >= rho - radius:
                         # the nearest point of X within u may lie in the disk
-                        F[i, j] = INF32
+                        G[i, j] = INF32
                         dirty[i // TILE, j // TILE] = True
                         continue
-                    v = up32(R - (rho - radius))
-                    if v > F[i, j]:
-                        F[i, j] = v
+                    v = up32(R - (rho - radius) + kp)
+                    if v > G[i, j]:
+                        G[i, j] = v
                         dirty[i // TILE, j // TILE] = True
 
 
 @nb.njit(cache=True)
-def outer_sources(F, Kp, R, sx, sy, x0, y0, h, dirty):
+def outer_sources(G, Kp, R, sx, sy, x0, y0, h, dirty):
     """Points surely in X (open boundary, not seen): ``U(p) <= |p - s|`` nearby."""
-    ny, nx = F.shape
+    ny, nx = G.shape
     for k in range(sx.shape[0]):
         j0 = int(math.floor((sx[k] - x0) / h))
         i0 = int(math.floor((sy[k] - y0) / h))
@@ -491,26 +505,27 @@ def outer_sources(F, Kp, R, sx, sy, x0, y0, h, dirty):
             for j in range(max(j0 - 2, 0), min(j0 + 3, nx)):
                 if Kp[i, j] == 0:
                     continue
+                kp = kp_of(Kp[i, j], h)
                 dx = x0 + (j + 0.5) * h - sx[k]
                 dy = y0 + (i + 0.5) * h - sy[k]
                 dd = math.sqrt(dx * dx + dy * dy) + 1e-6 * h
-                if dd >= kp_of(Kp[i, j], h):
+                if dd >= kp:
                     continue  # positive bounds are kept below Kp only (see outer_relax)
-                v = up32(R + dd)
-                if v < F[i, j]:
-                    F[i, j] = v
+                v = up32(R + dd + kp)
+                if v < G[i, j]:
+                    G[i, j] = v
                     dirty[i // TILE, j // TILE] = True
 
 
 @nb.njit(cache=True, parallel=True)
-def outer_relax(F, Kp, R, tiles_i, tiles_j, h, changed, edge):
+def outer_relax(G, Kp, R, tiles_i, tiles_j, h, changed, edge):
     """One Lipschitz pass on 5 x 5 neighbourhoods: ``U(p) <= U(q) + |p - q|``.
 
     Valid between any two points (the signed distance is 1-Lipschitz), so chains
     of hops only overestimate, on the safe side. ``edge`` flags tiles changed within
     two cells of their border, whose neighbours must be relaxed next.
     """
-    ny, nx = F.shape
+    ny, nx = G.shape
     for t in nb.prange(tiles_i.shape[0]):
         ti = tiles_i[t]
         tj = tiles_j[t]
@@ -525,8 +540,7 @@ def outer_relax(F, Kp, R, tiles_i, tiles_j, h, changed, edge):
                 if Kp[i, j] == 0:
                     continue
                 kp = kp_of(Kp[i, j], h)
-                f = F[i, j]
-                u = f - R
+                u = _f(G, Kp, i, j, h) - R
                 if u < -kp:
                     continue  # already as deep as the clamp allows
                 best = u
@@ -538,19 +552,19 @@ def outer_relax(F, Kp, R, tiles_i, tiles_j, h, changed, edge):
                         jj = j + b
                         if jj < 0 or jj >= nx or (a == 0 and b == 0):
                             continue
-                        fq = F[ii, jj]
-                        if fq == INF32 or Kp[ii, jj] == 0:
+                        if G[ii, jj] == INF32 or Kp[ii, jj] == 0:
                             continue
-                        uq = max(fq - R, -kp_of(Kp[ii, jj], h)) + h * math.sqrt(a * a + b * b)
+                        kq = kp_of(Kp[ii, jj], h)
+                        uq = max(np.float64(G[ii, jj]) - kq - R, -kq) + h * math.sqrt(a * a + b * b)
                         if uq < best:
                             best = uq
                 # A positive bound u (a point of X within u) may only be carried to
                 # later steps (decayed by the reach) while the ball of radius u lies
                 # in O, which Kp guarantees; larger ones are not stored.
                 if best < u and (best < 0.0 or best < kp):
-                    v = up32(R + best)
-                    if v < f:
-                        F[i, j] = v
+                    v = up32(R + best + kp)
+                    if v < G[i, j]:
+                        G[i, j] = v
                         ch = True
                         if i < ia + 2 or i >= ib - 2 or j < ja + 2 or j >= jb - 2:
                             ed = True
@@ -560,17 +574,17 @@ def outer_relax(F, Kp, R, tiles_i, tiles_j, h, changed, edge):
 
 @nb.njit(cache=True, parallel=True)
 def tile_stats_outer(
-    F, Kp, xin, R, thr, extra, tiles_i, tiles_j, fraction, outer_mask, fmin, area, nxin, h
+    G, Kp, left, R, thr, extra, tiles_i, tiles_j, inner, bfrac, outer_mask, fmin, area, nxin, h
 ):
     """Per tile: min ``F`` over cells not in Xin, and the area of the outer secure zone.
 
     A cell of O is in Xin (wholly inside X) when ``max(F - R, -Kp - extra) < -thr``
     with ``thr = h / sqrt(2)`` and ``extra`` the last step's reach: the ball of radius
     ``thr`` around its centre is then inside the dilated set of eq. (2), and no disk
-    touches the cell (see :func:`securezone.observer.bound.step`); such a cell is then
-    marked in ``xin``, where it stays until a disk touches it.
+    touches the cell (see :func:`securezone.observer.bound.step`); such a cell has
+    ``left`` cleared, and stays in Xin until a disk touches it.
     """
-    ny, nx = F.shape
+    ny, nx = G.shape
     for t in nb.prange(tiles_i.shape[0]):
         ti = tiles_i[t]
         tj = tiles_j[t]
@@ -581,16 +595,16 @@ def tile_stats_outer(
             for j in range(tj * TILE, min((tj + 1) * TILE, nx)):
                 if not outer_mask[i, j]:
                     continue
-                f = F[i, j]
-                kp = kp_of(Kp[i, j], h)
-                if xin[i, j]:
+                if left[i, j] == 0:
                     cnt += 1
                     continue  # known wholly in X, untouched since
+                f = _f(G, Kp, i, j, h)
+                kp = kp_of(Kp[i, j], h)
                 if kp > 0.0 and max(f - R, -kp - extra) < -thr:
-                    xin[i, j] = 1
+                    left[i, j] = 0
                     cnt += 1
                     continue  # in Xin
-                a += fraction[i, j]
+                a += 1.0 if inner[i, j] else bfrac[i, j]
                 if kp > 0.0 and f < lo:
                     lo = f
         fmin[ti, tj] = lo
@@ -599,11 +613,12 @@ def tile_stats_outer(
 
 
 @nb.njit(cache=True, parallel=True)
-def masks(E, F, Kp, xin, R, Ro, thr, extra, outer_mask, inner_out, outer_out, h, tmax, nxin, n_outer):
+def masks(E, G, Kp, left, R, Ro, thr, extra, outer_mask, inner_out, outer_out, h, tmax, nxin, n_outer):
     """Full-grid masks: guaranteed secure cells, and cells not wholly inside X.
 
     Tiles whose statistics settle them (``tmax <= R``: no secure cell; ``nxin ==
-    n_outer``: every cell in Xin) are filled without reading their cells.
+    n_outer``: every cell in Xin) are not read; the outputs must come zeroed and only
+    True values are written, so memory no cell needs stays untouched.
     """
     ny, nx = E.shape
     nti, ntj = tmax.shape
@@ -617,21 +632,17 @@ def masks(E, F, Kp, xin, R, Ro, thr, extra, outer_mask, inner_out, outer_out, h,
         none_in = n_outer[ti, tj] == 0 or tmax[ti, tj] <= R
         all_x = nxin[ti, tj] == n_outer[ti, tj]
         for i in range(ia, ib):
-            if none_in:
-                inner_out[i, ja:jb] = False
-            else:
+            if not none_in:
                 for j in range(ja, jb):
-                    inner_out[i, j] = outer_mask[i, j] and E[i, j] > R
-            if all_x:
-                outer_out[i, ja:jb] = False
-            else:
+                    if outer_mask[i, j] and E[i, j] > R:
+                        inner_out[i, j] = True
+            if not all_x:
                 for j in range(ja, jb):
-                    if outer_mask[i, j]:
+                    if outer_mask[i, j] and left[i, j] != 0:
                         kp = kp_of(Kp[i, j], h)
-                        in_x = xin[i, j] or (kp > 0.0 and max(F[i, j] - Ro, -kp - extra) < -thr)
-                        outer_out[i, j] = not in_x
-                    else:
-                        outer_out[i, j] = False
+                        in_x = kp > 0.0 and max(_f(G, Kp, i, j, h) - Ro, -kp - extra) < -thr
+                        if not in_x:
+                            outer_out[i, j] = True
 
 
 # --- set-up -----------------------------------------------------------------------
@@ -705,13 +716,18 @@ def clamp_field(inner, outer, h, Kp, n_inner, n_outer, coastal):
 
 
 @nb.njit(cache=True, parallel=True)
-def initial_fields(outer, Kp, E, F, xin, h):
-    """``X(t0) = O`` before detections: ``T = 0`` on cells touching O, ``+inf`` elsewhere;
-    ``U = -Kp`` at centres of cells wholly in O, ``+inf`` elsewhere; every cell's sea
-    part is wholly in X."""
+def initial_fields(outer, Kp, E, G, tiles_i, tiles_j):
+    """``X(t0) = O`` before detections, on the given tiles of zeroed fields: ``T = 0``
+    on cells touching O and ``+inf`` elsewhere; ``U = -Kp`` (``G = 0``) at centres of
+    cells wholly in O and ``+inf`` elsewhere. Tiles wholly in O need no call: zeros
+    are their initial state."""
     ny, nx = outer.shape
-    for i in nb.prange(ny):
-        for j in range(nx):
-            E[i, j] = np.float32(0.0) if outer[i, j] else INF32
-            F[i, j] = up32(-kp_of(Kp[i, j], h)) if Kp[i, j] > 0 else INF32
-            xin[i, j] = 1 if outer[i, j] else 0
+    for t in nb.prange(tiles_i.shape[0]):
+        ti = tiles_i[t]
+        tj = tiles_j[t]
+        for i in range(ti * TILE, min((ti + 1) * TILE, ny)):
+            for j in range(tj * TILE, min((tj + 1) * TILE, nx)):
+                if not outer[i, j]:
+                    E[i, j] = INF32
+                if Kp[i, j] == 0:
+                    G[i, j] = INF32

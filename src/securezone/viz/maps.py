@@ -103,7 +103,10 @@ def save_secure_zone_png(
     stride = max(1, int(np.ceil(max(g.nx, g.ny) / 2000)))
     if stride > 1:
         sl = (slice(None, None, stride), slice(None, None, stride))
-        world = WorldRaster(grid=g, inner=world.inner[sl], outer=world.outer[sl], fraction=world.fraction[sl])
+        world = WorldRaster(
+            grid=g, inner=world.inner[sl], outer=world.outer[sl],
+            boundary_fraction=world.boundary_fraction[sl],
+        )
         inner = inner[sl]
         outer = outer[sl] if outer is not None else None
         anticausal = anticausal[sl] if anticausal is not None else None
