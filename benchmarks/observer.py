@@ -86,38 +86,45 @@ def main() -> int:
         del wr
     if args.quick:
         return 0
-    # the whole command on 8192² cells, 150 steps, against the baseline's bare loop
+    # the whole command on 8192² cells, 150 steps, against the baseline's bare loop;
+    # this machine's memory and CPU time vary run to run by as much as the
+    # difference measured, so both run three times, interleaved, and the medians compare
     n = 8192
     dt = 2 * H / VBAR
     pos = tracks(n, 150, dt, seed=1)
+    world = shapely.box(0, 0, n * H, n * H)
+    grid = Grid.covering(world.bounds, H, pad=0)
+    from securezone.commands.observe import observe_tracks
+
+    t_cmd, t_base = [], []
     with tempfile.TemporaryDirectory() as tmp:
         tp = Path(tmp) / "tracks.csv"
         t_all = np.repeat(np.arange(150) * dt, ROBOTS)
         rob = np.tile(np.arange(ROBOTS), 150)
         xy = np.concatenate(pos)
         write_tracks(tp, t_all, rob, xy[:, 0], xy[:, 1], geographic=False)
-        world = shapely.box(0, 0, n * H, n * H)
-        grid = Grid.covering(world.bounds, H, pad=0)
-        wr = rasterize(grid, world)
-        tb = time_baseline(wr, grid, pos, dt) * 149
-        del wr
-        from securezone.commands.observe import observe_tracks
-
-        t0 = time.perf_counter()
-        observe_tracks(
-            tp,
-            range_m=RANGE,
-            intruder_speed=VBAR,
-            out=Path(tmp) / "out",
-            bbox=f"0,0,{n * H:g},{n * H:g}",
-            cell=H,
-            progress=False,
-            png=True,
-        )
-        tc = time.perf_counter() - t0
+        for rep in range(3):
+            wr = rasterize(grid, world)
+            t_base.append(time_baseline(wr, grid, pos, dt) * 149)
+            del wr
+            t0 = time.perf_counter()
+            observe_tracks(
+                tp,
+                range_m=RANGE,
+                intruder_speed=VBAR,
+                out=Path(tmp) / f"out{rep}",
+                bbox=f"0,0,{n * H:g},{n * H:g}",
+                cell=H,
+                progress=False,
+                png=True,
+            )
+            t_cmd.append(time.perf_counter() - t0)
+    tc, tb = float(np.median(t_cmd)), float(np.median(t_base))
+    runs = ", ".join(f"{c:.1f}/{b:.1f}" for c, b in zip(t_cmd, t_base, strict=True))
     print(
-        f"securezone observe, 8192² cells, 20 robots, 150 steps: {tc:.1f} s; "
-        f"baseline bare loop: {tb:.1f} s; ratio {tc / tb:.2f}"
+        f"securezone observe, 8192² cells, 20 robots, 150 steps (rasterize, observe, write "
+        f"GeoJSON, PNG, run record): median {tc:.1f} s; baseline bare loop: median {tb:.1f} s; "
+        f"ratio {tc / tb:.2f} (runs, command/baseline: {runs} s)"
     )
     return 0
 
