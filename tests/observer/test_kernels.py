@@ -1,0 +1,71 @@
+"""The re-tightening kernel against exact distances (shapely), on random possible sets.
+
+The re-tightening reads where X lies inside each possible cell from the bounds of its
+neighbours (``kernels._part_dist``). Whatever valid bounds it is given (any lower
+bounds of the true distances, cells meeting X at 0, cells outside O at +inf), what it
+writes must still be a lower bound of the true distance from each cell to X: checked
+here cell by cell against ``shapely.distance`` for random X and random slack.
+"""
+
+import numpy as np
+import pytest
+import shapely
+
+from securezone.observer import kernels as K
+
+H = 2.0
+N = 24
+
+
+def _random_x(rng):
+    """A union of random disks and thin slanted bars (fronts at every angle)."""
+    parts = []
+    for _ in range(rng.integers(1, 4)):
+        c = rng.uniform(0, N * H, 2)
+        parts.append(shapely.Point(c).buffer(rng.uniform(0.3, 6.0) * H, quad_segs=16))
+    for _ in range(rng.integers(0, 3)):
+        c = rng.uniform(0, N * H, 2)
+        a = rng.uniform(0, np.pi)
+        u = np.array([np.cos(a), np.sin(a)]) * rng.uniform(2, 12) * H
+        parts.append(shapely.LineString([c - u, c + u]).buffer(rng.uniform(0.05, 1.5) * H))
+    # X lies in O, and O in the grid
+    return shapely.intersection(shapely.union_all(parts), shapely.box(0, 0, N * H, N * H))
+
+
+def _exact(x):
+    jj, ii = np.meshgrid(np.arange(N), np.arange(N))
+    boxes = shapely.box(jj * H, ii * H, (jj + 1) * H, (ii + 1) * H)
+    return shapely.distance(boxes, x)
+
+
+@pytest.mark.parametrize("seed", range(60))
+def test_retightened_bounds_stay_below_the_true_distance(seed):
+    rng = np.random.default_rng(seed)
+    x = _random_x(rng)
+    true = _exact(x)
+    # valid bounds: 0 where the cell meets X, else anything in [0, true]; a few cells
+    # outside O (+inf) where X is not
+    slack = rng.choice([0.0, 0.3, 1.0], size=true.shape, p=[0.3, 0.4, 0.3])
+    near = true > 1e-3  # cells nearer than float32 resolves at R count as possible (valid)
+    T = np.where(near, true * (1 - slack * rng.random(true.shape)), 0.0)
+    T = np.where(near & (T < 1e-3), 0.5 * true, T)  # positive where X is not
+    outside = (true > 1.5 * H) & (rng.random(true.shape) < 0.1)
+    R = 123.456  # any reach: the fields are stored against it
+    # stored as float32 rounded down, as the observer stores them (compare in float64:
+    # numpy would compare a float32 array with a Python float in float32)
+    E = (R + T).astype(np.float32)
+    E = np.where(E.astype(np.float64) > R + T, np.nextafter(E, np.float32(-np.inf)), E)
+    E[outside] = np.inf
+    assert (E[~near].astype(np.float64) <= R).all() and (E[near].astype(np.float64) > R).all()
+    di, dj, g, complete = K.gap_offsets(N)
+    nt = -(-N // K.TILE)
+    ti, tj = np.mgrid[0:nt, 0:nt]
+    # re-tighten every live cell (r covers all bounds), without tile-level shortcuts
+    K.retighten(E, R, 1e9, ti.ravel().astype(np.int64), tj.ravel().astype(np.int64),
+                np.zeros((nt, nt)), di, dj, g, complete, H)
+    got = E.astype(np.float64) - R
+    live = ~outside & near
+    over = got[live] - true[live]
+    assert over.max() <= 1e-4, f"bound above the true distance by {over.max():.3g} m"
+    # and it does tighten: most cells end within a cell of the truth
+    assert np.mean(true[live] - got[live] < H) > 0.9
