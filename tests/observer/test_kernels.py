@@ -57,15 +57,27 @@ def test_retightened_bounds_stay_below_the_true_distance(seed):
     E = np.where(E.astype(np.float64) > R + T, np.nextafter(E, np.float32(-np.inf)), E)
     E[outside] = np.inf
     assert (E[~near].astype(np.float64) <= R).all() and (E[near].astype(np.float64) > R).all()
-    di, dj, g, complete = K.gap_offsets(N)
+    di, dj, g, reach = K.gap_offsets(6)  # a short cell-by-cell search, blocks beyond
+    bdi, bdj, blb, bcomplete = K.block_offsets(-(-N // K.BLOCK))
     nt = -(-N // K.TILE)
-    ti, tj = np.mgrid[0:nt, 0:nt]
-    # re-tighten every live cell (r covers all bounds), without tile-level shortcuts
-    K.retighten(E, R, 1e9, ti.ravel().astype(np.int64), tj.ravel().astype(np.int64),
-                np.zeros((nt, nt)), di, dj, g, complete, H)
+    ti, tj = (a.ravel().astype(np.int64) for a in np.mgrid[0:nt, 0:nt])
+    bmin = np.zeros((-(-N // K.BLOCK), -(-N // K.BLOCK)), np.float32)
+    K.block_min(E, ti, tj, bmin)
+    # the eager pass's search, cell by cell, on a copy (every input a valid bound)
+    eager = E.copy()
+    for i, j in zip(*np.nonzero(np.isfinite(E) & (E.astype(np.float64) > R)), strict=True):
+        t = float(eager[i, j]) - R
+        b = K._search(eager, R, i, j, t, 0.0, di, dj, g, reach, bmin, bdi, bdj, blb, bcomplete, H)
+        assert b <= true[i, j] + 1e-4, f"eager search: cell {i, j} bound {b:.4f} > {true[i, j]:.4f}"
+    # the lazy pass: every live cell (r covers all bounds), no tile shortcut
+    K.retighten(
+        E, R, 1e9, ti, tj, np.zeros((nt, nt)), di, dj, g, reach, bmin, bdi, bdj, blb, bcomplete, H
+    )
     got = E.astype(np.float64) - R
     live = ~outside & near
     over = got[live] - true[live]
     assert over.max() <= 1e-4, f"bound above the true distance by {over.max():.3g} m"
-    # and it does tighten: most cells end within a cell of the truth
-    assert np.mean(true[live] - got[live] < H) > 0.9
+    # and it does tighten: most cells near X end within a cell of the truth (farther
+    # than kernels.FAR cells the lazy pass trades a cell per step along a row for speed)
+    near_x = live & (true < K.FAR * H)
+    assert np.mean(true[near_x] - got[near_x] < H) > 0.9

@@ -54,6 +54,8 @@ from ..grid import Grid, WorldRaster, boundary_cells, lazy_zeros
 from . import kernels as K
 from .kernels import TILE
 
+NEAR_CELLS = 16  # the re-tightening searches cell by cell up to here, by blocks beyond
+
 
 @dataclass(frozen=True)
 class ObserverSettings:
@@ -132,10 +134,6 @@ class ObserverModel:
     tiles_i: np.ndarray
     tiles_j: np.ndarray
     ntiles: tuple[int, int]
-    off_di: np.ndarray
-    off_dj: np.ndarray
-    off_g: np.ndarray
-    off_complete: float
     mouth_i: np.ndarray
     mouth_j: np.ndarray
     mouth_pts: np.ndarray  # (m, 2) sample points of the open boundary
@@ -143,6 +141,14 @@ class ObserverModel:
     n_outer: np.ndarray  # cells touching O per tile
     tile_cells: np.ndarray  # cells per tile (fewer at the grid's far edges)
     coastal_tiles: np.ndarray  # tiles with cells whose Xin test depends on the last reach
+    off_di: np.ndarray  # cell offsets of the near search, in order of gap
+    off_dj: np.ndarray
+    off_g: np.ndarray
+    off_near: float
+    boff_di: np.ndarray
+    boff_dj: np.ndarray
+    boff_lb: np.ndarray
+    boff_complete: float
     stamp: np.ndarray  # uint16 scratch: cells already visited at this step (values recycle
     # every 32,767 steps; a stale match only skips a raise, which is safe)
 
@@ -157,7 +163,9 @@ class ObserverModel:
         nti = -(-grid.ny // TILE)
         ntj = -(-grid.nx // TILE)
         ti, tj = np.mgrid[0:nti, 0:ntj]
-        di, dj, g, complete = K.gap_offsets(settings.search_cells)
+        di, dj, gg, near = K.gap_offsets(NEAR_CELLS)
+        mb = -(-settings.search_cells // K.BLOCK)
+        bdi, bdj, blb, bcomplete = K.block_offsets(mb)
         mi = mj = np.zeros(0, np.int64)
         pts = np.zeros((0, 2))
         if settings.open_boundary is not None:
@@ -188,6 +196,14 @@ class ObserverModel:
             ),
             coastal_tiles=coastal_tiles,
             stamp=np.zeros(grid.shape, np.uint16),
+            off_di=di,
+            off_dj=dj,
+            off_g=gg,
+            off_near=near,
+            boff_di=bdi,
+            boff_dj=bdj,
+            boff_lb=blb,
+            boff_complete=bcomplete,
             world=world,
             settings=settings,
             Kp=Kp,
@@ -196,10 +212,6 @@ class ObserverModel:
             tiles_i=ti.ravel().astype(np.int64),
             tiles_j=tj.ravel().astype(np.int64),
             ntiles=(nti, ntj),
-            off_di=di,
-            off_dj=dj,
-            off_g=g,
-            off_complete=complete,
             mouth_i=mi.astype(np.int64),
             mouth_j=mj.astype(np.int64),
             mouth_pts=pts,
@@ -229,6 +241,7 @@ class ObserverState:
     nxin: np.ndarray
     left: np.ndarray  # uint8: 0 while the cell's sea part is known wholly in X, 1 once touched
     dirty: np.ndarray
+    bmin: np.ndarray | None = None  # smallest E per block (<= the truth; see kernels)
     tile_gap: np.ndarray | None = None  # tile gaps to X at the end of the last step
 
     def copy(self) -> ObserverState:
@@ -244,6 +257,7 @@ class ObserverState:
             nxin=self.nxin.copy(),
             left=self.left.copy(),
             dirty=self.dirty.copy(),
+            bmin=self.bmin.copy(),
         )
 
 
@@ -280,7 +294,12 @@ def _retighten_near(model: ObserverModel, state: ObserverState, px, py, touched)
         model.off_di,
         model.off_dj,
         model.off_g,
-        model.off_complete,
+        model.off_near,
+        state.bmin,
+        model.boff_di,
+        model.boff_dj,
+        model.boff_lb,
+        model.boff_complete,
         8 * g.h,
         touched,
         model.stamp,
@@ -335,7 +354,7 @@ def _observe_disks(
     # may arrive there at any step): never raised, and it caps every raise.
     ci, cj = model.mouth_i, model.mouth_j
     if len(ci):
-        K.apply_sources(state.E, state.R, ci, cj, touched)
+        K.apply_sources(state.E, state.R, ci, cj, touched, state.bmin)
     if len(px) and s.inner_range > 0:
         order, bstart, bend, bsize, bx0, by0 = _buckets(px, py, s.inner_range, g)
         sval = 2 * (state.k % 32767) + 1
@@ -491,7 +510,7 @@ def _recount(model: ObserverModel, state: ObserverState, tiles: np.ndarray) -> N
         ti, tj = _tiles(tiles)
         K.tile_stats_inner(
             state.E, state.R, ti, tj, w.inner, w.boundary_fraction, state.tmin, state.tmax,
-            state.area_in,
+            state.area_in, state.bmin,
         )
         K.tile_stats_outer(
             state.G,
@@ -538,6 +557,8 @@ def init(model: ObserverModel, t0: float, positions, footprints=None) -> Observe
         nxin=np.zeros(nt, np.int64),
         left=left,
         dirty=np.zeros(nt, bool),
+        # 0 is below every E (E >= 0): valid until the tiles are first counted
+        bmin=np.zeros((-(-model.grid.ny // K.BLOCK), -(-model.grid.nx // K.BLOCK)), np.float32),
     )
     # tile statistics of X(t0) = O before detections, without reading the cells
     has = model.n_outer > 0
@@ -605,7 +626,12 @@ def step(
             model.off_di,
             model.off_dj,
             model.off_g,
-            model.off_complete,
+            model.off_near,
+            state.bmin,
+            model.boff_di,
+            model.boff_dj,
+            model.boff_lb,
+            model.boff_complete,
             g.h,
         )
     # 2. the dilation itself is free: only the cumulative reach moves

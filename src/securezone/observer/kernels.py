@@ -25,6 +25,7 @@ import numba as nb
 import numpy as np
 
 TILE = 64
+BLOCK = 8  # cells per side of the blocks that the re-tightening search skips whole
 INF32 = np.float32(np.inf)
 
 
@@ -109,6 +110,7 @@ def _near(xl, yb, h, ax, ay):
 
 
 SUB = 4  # sub-squares per side for the union-of-disks test
+FAR = 8  # cells: beyond, the lazy re-tightening reuses the row's previous bound
 
 
 
@@ -238,14 +240,18 @@ def seen_raise(
 
 
 @nb.njit(cache=True)
-def apply_sources(E, R, src_i, src_j, touched):
-    """Cells that surely hold possible intruders (open boundary): ``T <- 0``."""
+def apply_sources(E, R, src_i, src_j, touched, bmin):
+    """Cells that surely hold possible intruders (open boundary): ``T <- 0`` (the one
+    place ``E`` goes down, so the block minima follow at once)."""
     for c in range(src_i.shape[0]):
         i = src_i[c]
         j = src_j[c]
         if E[i, j] != INF32 and E[i, j] > R:
             E[i, j] = down32(R)
             touched[i // TILE, j // TILE] = True
+            b = bmin[i // BLOCK, j // BLOCK]
+            if E[i, j] < b:
+                bmin[i // BLOCK, j // BLOCK] = E[i, j]
 
 
 @nb.njit(cache=True, inline="always")
@@ -338,15 +344,97 @@ def _part_dist(E, R, i, j, ii, jj, h, cap, floor):
     return math.sqrt(best)
 
 
-@nb.njit(cache=True, inline="always")
-def _gap_search(E, R, i, j, T, tg, di, dj, g, complete, h):
-    """Lower bound of the distance from cell (i, j) to X, from the cells with
-    ``E <= R`` (those that may hold X) and the part of each that may (see
-    :func:`_part_dist`), searched in order of gap up to ``complete`` cells."""
+def block_offsets(max_blocks: int) -> tuple[np.ndarray, np.ndarray, np.ndarray, float]:
+    """Block offsets ``(dbi, dbj)`` in ``[-m, m]^2`` sorted by a lower bound of the gap
+    (cells) between any two cells of blocks at that offset; ``complete`` (cells): a
+    search that finds nothing in them proves the gap is at least that."""
+    m = int(max_blocks)
+    bi, bj = np.mgrid[-m : m + 1, -m : m + 1]
+    bi = bi.ravel()
+    bj = bj.ravel()
+    lb = BLOCK * np.sqrt(np.maximum(np.abs(bi) - 1, 0) ** 2 + np.maximum(np.abs(bj) - 1, 0) ** 2)
+    order = np.argsort(lb, kind="stable")
+    return (
+        bi[order].astype(np.int32),
+        bj[order].astype(np.int32),
+        lb[order].astype(np.float64),
+        float(BLOCK * m),
+    )
+
+
+@nb.njit(cache=True, parallel=True)
+def block_min(E, tiles_i, tiles_j, bmin):
+    """Per block of ``BLOCK x BLOCK`` cells of the given tiles: the smallest ``E``."""
     ny, nx = E.shape
+    nb_ = TILE // BLOCK
+    for t in nb.prange(tiles_i.shape[0]):
+        for a in range(nb_):
+            bi = tiles_i[t] * nb_ + a
+            if bi * BLOCK >= ny:
+                break
+            for b in range(nb_):
+                bj = tiles_j[t] * nb_ + b
+                if bj * BLOCK >= nx:
+                    break
+                lo = INF32
+                for i in range(bi * BLOCK, min((bi + 1) * BLOCK, ny)):
+                    for j in range(bj * BLOCK, min((bj + 1) * BLOCK, nx)):
+                        if E[i, j] < lo:
+                            lo = E[i, j]
+                bmin[bi, bj] = lo
+
+
+@nb.njit(cache=True, inline="always")
+def _block_search(E, R, i, j, T, tg, bmin, bdi, bdj, blb, complete, h):
+    """Lower bound of the distance from cell (i, j) to X: the cells with ``E <= R`` may
+    hold X, each only in the part its neighbours leave (:func:`_part_dist`). Searched
+    block by block in order of gap, up to ``complete`` cells; blocks whose smallest
+    ``E`` exceeds ``R`` hold no such cell and are skipped whole (``bmin`` may be stale
+    low, as ``E`` only grows between its updates: safe). At least ``tg`` (the
+    tile-level gap); stops as soon as ``T`` holds."""
+    ny, nx = E.shape
+    nby, nbx = bmin.shape
     best = tg
     if best <= T:
         best = complete * h
+        bi0 = i // BLOCK
+        bj0 = j // BLOCK
+        for o in range(bdi.shape[0]):
+            if blb[o] * h >= best:
+                break
+            bi = bi0 + bdi[o]
+            bj = bj0 + bdj[o]
+            if bi < 0 or bj < 0 or bi >= nby or bj >= nbx:
+                continue
+            if bmin[bi, bj] > R:
+                continue
+            for ii in range(bi * BLOCK, min((bi + 1) * BLOCK, ny)):
+                gi = max(abs(ii - i) - 1, 0)
+                for jj in range(bj * BLOCK, min((bj + 1) * BLOCK, nx)):
+                    if E[ii, jj] > R:
+                        continue
+                    gj = max(abs(jj - j) - 1, 0)
+                    if h * math.sqrt(gi * gi + gj * gj) >= best:
+                        continue
+                    d = _part_dist(E, R, i, j, ii, jj, h, best, T)
+                    if d < best:
+                        best = d
+                        if best <= T:
+                            return best  # the bound already holds: no raise
+        if best < tg:
+            best = tg
+    return best
+
+
+@nb.njit(cache=True, inline="always")
+def _search(E, R, i, j, T, tg, di, dj, g, near, bmin, bdi, bdj, blb, complete, h):
+    """Lower bound of the distance from cell (i, j) to X (see :func:`_block_search`):
+    cell by cell in order of gap up to ``near`` cells (the offsets ``di, dj, g``), and
+    block by block beyond when nothing nearer may hold X."""
+    ny, nx = E.shape
+    best = tg
+    if best <= T:
+        best = near * h
         for o in range(di.shape[0]):
             if g[o] * h >= best:
                 break
@@ -360,6 +448,8 @@ def _gap_search(E, R, i, j, T, tg, di, dj, g, complete, h):
                     best = d
                     if best <= T:
                         return best  # the bound already holds: no raise
+        if best >= near * h:
+            best = _block_search(E, R, i, j, T, 0.0, bmin, bdi, bdj, blb, complete, h)
         if best < tg:
             best = tg
     return best
@@ -367,7 +457,8 @@ def _gap_search(E, R, i, j, T, tg, di, dj, g, complete, h):
 
 @nb.njit(cache=True)
 def retighten_near(
-    E, R, px, py, reach, x0, y0, h, tile_gap, di, dj, g, complete, slack, touched, stamp, sval
+    E, R, px, py, reach, x0, y0, h, tile_gap, di, dj, g, near, bmin, bdi, bdj, blb, complete, slack,
+    touched, stamp, sval,
 ):
     """Eager step 3 around the robots: every live cell within ``reach`` of a robot is
     raised to its gap to X (the cells with ``T <= 0``).
@@ -394,41 +485,55 @@ def retighten_near(
                 T = e - R
                 if T >= lim:
                     continue
-                best = _gap_search(E, R, i, j, T, tile_gap[i // TILE, j // TILE], di, dj, g, complete, h)
+                tg = tile_gap[i // TILE, j // TILE]
+                best = _search(E, R, i, j, T, tg, di, dj, g, near, bmin, bdi, bdj, blb, complete, h)
                 if best > T:
                     E[i, j] = down32(R + best)
                     touched[i // TILE, j // TILE] = True
 
 
 @nb.njit(cache=True, parallel=True)
-def retighten(E, R, r, tiles_i, tiles_j, tile_gap, di, dj, g, complete, h):
-    """Raise the cells this step would bring into X (``0 < T <= r``) to their gap to X.
-
-    X is enclosed in the union of the cells with ``T <= 0``; a cell's distance to
-    X is at least its gap to the nearest such cell (searched exactly, in order of
-    gap, up to ``complete`` cells) and at least the gap between its tile and the
+def retighten(E, R, r, tiles_i, tiles_j, tile_gap, di, dj, g, near, bmin, bdi, bdj, blb, complete, h):
+    """Raise the cells this step would bring into X (``0 < T <= r``) to their distance
+    to X (see :func:`_search`; ``bmin`` must be current on the tiles around these),
+    and at least the gap between their tile and the
     nearest tile holding such a cell (``tile_gap``, metres).
+
+    Far from X (a bound of ``FAR`` cells or more) a cell takes the bound of the cell
+    before it in the row minus ``h`` (every point of a cell is within ``h`` of its
+    neighbour) instead of searching: the wake of a sweep is re-tightened a row-run at a
+    time, and the search near X, where a cell's value matters, is unchanged.
     """
     ny, nx = E.shape
+    far = FAR * h
     for t in nb.prange(tiles_i.shape[0]):
         ti = tiles_i[t]
         tj = tiles_j[t]
         tg = tile_gap[ti, tj]
         for i in range(ti * TILE, min((ti + 1) * TILE, ny)):
+            prev_j = -2
+            prev_b = 0.0
             for j in range(tj * TILE, min((tj + 1) * TILE, nx)):
                 e = E[i, j]
                 if not (e > R and e <= R + r):
                     continue
                 T = e - R
-                best = _gap_search(E, R, i, j, T, tg, di, dj, g, complete, h)
+                if prev_j == j - 1 and prev_b - h >= far and prev_b - h > T:
+                    best = max(prev_b - h, tg)
+                else:
+                    best = _search(E, R, i, j, T, tg, di, dj, g, near, bmin, bdi, bdj, blb, complete, h)
                 if best > T:
                     E[i, j] = down32(R + best)
+                prev_j = j
+                prev_b = max(best, T)
 
 
 @nb.njit(cache=True, parallel=True)
-def tile_stats_inner(E, R, tiles_i, tiles_j, inner, bfrac, tmin, tmax, area):
-    """Per tile: min and max of ``E`` over O cells, and the secure area (in cells)."""
+def tile_stats_inner(E, R, tiles_i, tiles_j, inner, bfrac, tmin, tmax, area, bmin):
+    """Per tile: min and max of ``E`` over O cells, and the secure area (in cells); per
+    block of ``BLOCK x BLOCK`` cells, the smallest ``E`` (the searches' block skip)."""
     ny, nx = E.shape
+    nb_ = TILE // BLOCK
     for t in nb.prange(tiles_i.shape[0]):
         ti = tiles_i[t]
         tj = tiles_j[t]
@@ -449,6 +554,20 @@ def tile_stats_inner(E, R, tiles_i, tiles_j, inner, bfrac, tmin, tmax, area):
         tmin[ti, tj] = lo
         tmax[ti, tj] = hi
         area[ti, tj] = a
+        for p in range(nb_):
+            bi = ti * nb_ + p
+            if bi * BLOCK >= ny:
+                break
+            for q in range(nb_):
+                bj = tj * nb_ + q
+                if bj * BLOCK >= nx:
+                    break
+                m = INF32
+                for i in range(bi * BLOCK, min((bi + 1) * BLOCK, ny)):
+                    for j in range(bj * BLOCK, min((bj + 1) * BLOCK, nx)):
+                        if E[i, j] < m:
+                            m = E[i, j]
+                bmin[bi, bj] = m
 
 
 # --- outer bound -------------------------------------------------------------------
