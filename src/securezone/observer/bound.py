@@ -156,6 +156,13 @@ class ObserverModel:
     def grid(self) -> Grid:
         return self.world.grid
 
+    def search_tables(self, bmin: np.ndarray) -> tuple:
+        """The arguments of the kernels' re-tightening search (``kernels._search``)."""
+        return (
+            self.off_di, self.off_dj, self.off_g, self.off_near,
+            bmin, self.boff_di, self.boff_dj, self.boff_lb, self.boff_complete,
+        )
+
     @classmethod
     def build(cls, world: WorldRaster, settings: ObserverSettings) -> ObserverModel:
         grid = world.grid
@@ -291,15 +298,7 @@ def _retighten_near(model: ObserverModel, state: ObserverState, px, py, touched)
         g.y0,
         g.h,
         tg,
-        model.off_di,
-        model.off_dj,
-        model.off_g,
-        model.off_near,
-        state.bmin,
-        model.boff_di,
-        model.boff_dj,
-        model.boff_lb,
-        model.boff_complete,
+        *model.search_tables(state.bmin),
         8 * g.h,
         touched,
         model.stamp,
@@ -623,15 +622,7 @@ def step(
             ti,
             tj,
             tg,
-            model.off_di,
-            model.off_dj,
-            model.off_g,
-            model.off_near,
-            state.bmin,
-            model.boff_di,
-            model.boff_dj,
-            model.boff_lb,
-            model.boff_complete,
+            *model.search_tables(st.bmin),
             g.h,
         )
     # 2. the dilation itself is free: only the cumulative reach moves

@@ -362,26 +362,32 @@ def block_offsets(max_blocks: int) -> tuple[np.ndarray, np.ndarray, np.ndarray, 
     )
 
 
+@nb.njit(cache=True, inline="always")
+def _tile_block_min(E, ti, tj, bmin):
+    """The smallest ``E`` of each ``BLOCK x BLOCK`` block of tile (ti, tj)."""
+    ny, nx = E.shape
+    nb_ = TILE // BLOCK
+    for a in range(nb_):
+        bi = ti * nb_ + a
+        if bi * BLOCK >= ny:
+            break
+        for b in range(nb_):
+            bj = tj * nb_ + b
+            if bj * BLOCK >= nx:
+                break
+            lo = INF32
+            for i in range(bi * BLOCK, min((bi + 1) * BLOCK, ny)):
+                for j in range(bj * BLOCK, min((bj + 1) * BLOCK, nx)):
+                    if E[i, j] < lo:
+                        lo = E[i, j]
+            bmin[bi, bj] = lo
+
+
 @nb.njit(cache=True, parallel=True)
 def block_min(E, tiles_i, tiles_j, bmin):
     """Per block of ``BLOCK x BLOCK`` cells of the given tiles: the smallest ``E``."""
-    ny, nx = E.shape
-    nb_ = TILE // BLOCK
     for t in nb.prange(tiles_i.shape[0]):
-        for a in range(nb_):
-            bi = tiles_i[t] * nb_ + a
-            if bi * BLOCK >= ny:
-                break
-            for b in range(nb_):
-                bj = tiles_j[t] * nb_ + b
-                if bj * BLOCK >= nx:
-                    break
-                lo = INF32
-                for i in range(bi * BLOCK, min((bi + 1) * BLOCK, ny)):
-                    for j in range(bj * BLOCK, min((bj + 1) * BLOCK, nx)):
-                        if E[i, j] < lo:
-                            lo = E[i, j]
-                bmin[bi, bj] = lo
+        _tile_block_min(E, tiles_i[t], tiles_j[t], bmin)
 
 
 @nb.njit(cache=True, inline="always")
@@ -533,7 +539,6 @@ def tile_stats_inner(E, R, tiles_i, tiles_j, inner, bfrac, tmin, tmax, area, bmi
     """Per tile: min and max of ``E`` over O cells, and the secure area (in cells); per
     block of ``BLOCK x BLOCK`` cells, the smallest ``E`` (the searches' block skip)."""
     ny, nx = E.shape
-    nb_ = TILE // BLOCK
     for t in nb.prange(tiles_i.shape[0]):
         ti = tiles_i[t]
         tj = tiles_j[t]
@@ -554,20 +559,7 @@ def tile_stats_inner(E, R, tiles_i, tiles_j, inner, bfrac, tmin, tmax, area, bmi
         tmin[ti, tj] = lo
         tmax[ti, tj] = hi
         area[ti, tj] = a
-        for p in range(nb_):
-            bi = ti * nb_ + p
-            if bi * BLOCK >= ny:
-                break
-            for q in range(nb_):
-                bj = tj * nb_ + q
-                if bj * BLOCK >= nx:
-                    break
-                m = INF32
-                for i in range(bi * BLOCK, min((bi + 1) * BLOCK, ny)):
-                    for j in range(bj * BLOCK, min((bj + 1) * BLOCK, nx)):
-                        if E[i, j] < m:
-                            m = E[i, j]
-                bmin[bi, bj] = m
+        _tile_block_min(E, ti, tj, bmin)
 
 
 # --- outer bound -------------------------------------------------------------------
