@@ -79,7 +79,8 @@ class ObserverSettings:
     open_boundary
         Optional line (metric frame) through which intruders may enter at any time.
     search_cells
-        Radius (cells) of the exact re-tightening search.
+        Radius (cells) of the re-tightening search (rounded up to whole blocks of
+        ``kernels.BLOCK`` cells); beyond it, the tile-level gap bounds the distance.
     """
 
     range: float
