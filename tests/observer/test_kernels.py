@@ -61,8 +61,11 @@ def test_retightened_bounds_stay_below_the_true_distance(seed):
     bdi, bdj, blb, bcomplete = K.block_offsets(-(-N // K.BLOCK))
     nt = -(-N // K.TILE)
     ti, tj = (a.ravel().astype(np.int64) for a in np.mgrid[0:nt, 0:nt])
-    bmin = np.zeros((-(-N // K.BLOCK), -(-N // K.BLOCK)), np.float32)
-    K.block_min(E, ti, tj, bmin)
+    # the block minima, computed here independently of the kernels' own
+    nb_ = -(-N // K.BLOCK)
+    pad = np.full((nb_ * K.BLOCK, nb_ * K.BLOCK), np.inf, np.float32)
+    pad[:N, :N] = E
+    bmin = pad.reshape(nb_, K.BLOCK, nb_, K.BLOCK).min(axis=(1, 3))
     # the eager pass's search, cell by cell, on a copy (every input a valid bound)
     eager = E.copy()
     for i, j in zip(*np.nonzero(np.isfinite(E) & (E.astype(np.float64) > R)), strict=True):

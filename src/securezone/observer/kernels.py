@@ -383,13 +383,6 @@ def _tile_block_min(E, ti, tj, bmin):
             bmin[bi, bj] = lo
 
 
-@nb.njit(cache=True, parallel=True)
-def block_min(E, tiles_i, tiles_j, bmin):
-    """Per block of ``BLOCK x BLOCK`` cells of the given tiles: the smallest ``E``."""
-    for t in nb.prange(tiles_i.shape[0]):
-        _tile_block_min(E, tiles_i[t], tiles_j[t], bmin)
-
-
 @nb.njit(cache=True, inline="always")
 def _block_search(E, R, i, j, T, tg, bmin, bdi, bdj, blb, complete, h):
     """Lower bound of the distance from cell (i, j) to X: the cells with ``E <= R`` may
