@@ -67,6 +67,7 @@ from shapely.geometry.base import BaseGeometry
 
 from .errors import InputError
 from .grid import Grid, WorldRaster, rasterize
+from .sampling import sample_index
 
 __all__ = [
     "Classified",
@@ -1533,6 +1534,7 @@ def observer_settings(run):
         scale_min=float(run.world.frame.scale_min),
         scale_max=float(run.world.frame.scale_max),
         open_boundary=run.world.mouth if open_b else None,
+        open_boundary_margin=run.world.margin_m,
     )
 
 
@@ -1587,14 +1589,3 @@ class PossibleSets:
     def secure(self, k: int, *, smoothed: bool | None = None) -> np.ndarray:
         """The reported (guaranteed) secure zone at ``k``: cells of O not possible."""
         return self.raster.outer & ~self.mask(k, smoothed=smoothed)
-
-
-def sample_index(times: np.ndarray, t: float | None) -> int:
-    """Index of the sample time ``t`` (the last sample when ``t`` is None)."""
-    if t is None:
-        return len(times) - 1
-    hit = np.flatnonzero(np.isclose(times, t, rtol=0, atol=1e-9 * max(1.0, abs(t))))
-    if not len(hit):
-        raise InputError(f"--at {t:g} is not a sample time of the run (it has {len(times)} "
-                         f"from {times[0]:g} to {times[-1]:g} s)")
-    return int(hit[0])

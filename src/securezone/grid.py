@@ -290,6 +290,150 @@ def lazy_zeros(shape, dtype) -> np.ndarray:
     return np.frombuffer(mmap.mmap(-1, n), dtype=dtype).reshape(shape)
 
 
+#: Vertices kept of the convex hull of a coastal cell's sea part; a hull with more
+#: is replaced by its bounding box's corners (farther from any point: safe).
+HULL_MAX = 8
+#: Sub-squares per side of a coastal cell in :attr:`CoastCells.sub` (a 16-bit mask).
+COAST_SUB = 4
+
+
+@dataclass(frozen=True)
+class CoastCells:
+    """What the sea holds of each coastal cell (cells met by the boundary of O).
+
+    Intruders stay in O, so a coastal cell only needs judging on ``cell ∩ O``: its
+    part on land holds nobody (issue 10). Each description *contains* ``cell ∩ O``
+    (widened by ``1e-7 h`` against rounding), so bounds computed from it are safe.
+
+    Attributes
+    ----------
+    index
+        ``int32`` grid: 0 for a cell that is not coastal, else ``1 +`` its row in
+        the tables below.
+    bbox
+        ``(m, 4)``: ``x0, y0, x1, y1`` of the bounding box of ``cell ∩ O``, in metres
+        relative to the grid's origin (the kernels' frame).
+    hull
+        ``(m, HULL_MAX, 2)``: vertices (same frame) of a convex polygon containing
+        ``cell ∩ O``: its convex hull, or the bounding box when the hull has more than
+        ``HULL_MAX`` vertices; ``nhull`` says how many rows are used.
+    sub
+        ``uint16``: bit ``a * COAST_SUB + b`` is set when sub-square ``(a, b)`` (row
+        ``a`` along y, column ``b`` along x) may meet O.
+    edges
+        ``(m, 4, 2)``: the part of each edge (west, east, south, north) in O, as an
+        interval ``[v0, v1]`` of its coordinate along the edge (y for west and east, x
+        for south and north; metres from the grid's origin), empty (``v0 > v1``) when
+        it is not one segment. A neighbour's bound frees a strip of this cell only
+        where the edge between them is sea (the strip's points are then within that
+        bound of a point of the neighbour's sea part).
+    corners
+        ``uint8``: which corners lie in O (1 south-west, 2 south-east, 4 north-west,
+        8 north-east), for the quarter disks of the corner neighbours.
+    """
+
+    index: np.ndarray
+    bbox: np.ndarray
+    hull: np.ndarray
+    nhull: np.ndarray
+    sub: np.ndarray
+    edges: np.ndarray
+    corners: np.ndarray
+
+    @property
+    def tables(self) -> tuple:
+        """The arguments the observer's kernels take (one tuple)."""
+        return (self.index, self.bbox, self.hull, self.nhull, self.sub, self.edges, self.corners)
+
+    @classmethod
+    def empty(cls, shape: tuple[int, int]) -> CoastCells:
+        return cls(
+            index=lazy_zeros(shape, np.int32),
+            bbox=np.zeros((1, 4)),
+            hull=np.zeros((1, HULL_MAX, 2)),
+            nhull=np.zeros(1, np.int64),
+            sub=np.zeros(1, np.uint16),
+            edges=np.zeros((1, 4, 2)),
+            corners=np.zeros(1, np.uint8),
+        )
+
+
+def _coast_cells(grid: Grid, ii, jj, pieces, cells) -> CoastCells:
+    """Describe ``cell ∩ O`` for each coastal cell (``pieces``: those intersections)."""
+    h = grid.h
+    m = len(ii)
+    coast = CoastCells.empty(grid.shape)
+    if m == 0:
+        return coast
+    pad = 1e-7 * h
+    xl = grid.x0 + jj * h
+    yb = grid.y0 + ii * h
+    polygonal = np.array([g.geom_type in ("Polygon", "MultiPolygon") and not g.is_empty for g in pieces])
+    # a piece of zero area (O only touches the cell) or an odd result: the whole cell
+    real = polygonal & (shapely.area(pieces) > 0)
+    pieces = np.where(real, pieces, cells)
+    b = shapely.bounds(pieces)
+    bbox = np.column_stack([b[:, 0] - pad, b[:, 1] - pad, b[:, 2] + pad, b[:, 3] + pad])
+    bbox[:, 0] = np.maximum(bbox[:, 0], xl) - grid.x0
+    bbox[:, 1] = np.maximum(bbox[:, 1], yb) - grid.y0
+    bbox[:, 2] = np.minimum(bbox[:, 2], xl + h) - grid.x0
+    bbox[:, 3] = np.minimum(bbox[:, 3], yb + h) - grid.y0
+    hull = np.zeros((m, HULL_MAX, 2))
+    nhull = np.zeros(m, np.int64)
+    hulls = shapely.convex_hull(pieces)
+    # widen the hull (mitre joins: the result contains the round buffer) against rounding
+    hulls = shapely.buffer(hulls, pad, join_style="mitre", mitre_limit=10.0)
+    for k, g in enumerate(hulls):
+        v = shapely.get_coordinates(g.exterior if g.geom_type == "Polygon" else g)
+        if len(v) > 1 and np.array_equal(v[0], v[-1]):
+            v = v[:-1]
+        if g.geom_type != "Polygon" or len(v) > HULL_MAX or len(v) < 3:
+            x0, y0, x1, y1 = bbox[k]
+            v = np.array([[x0, y0], [x1, y0], [x1, y1], [x0, y1]]) + (grid.x0, grid.y0)
+        hull[k, : len(v)] = v - (grid.x0, grid.y0)
+        nhull[k] = len(v)
+    # sub-squares that may meet O (a sliver wider than the rounding counts)
+    s = h / COAST_SUB
+    a, bb = np.divmod(np.arange(COAST_SUB * COAST_SUB), COAST_SUB)
+    sx0 = xl[:, None] + bb[None, :] * s - pad
+    sy0 = yb[:, None] + a[None, :] * s - pad
+    subs = shapely.box(sx0, sy0, sx0 + s + 2 * pad, sy0 + s + 2 * pad)
+    hit = shapely.intersects(subs, np.asarray(pieces)[:, None])
+    sub = (hit.astype(np.uint32) << np.arange(COAST_SUB * COAST_SUB, dtype=np.uint32)).sum(
+        axis=1
+    ).astype(np.uint16)
+    # the sea part of each edge, as one interval along it (exact GEOS intersections)
+    x_r, y_t = xl + h, yb + h
+    ends = [
+        (xl, yb, xl, y_t, 1), (x_r, yb, x_r, y_t, 1),  # west, east: along y
+        (xl, yb, x_r, yb, 0), (xl, y_t, x_r, y_t, 0),  # south, north: along x
+    ]
+    edges = np.empty((m, 4, 2))
+    edges[:, :, 0] = np.inf
+    edges[:, :, 1] = -np.inf
+    for side, (ax, ay, bx, by, along) in enumerate(ends):
+        lines = shapely.linestrings(np.stack([np.column_stack([ax, ay]), np.column_stack([bx, by])], 1))
+        part = shapely.intersection(lines, np.asarray(pieces))
+        ok = (shapely.get_type_id(part) == 1) & ~shapely.is_empty(part)  # one LineString
+        bnd = shapely.bounds(part)
+        lo = (bnd[:, 1] - grid.y0) if along else (bnd[:, 0] - grid.x0)
+        hi = (bnd[:, 3] - grid.y0) if along else (bnd[:, 2] - grid.x0)
+        edges[ok, side, 0] = lo[ok]
+        edges[ok, side, 1] = hi[ok]
+    cx = np.column_stack([xl, xl + h, xl, xl + h])
+    cy = np.column_stack([yb, yb, yb + h, yb + h])
+    cin = shapely.intersects_xy(np.asarray(pieces)[:, None], cx, cy)
+    corners = (cin.astype(np.uint32) << np.arange(4, dtype=np.uint32)).sum(axis=1)
+    # a cell O only touches was described by its whole square: claim nothing for it
+    edges[~real, :, 0] = np.inf
+    edges[~real, :, 1] = -np.inf
+    corners[~real] = 0
+    index = coast.index
+    index[ii, jj] = np.arange(1, m + 1, dtype=np.int32)
+    return CoastCells(index=index, bbox=bbox, hull=hull, nhull=nhull, sub=sub,
+                      edges=edges, corners=corners.astype(np.uint8))
+
+
 @dataclass(frozen=True)
 class WorldRaster:
     """The world O on a grid, rounded both ways.
@@ -309,6 +453,7 @@ class WorldRaster:
     inner: np.ndarray
     outer: np.ndarray
     boundary_fraction: np.ndarray
+    coast: CoastCells | None = None
 
     @cached_property
     def fraction(self) -> np.ndarray:
@@ -345,6 +490,7 @@ def rasterize(grid: Grid, geom: BaseGeometry, tile: int = 64) -> WorldRaster:
     inner = np.greater(inside, crossed, out=inside)
     outer = np.logical_or(inner, crossed, out=crossed)
     fraction = lazy_zeros(grid.shape, np.float32)  # written on boundary cells only
+    all_i, all_j, all_pieces, all_cells = [], [], [], []
     if len(ii):
         shapely.prepare(geom)
         order = np.lexsort((jj // tile, ii // tile))
@@ -366,8 +512,25 @@ def rasterize(grid: Grid, geom: BaseGeometry, tile: int = 64) -> WorldRaster:
             boxes = shapely.box(
                 grid.x0 + cj * h, grid.y0 + ci * h, grid.x0 + (cj + 1) * h, grid.y0 + (ci + 1) * h
             )
-            fraction[ci, cj] = shapely.area(shapely.intersection(boxes, piece)) / (h * h)
-    return WorldRaster(grid=grid, inner=inner, outer=outer, boundary_fraction=fraction)
+            parts = shapely.intersection(boxes, piece)
+            fraction[ci, cj] = shapely.area(parts) / (h * h)
+            all_i.append(ci)
+            all_j.append(cj)
+            all_pieces.append(parts)
+            all_cells.append(boxes)
+    if all_i:
+        coast = _coast_cells(
+            grid,
+            np.concatenate(all_i),
+            np.concatenate(all_j),
+            np.concatenate(all_pieces),
+            np.concatenate(all_cells),
+        )
+    else:
+        coast = CoastCells.empty(grid.shape)
+    return WorldRaster(
+        grid=grid, inner=inner, outer=outer, boundary_fraction=fraction, coast=coast
+    )
 
 
 # --- from cells back to vector geometry ----------------------------------------------

@@ -46,6 +46,49 @@ def atomic_path(path: str | Path) -> Iterator[Path]:
             tmp_path.unlink()
 
 
+def _probe(folder: Path, what: str, shown: Path) -> None:
+    """Check that a file can be created in the existing folder ``folder`` (and remove it)."""
+    try:
+        fd, tmp = tempfile.mkstemp(prefix=".securezone-probe.", dir=folder)
+        os.close(fd)
+        os.unlink(tmp)
+    except OSError as e:
+        raise InputError(
+            f"{what} {shown}: cannot write there ({e.strerror}): give a writable folder"
+        ) from None
+
+
+def _existing_ancestor(path: Path, what: str, shown: Path) -> Path:
+    p = path.absolute()
+    while not p.exists():
+        p = p.parent
+    if not p.is_dir():
+        raise InputError(f"{what} {shown}: {p} is a file, not a folder: give another path")
+    return p
+
+
+def check_output_folder(path: str | Path, what: str = "--out") -> Path:
+    """Fail before any computation if ``path`` cannot be an output folder.
+
+    Raises :class:`InputError` (one line) when ``path`` is an existing file or lies where
+    nothing can be written. Creates nothing: a refused command leaves no trace.
+    """
+    path = Path(path)
+    if path.exists() and not path.is_dir():
+        raise InputError(f"{what} {path} is an existing file: give a folder for the outputs")
+    _probe(_existing_ancestor(path, what, path), what, path)
+    return path
+
+
+def check_output_file(path: str | Path, what: str = "--out") -> Path:
+    """Fail before any computation if ``path`` cannot be written as a file."""
+    path = Path(path)
+    if path.is_dir():
+        raise InputError(f"{what} {path} is a folder: give a file name (e.g. {path / 'out.geojson'})")
+    _probe(_existing_ancestor(path.parent, what, path), what, path)
+    return path
+
+
 def write_text(path: str | Path, text: str) -> None:
     with atomic_path(path) as tmp:
         tmp.write_text(text)
@@ -82,8 +125,32 @@ def feature_collection(features: list[tuple[BaseGeometry, dict]]) -> dict:
     }
 
 
-def write_geojson(path: str | Path, features: list[tuple[BaseGeometry, dict]]) -> None:
+def write_geojson(
+    path: str | Path, features: list[tuple[BaseGeometry, dict]], *, decimals: int | None = None
+) -> None:
+    """Write features as a GeoJSON FeatureCollection (RFC 7946 ring orientation).
+
+    ``decimals`` rounds every coordinate (7 for lon/lat: about 1 cm); a secure zone must
+    already have been shrunk for that rounding (:meth:`securezone.world.World.export`).
+    """
+    if decimals is not None:
+        features = [
+            (shapely.transform(g, lambda c: np.round(c, decimals)), props) for g, props in features
+        ]
     write_json(path, feature_collection(features))
+
+
+def write_secure_zone(path: str | Path, world, features: list[tuple[BaseGeometry, dict]]) -> None:
+    """Write secure zones (metric geometries) as GeoJSON in the world's input CRS.
+
+    Each geometry goes through :meth:`securezone.world.World.export`: clipped to O and,
+    in lon/lat, shrunk so that the file read per RFC 7946 claims nothing that was not
+    proved; lon/lat coordinates get 7 decimals.
+    """
+    from .world import LONLAT_DECIMALS
+
+    decimals = LONLAT_DECIMALS if world.frame.geographic else None
+    write_geojson(path, [(world.export(g), props) for g, props in features], decimals=decimals)
 
 
 # --- tracks ---------------------------------------------------------------------
@@ -224,4 +291,6 @@ def write_tracks(path: str | Path, t, robot, x, y, *, geographic: bool) -> None:
         with open(tmp, "w", newline="") as f:
             f.write(f"t,robot,{cols}\n")
             for k in order:
-                f.write(f"{t[k]:.6g},{robot[k]},{fmt.format(x[k])},{fmt.format(y[k])}\n")
+                # times as the shortest text that reads back to the same float (epoch
+                # seconds need 10+ digits; %g would merge samples)
+                f.write(f"{float(t[k])!r},{robot[k]},{fmt.format(x[k])},{fmt.format(y[k])}\n")

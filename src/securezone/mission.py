@@ -536,6 +536,10 @@ def run_mission(
     t_start = time.perf_counter()
     sc = scenario
     out = Path(out)
+    if outputs:
+        from .io import check_output_folder
+
+        check_output_folder(out)  # before hours of computing, not after
     world = load_world(sc.world_spec())
     if sc.open_boundary and world.mouth is None:
         raise InputError(f"open_boundary is set but world {sc.world!r} has no mouth line")
@@ -546,6 +550,7 @@ def run_mission(
         range=sc.range_m, intruder_speed=sc.intruder_speed_mps, position_error=sc.position_error_m,
         scale_min=frame.scale_min, scale_max=frame.scale_max,
         open_boundary=world.mouth if sc.open_boundary else None,
+        open_boundary_margin=world.margin_m,
     )
     # --- the strategy, with what the mission's arithmetic says
     params = sc.strategy.params()
@@ -712,7 +717,7 @@ def run_mission(
 
 def _write_outputs(result: MissionResult, world, wr, grid, strategy, fwd, bwd) -> None:
     from .grid import mask_to_geometry
-    from .io import write_geojson, write_json, write_tracks
+    from .io import write_json, write_secure_zone, write_tracks
     from .runstore import save_run
     from .viz import mission as vm
 
@@ -729,11 +734,9 @@ def _write_outputs(result: MissionResult, world, wr, grid, strategy, fwd, bwd) -
     write_tracks(out / "tracks.csv", tt, robot, np.asarray(lon), np.asarray(lat), geographic=frame.geographic)
     # the secure zone at the last time (causal, inner), in the input frame
     geom = mask_to_geometry(grid, fwd.inner)
-    if frame.geographic:
-        geom = frame.geometry_to_input(geom)
     props = {"time": float(times[-1]), "approximation": "inner (guaranteed), causal", "cell_m": grid.h,
              "range_m": sc.range_m, "intruder_speed_mps": sc.intruder_speed_mps, "scenario": sc.name}
-    write_geojson(out / "secure_zone.geojson", [(geom, props)])
+    write_secure_zone(out / "secure_zone.geojson", world, [(geom, props)])
     # the run record, for escape and audit
     order = np.lexsort((robot, tt))
     save_run(out, world=world, grid=grid, range=sc.range_m, intruder_speed=sc.intruder_speed_mps,

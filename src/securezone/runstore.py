@@ -99,6 +99,8 @@ def save_run(
         arrays["possible_backward"] = possible_backward
     if world.mouth is not None:
         arrays["mouth_wkb"] = np.frombuffer(shapely.to_wkb(world.mouth), dtype=np.uint8)
+    if world.source is not None:  # the sea as given (lon/lat): outputs are clipped to it
+        arrays["source_wkb"] = np.frombuffer(shapely.to_wkb(world.source), dtype=np.uint8)
     with atomic_path(folder / "run.npz") as tmp:
         with open(tmp, "wb") as f:
             np.savez_compressed(f, **arrays)
@@ -108,6 +110,7 @@ def save_run(
         "crs": world.frame.crs.to_wkt() if world.frame.crs is not None else None,
         "scale_min": world.frame.scale_min,
         "scale_max": world.frame.scale_max,
+        "world_margin_m": world.margin_m,
         "grid": {"x0": grid.x0, "y0": grid.y0, "h": grid.h, "ny": grid.ny, "nx": grid.nx},
         "range": range,
         "intruder_speed": intruder_speed,
@@ -134,6 +137,7 @@ def load_run(folder: str | Path) -> RunRecord:
     z = np.load(npzp)
     geom = shapely.from_wkb(z["world_wkb"].tobytes())
     mouth = shapely.from_wkb(z["mouth_wkb"].tobytes()) if "mouth_wkb" in z else None
+    source = shapely.from_wkb(z["source_wkb"].tobytes()) if "source_wkb" in z else None
     crs = CRS.from_wkt(meta["crs"]) if meta.get("crs") else None
     frame = Frame(
         crs=crs, scale_min=meta.get("scale_min", 1.0), scale_max=meta.get("scale_max", 1.0)
@@ -141,7 +145,8 @@ def load_run(folder: str | Path) -> RunRecord:
     g = meta["grid"]
     return RunRecord(
         path=folder,
-        world=World(geometry=geom, frame=frame, name=meta.get("world_name", "world"), mouth=mouth),
+        world=World(geometry=geom, frame=frame, name=meta.get("world_name", "world"), mouth=mouth,
+                    source=source, margin_m=float(meta.get("world_margin_m", 0.0))),
         grid=Grid(x0=g["x0"], y0=g["y0"], h=g["h"], ny=g["ny"], nx=g["nx"]),
         range=meta["range"],
         intruder_speed=meta["intruder_speed"],

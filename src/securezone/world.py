@@ -6,6 +6,15 @@ are distorted by a factor within ``[scale_min, scale_max]`` (both within a few
 1e-3 of 1 for a region the size of the Bay of Biscay). The observer uses these
 factors to stay on the safe side (detection range times ``scale_min``, intruder
 speed times ``scale_max``).
+
+Edges are straight in the CRS they are written in (RFC 7946: straight in lon/lat),
+and a projection bends them. Every geometry crossing between the two frames is
+therefore densified in its own CRS first (:data:`DENSIFY_DEG`, :data:`DENSIFY_M`),
+and what is left of the bending (the chord error, measured, a few centimetres) is
+taken on the safe side: the metric world is grown by it (X may start anywhere in
+the true sea), and a secure zone written in lon/lat is shrunk by it and clipped to
+the sea as given (:meth:`World.export`), so that the file read per RFC 7946 lies
+inside what the raster proved and inside O.
 """
 
 from __future__ import annotations
@@ -25,6 +34,51 @@ from shapely.geometry import shape
 from shapely.geometry.base import BaseGeometry
 
 from .errors import InputError
+
+#: Longest lon/lat edge (degrees) before projecting to the metric frame.
+DENSIFY_DEG = 0.01
+#: Longest metric edge (metres) before projecting back to lon/lat.
+DENSIFY_M = 500.0
+#: Decimals of lon/lat coordinates in written files (1e-7 degree is about 1 cm).
+LONLAT_DECIMALS = 7
+#: Degrees by which lon/lat outputs are kept inside the sea, to absorb the rounding
+#: to :data:`LONLAT_DECIMALS` (at most 0.71e-7 degree per vertex) with room to spare.
+ROUND_MARGIN_DEG = 3e-7
+
+
+def _chord_error(coords_from: np.ndarray, coords_to: np.ndarray, fwd) -> float:
+    """Largest distance (in the target CRS) between the image of a segment's points and
+    the straight chord between the images of its ends, sampled at 1/4, 1/2, 3/4.
+
+    ``coords_from``: ``(m, 2, 2)`` segment end points in the source CRS; ``fwd`` maps
+    ``(x, y)`` arrays to the target CRS.
+    """
+    if len(coords_from) == 0:
+        return 0.0
+    a, b = coords_from[:, 0], coords_from[:, 1]
+    pa, pb = coords_to[:, 0], coords_to[:, 1]
+    worst = 0.0
+    for w in (0.25, 0.5, 0.75):
+        q = a + w * (b - a)
+        qx, qy = fwd(q[:, 0], q[:, 1])
+        c = pa + w * (pb - pa)
+        # distance to the chord's line is at most the distance to its point at w
+        worst = max(worst, float(np.max(np.hypot(np.asarray(qx) - c[:, 0], np.asarray(qy) - c[:, 1]))))
+    return worst
+
+
+def _segments(geom: BaseGeometry) -> np.ndarray:
+    """All segments ``(m, 2, 2)`` of a geometry's rings and lines."""
+    parts = []
+    for g in shapely.get_parts(geom):
+        rings = (
+            [g.exterior, *g.interiors] if g.geom_type == "Polygon" else [g]
+        )
+        for r in rings:
+            c = np.asarray(r.coords)[:, :2]
+            if len(c) >= 2:
+                parts.append(np.stack([c[:-1], c[1:]], axis=1))
+    return np.concatenate(parts) if parts else np.zeros((0, 2, 2))
 
 
 @dataclass(frozen=True)
@@ -52,16 +106,39 @@ class Frame:
         return t.transform(np.asarray(x, float), np.asarray(y, float))
 
     def geometry_to_metric(self, geom: BaseGeometry) -> BaseGeometry:
+        """Project a lon/lat geometry, densified first (its edges are straight in lon/lat)."""
+        return self.geometry_to_metric_bounded(geom)[0]
+
+    def geometry_to_metric_bounded(self, geom: BaseGeometry) -> tuple[BaseGeometry, float]:
+        """Project a lon/lat geometry densified to :data:`DENSIFY_DEG`; also return the
+        chord error (metres): how far the projected edges may lie from the true ones."""
         if self.crs is None:
-            return geom
+            return geom, 0.0
         t = Transformer.from_crs("EPSG:4326", self.crs, always_xy=True)
-        return shapely.transform(geom, lambda c: np.column_stack(t.transform(c[:, 0], c[:, 1])))
+        dense = shapely.segmentize(geom, DENSIFY_DEG)
+        out = shapely.transform(dense, lambda c: np.column_stack(t.transform(c[:, 0], c[:, 1])))
+        err = _chord_error(_segments(dense), _segments(out), t.transform)
+        return out, err
 
     def geometry_to_input(self, geom: BaseGeometry) -> BaseGeometry:
+        """Project a metric geometry back to lon/lat, densified first to :data:`DENSIFY_M`.
+
+        This keeps the shape to a few centimetres; for a secure zone, whose file must
+        not claim more than was proved, use :meth:`World.export`.
+        """
+        return self.geometry_to_input_bounded(geom)[0]
+
+    def geometry_to_input_bounded(self, geom: BaseGeometry) -> tuple[BaseGeometry, float]:
+        """:meth:`geometry_to_input` and the chord error, in metres of the metric frame."""
         if self.crs is None:
-            return geom
+            return geom, 0.0
         t = Transformer.from_crs(self.crs, "EPSG:4326", always_xy=True)
-        return shapely.transform(geom, lambda c: np.column_stack(t.transform(c[:, 0], c[:, 1])))
+        back = Transformer.from_crs("EPSG:4326", self.crs, always_xy=True)
+        dense = shapely.segmentize(geom, DENSIFY_M)
+        out = shapely.transform(dense, lambda c: np.column_stack(t.transform(c[:, 0], c[:, 1])))
+        # the lon/lat chord, mapped to metres, against the metric edge it stands for
+        err = _chord_error(_segments(out), _segments(dense), back.transform)
+        return out, err
 
     @classmethod
     def local_for(cls, lonlat_geom: BaseGeometry) -> Frame:
@@ -102,6 +179,60 @@ class World:
     frame: Frame = field(default_factory=Frame)
     name: str = "world"
     mouth: BaseGeometry | None = None
+    #: The sea as given, in the input CRS (lon/lat for a geographic world): outputs
+    #: are clipped to it. ``None``: ``geometry`` itself (a metric world).
+    source: BaseGeometry | None = None
+    #: Metres by which ``geometry`` was grown past the projected sea to cover the
+    #: chord error of the projection (0 for a metric world).
+    margin_m: float = 0.0
+
+    @classmethod
+    def from_lonlat(
+        cls, geom: BaseGeometry, *, name: str = "world", mouth: BaseGeometry | None = None
+    ) -> World:
+        """A world from a lon/lat sea (RFC 7946 edges, straight in lon/lat).
+
+        Edges are densified in lon/lat before projection, and the metric sea is grown
+        by twice the measured chord error (plus 1 mm): every point of the true sea is
+        in ``geometry`` (so X may start there). The mouth is densified the same way.
+        """
+        frame = Frame.local_for(geom)
+        metric, err = frame.geometry_to_metric_bounded(geom)
+        margin = 2.0 * err + 1e-3
+        grown = shapely.buffer(metric, margin, join_style="mitre", mitre_limit=5.0)
+        m = None
+        if mouth is not None:
+            m, merr = frame.geometry_to_metric_bounded(mouth)
+            margin = max(margin, 2.0 * merr + 1e-3)
+        return cls(geometry=grown, frame=frame, name=name, mouth=m, source=geom, margin_m=margin)
+
+    def export(self, secure: BaseGeometry, *, precision: int = LONLAT_DECIMALS) -> BaseGeometry:
+        """A secure zone (metric) as written to files: clipped to the sea, in the input CRS.
+
+        Only ever shrinks: in a geographic world the zone is shrunk by the back
+        projection's chord error plus the rounding to ``precision`` decimals,
+        densified, inverse-projected, clipped to the lon/lat sea shrunk by
+        :data:`ROUND_MARGIN_DEG` and snapped to ``10**-precision`` degrees. Read
+        back per RFC 7946, the result lies inside ``secure`` and inside O.
+        """
+        if secure.is_empty:
+            return shapely.MultiPolygon()
+        if not self.frame.geographic:
+            return shapely.intersection(secure, self.source if self.source is not None else self.geometry)
+        grid = 10.0 ** (-precision)
+        # metres that a rounding of the lon/lat coordinates may move a point, with room
+        round_m = 3.0 * grid * 111_320.0 * self.frame.scale_max
+        _, err = self.frame.geometry_to_input_bounded(secure)
+        shrink = (2.0 * err + round_m + 1e-3) / math.cos(math.pi / 32)
+        inner = shapely.buffer(secure, -shrink, quad_segs=8)
+        if inner.is_empty:
+            return shapely.MultiPolygon()
+        lonlat = self.frame.geometry_to_input(inner)
+        sea = self.source if self.source is not None else self.frame.geometry_to_input(self.geometry)
+        sea_in = shapely.buffer(sea, -ROUND_MARGIN_DEG, quad_segs=8)
+        out = shapely.intersection(lonlat, sea_in)
+        out = shapely.set_precision(out, grid)
+        return _polygons(out)
 
     @property
     def area(self) -> float:
@@ -182,14 +313,16 @@ class World:
             if crs_name and "CRS84" not in crs_name and "4326" not in crs_name:
                 geographic = False
         if geographic:
-            frame = Frame.local_for(geom)
-            return cls(
-                geometry=frame.geometry_to_metric(geom),
-                frame=frame,
-                name=path.stem,
-                mouth=frame.geometry_to_metric(mouth) if mouth is not None else None,
-            )
+            return cls.from_lonlat(geom, name=path.stem, mouth=mouth)
         return cls(geometry=geom, name=path.stem, mouth=mouth)
+
+
+def _polygons(geom: BaseGeometry) -> BaseGeometry:
+    """The polygonal part of a geometry (an intersection may add lines and points)."""
+    if geom.geom_type in ("Polygon", "MultiPolygon"):
+        return geom
+    polys = [g for g in shapely.get_parts(geom) if g.geom_type in ("Polygon", "MultiPolygon")]
+    return shapely.union_all(polys) if polys else shapely.MultiPolygon()
 
 
 # --- built-in worlds ------------------------------------------------------------------

@@ -239,3 +239,38 @@ def make(name: str, c: float | None, **kw) -> Scenario:
     if name == "shuttle":
         return shuttle(c, **kw)  # type: ignore[arg-type]
     return REGULAR[name](c, **kw)
+
+
+def coast(angle_deg: float, offset: float = 0.37, overshoot: float = 0.15, c: float = 1.0,
+          steps: int = 80, d_cells: float = 6.0) -> Scenario:
+    """A chain sweeping along a channel whose coasts run at ``angle_deg`` to the grid.
+
+    The channel is a long strip 12 d wide; the chain spans it perpendicular to the
+    coasts, 1.2 d between neighbours, and its two end disks reach only ``overshoot``
+    cells past each coast. ``offset`` (cells) shifts the whole world off the grid
+    lines. The chain moves 1.5 vbar: everything behind it is cleared in the
+    continuum, so a raster that judges coastal cells on the whole square (land
+    included) loses the coastal strip and lets it follow the chain (issue 10).
+    """
+    h = H
+    vbar, times = _regular(c, steps)
+    d = d_cells * h
+    width = 8 * d
+    length = 1.5 * vbar * steps + 6 * d
+    th = math.radians(angle_deg)
+    u = np.array([math.cos(th), math.sin(th)])  # along the channel
+    n = np.array([-math.sin(th), math.cos(th)])  # across
+    o = np.array([offset * h + 3.1, 0.53 * offset * h + 2.3])
+    corners = [o, o + length * u, o + length * u + width * n, o + width * n]
+    world = shapely.Polygon(corners)
+    q = d - overshoot * h  # end robots sit q inside each coast
+    across = [q]
+    while across[-1] < width - q - 1.2 * d:
+        across.append(across[-1] + 1.2 * d)
+    across.append(width - q)
+    across = np.linspace(q, width - q, max(len(across), 2))
+    pos = []
+    for k in range(steps):
+        s = 2 * d + 1.5 * vbar * k
+        pos.append(o + s * u + across[:, None] * n)
+    return Scenario(f"coast{angle_deg:g}", world, h, d, vbar, times, tuple(pos))

@@ -11,6 +11,7 @@ import numpy as np
 import pytest
 import shapely
 
+from securezone.grid import CoastCells
 from securezone.observer import kernels as K
 
 H = 2.0
@@ -57,6 +58,7 @@ def test_retightened_bounds_stay_below_the_true_distance(seed):
     E = np.where(E.astype(np.float64) > R + T, np.nextafter(E, np.float32(-np.inf)), E)
     E[outside] = np.inf
     assert (E[~near].astype(np.float64) <= R).all() and (E[near].astype(np.float64) > R).all()
+    coast = CoastCells.empty(E.shape).tables  # no coastal cells: the world is whole cells
     di, dj, g, reach = K.gap_offsets(6)  # a short cell-by-cell search, blocks beyond
     bdi, bdj, blb, bcomplete = K.block_offsets(-(-N // K.BLOCK))
     nt = -(-N // K.TILE)
@@ -70,11 +72,14 @@ def test_retightened_bounds_stay_below_the_true_distance(seed):
     eager = E.copy()
     for i, j in zip(*np.nonzero(np.isfinite(E) & (E.astype(np.float64) > R)), strict=True):
         t = float(eager[i, j]) - R
-        b = K._search(eager, R, i, j, t, 0.0, di, dj, g, reach, bmin, bdi, bdj, blb, bcomplete, H)
+        b = K._search(
+            eager, R, i, j, t, 0.0, di, dj, g, reach, bmin, bdi, bdj, blb, bcomplete, H, coast
+        )
         assert b <= true[i, j] + 1e-4, f"eager search: cell {i, j} bound {b:.4f} > {true[i, j]:.4f}"
     # the lazy pass: every live cell (r covers all bounds), no tile shortcut
     K.retighten(
-        E, R, 1e9, ti, tj, np.zeros((nt, nt)), di, dj, g, reach, bmin, bdi, bdj, blb, bcomplete, H
+        E, R, 1e9, ti, tj, np.zeros((nt, nt)), di, dj, g, reach, bmin, bdi, bdj, blb, bcomplete, H,
+        coast,
     )
     got = E.astype(np.float64) - R
     live = ~outside & near

@@ -16,6 +16,8 @@ import numpy as np
 import typer
 
 from ..errors import InputError
+from ..io import check_output_file
+from ..sampling import sample_index
 from ._args import parse_point
 
 __all__ = ["register", "escape_to", "escape_map", "parse_point"]
@@ -83,9 +85,14 @@ def escape_to(run_dir: Path, to: tuple[float, float], at: float | None = None, *
     t0 = time.perf_counter()
     run = load_run(run_dir)
     frame = run.world.frame
-    from ..escape import sample_index
-
+    out = check_output_file(out or (Path(run_dir) / "escape.geojson"))
     k = sample_index(run.times, at)
+    if frame.geographic and not (-180 <= to[0] <= 180 and -90 <= to[1] <= 90):
+        raise InputError(
+            f"--to {to[0]:g},{to[1]:g} is not a lon/lat point but the run is geographic: give "
+            "LON,LAT in degrees",
+            str(run_dir),
+        )
     px, py = frame.to_metric(np.array([to[0]]), np.array([to[1]]))
     p = np.array([[float(np.asarray(px).ravel()[0]), float(np.asarray(py).ravel()[0])]])
     if range_m is not None and not (math.isfinite(range_m) and range_m > 0):
@@ -106,7 +113,6 @@ def escape_to(run_dir: Path, to: tuple[float, float], at: float | None = None, *
     }[status]
     if status == "witness" and bool(cl.witness_in_secure[0]):
         detail = "A WITNESS INTO THE REPORTED SECURE ZONE: the guarantee failed here"
-    out = out or (Path(run_dir) / "escape.geojson")
     feat = _feature(frame, w, target_in=to, status=status, extra={
         "at": float(run.times[k]), "sample_index": int(k), "detail": detail,
         "complete": bool(complete), "range_m": float(prob.d), "intruder_speed_mps": float(prob.vbar),

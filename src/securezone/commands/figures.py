@@ -19,6 +19,7 @@ import numpy as np
 import typer
 
 from ..errors import InputError
+from ..io import check_output_folder
 
 __all__ = ["register", "make_figures", "FIGURES"]
 
@@ -182,7 +183,7 @@ def make_figures(out: Path, which: list[int] | None = None, echo=None) -> list[P
     bad = [k for k in which if k not in FIGURES]
     if bad:
         raise InputError(f"--only {bad[0]}: the paper has figures 1 to 6")
-    out.mkdir(parents=True, exist_ok=True)
+    check_output_folder(out)
     files = []
     for k in which:
         t0 = time.perf_counter()

@@ -11,6 +11,7 @@ import numpy as np
 import typer
 
 from ..errors import InputError
+from ..sampling import sample_index
 from ._args import parse_bbox
 
 __all__ = ["register", "observe_tracks", "parse_bbox"]
@@ -54,7 +55,7 @@ def observe_tracks(
     import shapely
 
     from ..grid import Grid, mask_to_geometry, rasterize
-    from ..io import read_tracks, write_geojson, write_json
+    from ..io import check_output_folder, read_tracks, write_json, write_secure_zone
     from ..observer import ObserverSettings
     from ..pipeline import run_pass
     from ..runstore import save_run
@@ -69,6 +70,7 @@ def observe_tracks(
         raise InputError(f"--position-error must be >= 0 m, got {position_error!r}")
     if world_spec and bbox:
         raise InputError("give either --world or --bbox, not both")
+    check_output_folder(out)
     tracks = read_tracks(tracks_path)
     # --- the world, in the frame of the tracks
     if world_spec:
@@ -82,11 +84,13 @@ def observe_tracks(
     elif bbox:
         x0, y0, x1, y1 = parse_bbox(bbox)
         if tracks.geographic:
-            from ..world import Frame
-
-            box = shapely.box(x0, y0, x1, y1)
-            frame = Frame.local_for(box)
-            world = World(geometry=frame.geometry_to_metric(box.segmentize(0.05)), frame=frame, name="bbox")
+            if not (-180 <= x0 < x1 <= 180 and -90 <= y0 < y1 <= 90):
+                raise InputError(
+                    f"--bbox {bbox} is not a lon/lat box but the tracks are in lon/lat: give "
+                    "LONMIN,LATMIN,LONMAX,LATMAX in degrees (or tracks in metres)",
+                    str(tracks_path),
+                )
+            world = World.from_lonlat(shapely.box(x0, y0, x1, y1), name="bbox")
         else:
             world = World.from_bbox(x0, y0, x1, y1)
     else:
@@ -115,17 +119,7 @@ def observe_tracks(
     at = at or []
     at_idx: dict[str, int] = {}
     for a in at:
-        try:
-            ta = float(a)
-        except ValueError:
-            raise InputError(f"--at {a!r} is not a number") from None
-        hit = np.flatnonzero(np.isclose(times, ta, rtol=0, atol=1e-9 * max(1.0, abs(ta))))
-        if not len(hit):
-            raise InputError(
-                f"--at {a}: not a sample time of {tracks.path} (it has {len(times)} from "
-                f"{times[0]:g} to {times[-1]:g})"
-            )
-        at_idx[a] = int(hit[0])
+        at_idx[a] = sample_index(times, a, tracks.path)
     # --- grid
     if cell is None:
         area = world.area
@@ -140,6 +134,7 @@ def observe_tracks(
         scale_min=frame.scale_min,
         scale_max=frame.scale_max,
         open_boundary=world.mouth if open_boundary else None,
+        open_boundary_margin=world.margin_m,
     )
     positions = tracks.positions_by_time(mx, my)
     cb, close = _progress(len(times), "observe", progress)
@@ -159,10 +154,8 @@ def observe_tracks(
     # --- outputs (inputs are all checked by now)
     out.mkdir(parents=True, exist_ok=True)
 
-    def _geo(mask):
-        # S is part of O: the secure cells, clipped to the world polygon
-        g = shapely.intersection(mask_to_geometry(grid, mask), world.geometry)
-        return frame.geometry_to_input(g) if frame.geographic else g
+    def _cells(mask):
+        return mask_to_geometry(grid, mask)
 
     props = {
         "time": float(times[-1]),
@@ -171,11 +164,13 @@ def observe_tracks(
         "range_m": range_m,
         "intruder_speed_mps": intruder_speed,
     }
-    write_geojson(out / "secure_zone.geojson", [(_geo(res.inner), props)])
+    # S is part of O: the secure cells, clipped to the sea (World.export)
+    write_secure_zone(out / "secure_zone.geojson", world, [(_cells(res.inner), props)])
     for a, k in at_idx.items():
-        write_geojson(
+        write_secure_zone(
             out / f"secure_zone_t{a}.geojson",
-            [(_geo(res.kept[k][0]), {**props, "time": float(times[k])})],
+            world,
+            [(_cells(res.kept[k][0]), {**props, "time": float(times[k])})],
         )
     order = np.argsort(tracks.t, kind="stable")
     save_run(

@@ -30,9 +30,11 @@ def register(app: typer.Typer) -> None:
         summary.json, map.png, animation.gif (.mp4 with ffmpeg), frames.png, area.png,
         secure_zone.geojson, tracks.csv, scenario.json and run.json/run.npz.
         """
+        from ..io import check_output_folder
         from ..mission import resolve_scenario, run_mission
 
         sc = resolve_scenario(scenario)
+        check_output_folder(out)
         res = run_mission(sc, out, progress=progress)
         s = res.summary
         frac = s["secured_fraction_final"]

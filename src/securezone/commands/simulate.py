@@ -100,6 +100,9 @@ def simulate_command(
         def callback(j: int, total: int) -> None:
             bar.update(j - bar.n)
 
+    from ..io import check_output_folder
+
+    check_output_folder(out)
     t0 = time.perf_counter()
     try:
         sim = run_scenario(scenario, robots, T, dt, seed, callback=callback)

@@ -314,15 +314,10 @@ def _draw(
 
 # --- the command ----------------------------------------------------------------------------
 def _positions_at(tracks, t: float, world) -> np.ndarray:
+    from ..sampling import sample_index
+
     times = tracks.times
-    k = int(np.argmin(np.abs(times - t)))
-    if abs(times[k] - t) > 1e-9 * max(1.0, abs(t)):
-        lo, hi = times[0], times[-1]
-        raise InputError(
-            f"--at {t:g} is not a sample time of the tracks (times run from {lo:g} to {hi:g}; "
-            f"nearest is {times[k]:g})",
-            tracks.path,
-        )
+    k = sample_index(times, t, tracks.path)
     rows = np.flatnonzero(tracks.t == times[k])
     x, y = tracks.x[rows], tracks.y[rows]
     if tracks.geographic:
@@ -364,8 +359,10 @@ def run_static(
 ) -> CrossCheck:
     """The ``securezone static`` command as a function (see the module docstring)."""
     from .. import interval
-    from ..io import read_tracks, write_json
+    from ..io import check_output_folder, read_tracks, write_json
     from ..world import World
+
+    check_output_folder(out)
 
     if not (math.isfinite(d) and d > 0):
         raise InputError(f"--range must be a positive number of metres, got {d:g}")

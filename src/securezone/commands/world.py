@@ -15,7 +15,7 @@ import typer
 
 from .. import gshhs
 from ..errors import InputError
-from ..io import write_geojson
+from ..io import check_output_file, write_geojson
 
 
 def _four_numbers(text: str, option: str, form: str) -> tuple[float, float, float, float]:
@@ -110,6 +110,7 @@ def register(app: typer.Typer) -> None:
                 f"--resolution {resolution!r}: choose one of {', '.join(gshhs.RESOLUTIONS)}"
             )
         box = _four_numbers(bbox, "--bbox", "LON0,LAT0,LON1,LAT1")
+        check_output_file(out)
         line = _four_numbers(close, "--close", "LON,LAT,LON,LAT") if close is not None else None
         features = build_sea(box, line, resolution, simplify)
         write_geojson(out, features)

@@ -50,11 +50,14 @@ import numpy as np
 from scipy import ndimage
 
 from ..errors import InputError
-from ..grid import Grid, WorldRaster, boundary_cells, lazy_zeros
+from ..grid import CoastCells, Grid, WorldRaster, boundary_cells, lazy_zeros
 from . import kernels as K
 from .kernels import TILE
 
 NEAR_CELLS = 16  # the re-tightening searches cell by cell up to here, by blocks beyond
+#: Cells of cumulative reach after which both fields are re-based (float32 then keeps
+#: bounds to 2.4e-4 cell; see kernels.rebase)
+REBASE_CELLS = 4096.0
 
 
 @dataclass(frozen=True)
@@ -78,6 +81,9 @@ class ObserverSettings:
         outer one.
     open_boundary
         Optional line (metric frame) through which intruders may enter at any time.
+    open_boundary_margin
+        Metres within which the true open boundary lies from ``open_boundary`` (the
+        chord error of a projected lon/lat line): every cell that near is a source.
     search_cells
         Radius (cells) of the re-tightening search (rounded up to whole blocks of
         ``kernels.BLOCK`` cells); beyond it, the tile-level gap bounds the distance.
@@ -89,6 +95,7 @@ class ObserverSettings:
     scale_min: float = 1.0
     scale_max: float = 1.0
     open_boundary: object | None = None
+    open_boundary_margin: float = 0.0
     search_cells: int = 64
 
     def __post_init__(self):
@@ -150,12 +157,18 @@ class ObserverModel:
     boff_dj: np.ndarray
     boff_lb: np.ndarray
     boff_complete: float
+    coast_cells: CoastCells
     stamp: np.ndarray  # uint16 scratch: cells already visited at this step (values recycle
     # every 32,767 steps; a stale match only skips a raise, which is safe)
 
     @property
     def grid(self) -> Grid:
         return self.world.grid
+
+    @property
+    def coast(self) -> tuple:
+        """The coastal-cell tables the kernels take (:class:`securezone.grid.CoastCells`)."""
+        return self.coast_cells.tables
 
     def search_tables(self, bmin: np.ndarray) -> tuple:
         """The arguments of the kernels' re-tightening search (``kernels._search``)."""
@@ -178,7 +191,8 @@ class ObserverModel:
         pts = np.zeros((0, 2))
         if settings.open_boundary is not None:
             ob = settings.open_boundary
-            mask = boundary_cells(grid, ob.buffer(1e-6 * h)) & world.outer
+            pad = max(1e-6 * h, settings.open_boundary_margin)
+            mask = boundary_cells(grid, ob.buffer(pad)) & world.outer
             mi, mj = np.nonzero(mask)
             # sample points of the line (on the boundary of O, so in the closed O), h/4 apart
             import shapely
@@ -203,6 +217,7 @@ class ObserverModel:
                 np.minimum(TILE, grid.nx - TILE * np.arange(ntj)),
             ),
             coastal_tiles=coastal_tiles,
+            coast_cells=world.coast if world.coast is not None else CoastCells.empty(grid.shape),
             stamp=np.zeros(grid.shape, np.uint16),
             off_di=di,
             off_dj=dj,
@@ -304,6 +319,7 @@ def _retighten_near(model: ObserverModel, state: ObserverState, px, py, touched)
         touched,
         model.stamp,
         np.uint16(sval),
+        model.coast,
     )
 
 
@@ -378,6 +394,7 @@ def _observe_disks(
             by0,
             model.stamp,
             np.uint16(sval),
+            model.coast,
         )
     _outer_sources(model, state, px, py, dirty)
     if len(px):
@@ -625,6 +642,7 @@ def step(
             tg,
             *model.search_tables(st.bmin),
             g.h,
+            model.coast,
         )
     # 2. the dilation itself is free: only the cumulative reach moves
     st.R += r
@@ -644,10 +662,25 @@ def step(
     recount = risky | touched | changed | dirty | crossing
     if flip:
         recount |= model.coastal_tiles
+    if max(st.R, st.Ro) > REBASE_CELLS * g.h:
+        _rebase(model, st)
+        recount = model.n_outer > 0
     _recount(model, st, recount)
     st.t = float(t)
     st.k += 1
     return st
+
+
+def _rebase(model: ObserverModel, state: ObserverState) -> None:
+    """Store both fields against zero reach again (the band must not depend on the
+    mission's length: float32 against a reach of 1e7 cells keeps no sub-cell digit)."""
+    ti, tj = _tiles(model.n_outer > 0)
+    K.rebase(state.E, state.G, state.R, state.Ro, ti, tj)
+    # block minima may only be low: E moved down by R, so start them from zero
+    state.bmin[:] = 0.0
+    state.R = 0.0
+    state.Ro = 0.0
+    state.tile_gap = None
 
 
 def secure_masks(model: ObserverModel, state: ObserverState) -> tuple[np.ndarray, np.ndarray]:

@@ -115,22 +115,115 @@ FAR = 8  # cells: beyond, the lazy re-tightening reuses the row's previous bound
 
 
 @nb.njit(cache=True, inline="always")
-def _disk_bound(xl, yb, size, radius, px, py, order, bstart, bend, qa, qb, ra, rb):
-    """For the square ``[xl, xl+size] x [yb, yb+size]`` and the robots in buckets
-    ``qa..qb x ra..rb``: the best single-disk bound ``max_i (radius - farthest corner)``
-    and the number of disks touching the square."""
+def _far_box(xa, xb, ya, yb, ax, ay):
+    dx = max(abs(xa - ax), abs(xb - ax))
+    dy = max(abs(ya - ay), abs(yb - ay))
+    return math.sqrt(dx * dx + dy * dy)
+
+
+@nb.njit(cache=True, inline="always")
+def _near_box(xa, xb, ya, yb, ax, ay):
+    dx = max(xa - ax, 0.0, ax - xb)
+    dy = max(ya - ay, 0.0, ay - yb)
+    return math.sqrt(dx * dx + dy * dy)
+
+
+@nb.njit(cache=True, inline="always")
+def _disk_bound_box(xa, xb, ya, yb, radius, px, py, order, bstart, bend, qa, qb, ra, rb):
+    """For the box ``[xa, xb] x [ya, yb]`` and the robots in buckets ``qa..qb x ra..rb``:
+    the best single-disk bound ``max_i (radius - farthest corner)`` and the number of
+    disks touching the box."""
     b = -np.inf
     ntouch = 0
     for q in range(qa, qb + 1):
         for rr in range(ra, rb + 1):
             for m in range(bstart[q, rr], bend[q, rr]):
                 o = order[m]
-                bb = radius - _far(xl, yb, size, px[o], py[o])
+                bb = radius - _far_box(xa, xb, ya, yb, px[o], py[o])
                 if bb > b:
                     b = bb
-                if _near(xl, yb, size, px[o], py[o]) <= radius:
+                if _near_box(xa, xb, ya, yb, px[o], py[o]) <= radius:
                     ntouch += 1
     return b, ntouch
+
+
+@nb.njit(cache=True, inline="always")
+def _disk_bound(xl, yb, size, radius, px, py, order, bstart, bend, qa, qb, ra, rb):
+    """:func:`_disk_bound_box` for the square ``[xl, xl+size] x [yb, yb+size]``."""
+    return _disk_bound_box(xl, xl + size, yb, yb + size, radius, px, py, order, bstart, bend,
+                           qa, qb, ra, rb)
+
+
+@nb.njit(cache=True, inline="always")
+def _hull_bound(hull, nh, x0, y0, radius, px, py, order, bstart, bend, qa, qb, ra, rb):
+    """Best single-disk bound ``max_i (radius - farthest point of the hull)`` for a
+    coastal cell's sea part (the farthest point of a convex polygon is a vertex)."""
+    b = -np.inf
+    for q in range(qa, qb + 1):
+        for rr in range(ra, rb + 1):
+            for m in range(bstart[q, rr], bend[q, rr]):
+                o = order[m]
+                ax = px[o] - x0
+                ay = py[o] - y0
+                far = 0.0
+                for v in range(nh):
+                    dx = hull[v, 0] - ax
+                    dy = hull[v, 1] - ay
+                    dd = dx * dx + dy * dy
+                    if dd > far:
+                        far = dd
+                bb = radius - math.sqrt(far)
+                if bb > b:
+                    b = bb
+    return b
+
+
+@nb.njit(cache=True)
+def _coastal_seen(coast, c, x0, y0, h, radius, px, py, order, bstart, bend, qa, qb, ra, rb):
+    """Lower bound of the distance from a coastal cell's sea part (row ``c`` of the
+    coast tables) to the complement of the union of the disks (0 or less: unknown).
+
+    One disk holding the whole hull gives ``radius - farthest hull vertex``; else the
+    cell's sub-squares that may meet O, each clipped to the sea part's bounding box,
+    must each lie in one disk (sub-squares on land need nothing)."""
+    bbox = coast[1]
+    hull = coast[2]
+    nhull = coast[3]
+    sub = coast[4]
+    bx0 = bbox[c, 0]
+    by0 = bbox[c, 1]
+    bx1 = bbox[c, 2]
+    by1 = bbox[c, 3]
+    b = _hull_bound(hull[c], nhull[c], x0, y0, radius, px, py, order, bstart, bend, qa, qb, ra, rb)
+    if b > 0.0:
+        return b
+    _, ntouch = _disk_bound_box(x0 + bx0, x0 + bx1, y0 + by0, y0 + by1, radius, px, py, order,
+                                bstart, bend, qa, qb, ra, rb)
+    if ntouch < 2:
+        return b
+    mask = sub[c]
+    s = h / SUB
+    # the cell's own origin, from its bbox (the bbox lies inside the cell)
+    cx = math.floor(bx0 / h + 1e-9) * h
+    cy = math.floor(by0 / h + 1e-9) * h
+    b = np.inf
+    for a in range(SUB):
+        for q in range(SUB):
+            if not (mask >> (a * SUB + q)) & 1:
+                continue
+            xa = max(cx + q * s, bx0)
+            xb = min(cx + (q + 1) * s, bx1)
+            ya = max(cy + a * s, by0)
+            yb = min(cy + (a + 1) * s, by1)
+            if xa > xb or ya > yb:
+                continue
+            bs, _ = _disk_bound_box(x0 + xa, x0 + xb, y0 + ya, y0 + yb, radius, px, py, order,
+                                    bstart, bend, qa, qb, ra, rb)
+            if bs < b:
+                b = bs
+            if b <= 0.0:
+                return b
+    return b
 
 
 @nb.njit(cache=True)
@@ -154,6 +247,7 @@ def seen_raise(
     by0,
     stamp,
     sval,
+    coast,
 ):
     """Raise ``T`` in every cell wholly inside the union of the disks.
 
@@ -167,8 +261,10 @@ def seen_raise(
     only; ``stamp`` marks the cells already done at this step.
 
     ``cap_src_*`` list cells holding points that are in X whatever is seen (an
-    open boundary): the raise is capped by the gap to them.
+    open boundary): the raise is capped by the gap to them. A coastal cell is judged
+    on its part in O (``coast``, see :class:`securezone.grid.CoastCells`).
     """
+    cid = coast[0]
     ny, nx = E.shape
     ncap = cap_src_i.shape[0]
     nby, nbx = bstart.shape
@@ -194,7 +290,16 @@ def seen_raise(
                 qb = min(int(math.floor((yb + h + radius - by0) / bsize)), nby - 1)
                 ra = max(int(math.floor((xl - radius - bx0) / bsize)), 0)
                 rb = min(int(math.floor((xl + h + radius - bx0) / bsize)), nbx - 1)
-                b, ntouch = _disk_bound(xl, yb, h, radius, px, py, order, bstart, bend, qa, qb, ra, rb)
+                c = cid[i, j]
+                if c > 0:
+                    b = _coastal_seen(coast, c - 1, x0, y0, h, radius, px, py, order, bstart, bend,
+                                      qa, qb, ra, rb)
+                    if b <= 0.0:
+                        continue
+                    ntouch = 0
+                else:
+                    b, ntouch = _disk_bound(xl, yb, h, radius, px, py, order, bstart, bend, qa, qb,
+                                            ra, rb)
                 if b <= 0.0:
                     if ntouch < 2:
                         continue
@@ -258,7 +363,9 @@ def apply_sources(E, R, src_i, src_j, touched, bmin):
 def _strip(E, R, ii, jj, h):
     """Width of the strip of a neighbouring cell's square known free of X: the
     cell's own bound ``T`` clamped to ``[0, h]`` (0 outside the grid or O: a cell
-    that holds no point of O says nothing about how near X comes to it)."""
+    that holds no point of O says nothing about how near X comes to it). For a
+    coastal neighbour ``T`` bounds the distance from its sea part only, so the strip
+    holds where the shared edge is sea (:func:`_coastal_part_dist`)."""
     ny, nx = E.shape
     if ii < 0 or jj < 0 or ii >= ny or jj >= nx:
         return 0.0
@@ -272,7 +379,7 @@ def _strip(E, R, ii, jj, h):
 
 
 @nb.njit(cache=True, inline="always")
-def _part_dist(E, R, i, j, ii, jj, h, cap, floor):
+def _part_dist(E, R, i, j, ii, jj, h, cap, floor, coast):
     """Lower bound of the distance from square (i, j) to the part of square (ii, jj)
     that may hold X.
 
@@ -283,22 +390,38 @@ def _part_dist(E, R, i, j, ii, jj, h, cap, floor):
     quarter disks (applied on ``SUB x SUB`` sub-boxes). This keeps the sub-cell
     position of the front that whole-cell gaps lose at every generation behind a
     barrier. Stops early at ``cap`` (no nearer than a part already found) and at
-    ``floor`` (a distance the caller's bound already reaches).
+    ``floor`` (a distance the caller's bound already reaches). Coastal cells, both
+    the one holding X and the one measured, are reduced to the bounding box of their
+    part in O (intruders stay in O).
     """
+    cid = coast[0]
+    cbox = coast[1]
     aw = _strip(E, R, ii, jj - 1, h)
     ae = _strip(E, R, ii, jj + 1, h)
     as_ = _strip(E, R, ii - 1, jj, h)
     an = _strip(E, R, ii + 1, jj, h)
+    cx0 = j * h
+    cy0 = i * h
+    cx1 = cx0 + h
+    cy1 = cy0 + h
+    c = cid[i, j]
+    if c > 0:
+        cx0 = cbox[c - 1, 0]
+        cy0 = cbox[c - 1, 1]
+        cx1 = cbox[c - 1, 2]
+        cy1 = cbox[c - 1, 3]
+    c = cid[ii, jj]
+    if c > 0:
+        return _coastal_part_dist(E, R, ii, jj, h, coast, c - 1, aw, ae, as_, an,
+                                  cx0, cy0, cx1, cy1, cap)
     bx0 = jj * h + aw
     bx1 = (jj + 1) * h - ae
     by0 = ii * h + as_
     by1 = (ii + 1) * h - an
     if bx0 > bx1 or by0 > by1:
         return np.inf
-    cx0 = j * h
-    cy0 = i * h
-    dx = max(bx0 - (cx0 + h), cx0 - bx1, 0.0)
-    dy = max(by0 - (cy0 + h), cy0 - by1, 0.0)
+    dx = max(bx0 - cx1, cx0 - bx1, 0.0)
+    dy = max(by0 - cy1, cy0 - by1, 0.0)
     d0 = math.sqrt(dx * dx + dy * dy)
     if d0 >= cap:
         return d0  # no nearer than the best already found: refining cannot matter
@@ -323,13 +446,13 @@ def _part_dist(E, R, i, j, ii, jj, h, cap, floor):
     for a in range(SUB):
         y0 = by0 + a * sy
         y1 = y0 + sy
-        ey = max(y0 - (cy0 + h), cy0 - y1, 0.0)
+        ey = max(y0 - cy1, cy0 - y1, 0.0)
         fs = (y1 - ys) * (y1 - ys)
         fn = (yn - y0) * (yn - y0)
         for b in range(SUB):
             x0 = bx0 + b * sx
             x1 = x0 + sx
-            ex = max(x0 - (cx0 + h), cx0 - x1, 0.0)
+            ex = max(x0 - cx1, cx0 - x1, 0.0)
             dd = ex * ex + ey * ey
             if dd >= best:
                 continue
@@ -341,6 +464,96 @@ def _part_dist(E, R, i, j, ii, jj, h, cap, floor):
             best = dd
             if dd <= floor2:
                 return math.sqrt(dd)
+    return math.sqrt(best)
+
+
+@nb.njit(cache=True)
+def _coastal_part_dist(E, R, ii, jj, h, coast, c, aw, ae, as_, an, cx0, cy0, cx1, cy1, cap):
+    """:func:`_part_dist` for a coastal cell (row ``c`` of the coast tables) that may
+    hold X, from the box ``[cx0, cx1] x [cy0, cy1]``.
+
+    X lies in the sub-squares that meet O, within the sea part's bounding box. A
+    neighbour's strip (width ``aw`` ...) frees a piece only where its projection on the
+    shared edge is sea, and a corner neighbour's quarter disk only when the corner is
+    sea: a freed point is then within the neighbour's bound of a point of the
+    neighbour's sea part (the edge belongs to both cells). A piece whose extent along
+    the edge passes the sea interval by at most ``tol`` is freed by a strip ``tol``
+    narrower (its points are within ``tol`` more of that interval's end).
+    """
+    _, cbox, _, _, sub, edges, corners = coast
+    mask = sub[c]
+    kb = corners[c]
+    tol = 4e-7 * h
+    wv0 = edges[c, 0, 0] - tol
+    wv1 = edges[c, 0, 1] + tol
+    ev0 = edges[c, 1, 0] - tol
+    ev1 = edges[c, 1, 1] + tol
+    sv0 = edges[c, 2, 0] - tol
+    sv1 = edges[c, 2, 1] + tol
+    nv0 = edges[c, 3, 0] - tol
+    nv1 = edges[c, 3, 1] + tol
+    aw = max(aw - tol, 0.0)
+    ae = max(ae - tol, 0.0)
+    as_ = max(as_ - tol, 0.0)
+    an = max(an - tol, 0.0)
+    qx0 = cbox[c, 0]
+    qy0 = cbox[c, 1]
+    qx1 = cbox[c, 2]
+    qy1 = cbox[c, 3]
+    ex = max(qx0 - cx1, cx0 - qx1, 0.0)
+    ey = max(qy0 - cy1, cy0 - qy1, 0.0)
+    d0 = math.sqrt(ex * ex + ey * ey)
+    if d0 >= cap:
+        return d0  # no nearer than the best already found: refining cannot matter
+    xw = jj * h
+    xe = xw + h
+    ys = ii * h
+    yn = ys + h
+    rsw = max(_strip(E, R, ii - 1, jj - 1, h) - tol, 0.0) if kb & 1 else 0.0
+    rse = max(_strip(E, R, ii - 1, jj + 1, h) - tol, 0.0) if kb & 2 else 0.0
+    rnw = max(_strip(E, R, ii + 1, jj - 1, h) - tol, 0.0) if kb & 4 else 0.0
+    rne = max(_strip(E, R, ii + 1, jj + 1, h) - tol, 0.0) if kb & 8 else 0.0
+    rsw *= rsw
+    rse *= rse
+    rnw *= rnw
+    rne *= rne
+    s = h / SUB
+    best = np.inf
+    for a in range(SUB):
+        for b in range(SUB):
+            if not (mask >> (a * SUB + b)) & 1:
+                continue
+            x0 = max(xw + b * s, qx0)
+            x1 = min(xw + (b + 1) * s, qx1)
+            y0 = max(ys + a * s, qy0)
+            y1 = min(ys + (a + 1) * s, qy1)
+            if x0 > x1 or y0 > y1:
+                continue
+            # strips, where the piece faces sea on the shared edge (y- then x-extent)
+            ya = y0
+            yb = y1
+            if wv0 <= ya and yb <= wv1:
+                x0 = max(x0, xw + aw)
+            if ev0 <= ya and yb <= ev1:
+                x1 = min(x1, xe - ae)
+            if sv0 <= x0 and x1 <= sv1:
+                y0 = max(y0, ys + as_)
+            if nv0 <= x0 and x1 <= nv1:
+                y1 = min(y1, yn - an)
+            if x0 > x1 or y0 > y1:
+                continue
+            ex = max(x0 - cx1, cx0 - x1, 0.0)
+            ey = max(y0 - cy1, cy0 - y1, 0.0)
+            dd = ex * ex + ey * ey
+            if dd >= best:
+                continue
+            fw = (x1 - xw) * (x1 - xw)
+            fe = (xe - x0) * (xe - x0)
+            fs = (y1 - ys) * (y1 - ys)
+            fn = (yn - y0) * (yn - y0)
+            if fw + fs < rsw or fe + fs < rse or fw + fn < rnw or fe + fn < rne:
+                continue
+            best = dd
     return math.sqrt(best)
 
 
@@ -384,7 +597,7 @@ def _tile_block_min(E, ti, tj, bmin):
 
 
 @nb.njit(cache=True, inline="always")
-def _block_search(E, R, i, j, T, tg, bmin, bdi, bdj, blb, complete, h):
+def _block_search(E, R, i, j, T, tg, bmin, bdi, bdj, blb, complete, h, coast):
     """Lower bound of the distance from cell (i, j) to X: the cells with ``E <= R`` may
     hold X, each only in the part its neighbours leave (:func:`_part_dist`). Searched
     block by block in order of gap, up to ``complete`` cells; blocks whose smallest
@@ -415,7 +628,7 @@ def _block_search(E, R, i, j, T, tg, bmin, bdi, bdj, blb, complete, h):
                     gj = max(abs(jj - j) - 1, 0)
                     if h * math.sqrt(gi * gi + gj * gj) >= best:
                         continue
-                    d = _part_dist(E, R, i, j, ii, jj, h, best, T)
+                    d = _part_dist(E, R, i, j, ii, jj, h, best, T, coast)
                     if d < best:
                         best = d
                         if best <= T:
@@ -426,7 +639,7 @@ def _block_search(E, R, i, j, T, tg, bmin, bdi, bdj, blb, complete, h):
 
 
 @nb.njit(cache=True, inline="always")
-def _search(E, R, i, j, T, tg, di, dj, g, near, bmin, bdi, bdj, blb, complete, h):
+def _search(E, R, i, j, T, tg, di, dj, g, near, bmin, bdi, bdj, blb, complete, h, coast):
     """Lower bound of the distance from cell (i, j) to X (see :func:`_block_search`):
     cell by cell in order of gap up to ``near`` cells (the offsets ``di, dj, g``), and
     block by block beyond when nothing nearer may hold X."""
@@ -442,13 +655,13 @@ def _search(E, R, i, j, T, tg, di, dj, g, near, bmin, bdi, bdj, blb, complete, h
             if ii < 0 or jj < 0 or ii >= ny or jj >= nx:
                 continue
             if E[ii, jj] <= R:
-                d = _part_dist(E, R, i, j, ii, jj, h, best, T)
+                d = _part_dist(E, R, i, j, ii, jj, h, best, T, coast)
                 if d < best:
                     best = d
                     if best <= T:
                         return best  # the bound already holds: no raise
         if best >= near * h:
-            best = _block_search(E, R, i, j, T, 0.0, bmin, bdi, bdj, blb, complete, h)
+            best = _block_search(E, R, i, j, T, 0.0, bmin, bdi, bdj, blb, complete, h, coast)
         if best < tg:
             best = tg
     return best
@@ -457,7 +670,7 @@ def _search(E, R, i, j, T, tg, di, dj, g, near, bmin, bdi, bdj, blb, complete, h
 @nb.njit(cache=True)
 def retighten_near(
     E, R, px, py, reach, x0, y0, h, tile_gap, di, dj, g, near, bmin, bdi, bdj, blb, complete, slack,
-    touched, stamp, sval,
+    touched, stamp, sval, coast,
 ):
     """Eager step 3 around the robots: every live cell within ``reach`` of a robot is
     raised to its gap to X (the cells with ``T <= 0``).
@@ -485,14 +698,16 @@ def retighten_near(
                 if T >= lim:
                     continue
                 tg = tile_gap[i // TILE, j // TILE]
-                best = _search(E, R, i, j, T, tg, di, dj, g, near, bmin, bdi, bdj, blb, complete, h)
+                best = _search(E, R, i, j, T, tg, di, dj, g, near, bmin, bdi, bdj, blb, complete, h,
+                               coast)
                 if best > T:
                     E[i, j] = down32(R + best)
                     touched[i // TILE, j // TILE] = True
 
 
 @nb.njit(cache=True, parallel=True)
-def retighten(E, R, r, tiles_i, tiles_j, tile_gap, di, dj, g, near, bmin, bdi, bdj, blb, complete, h):
+def retighten(E, R, r, tiles_i, tiles_j, tile_gap, di, dj, g, near, bmin, bdi, bdj, blb, complete, h,
+              coast):
     """Raise the cells this step would bring into X (``0 < T <= r``) to their distance
     to X (see :func:`_search`; ``bmin`` must be current on the tiles around these),
     and at least the gap between their tile and the
@@ -505,6 +720,7 @@ def retighten(E, R, r, tiles_i, tiles_j, tile_gap, di, dj, g, near, bmin, bdi, b
     """
     ny, nx = E.shape
     far = FAR * h
+    cid = coast[0]
     for t in nb.prange(tiles_i.shape[0]):
         ti = tiles_i[t]
         tj = tiles_j[t]
@@ -520,10 +736,12 @@ def retighten(E, R, r, tiles_i, tiles_j, tile_gap, di, dj, g, near, bmin, bdi, b
                 if prev_j == j - 1 and prev_b - h >= far and prev_b - h > T:
                     best = max(prev_b - h, tg)
                 else:
-                    best = _search(E, R, i, j, T, tg, di, dj, g, near, bmin, bdi, bdj, blb, complete, h)
+                    best = _search(E, R, i, j, T, tg, di, dj, g, near, bmin, bdi, bdj, blb, complete, h,
+                                   coast)
                 if best > T:
                     E[i, j] = down32(R + best)
-                prev_j = j
+                # a coastal cell's bound is about its sea part only: no shortcut from it
+                prev_j = j if cid[i, j] == 0 else -2
                 prev_b = max(best, T)
 
 
@@ -835,3 +1053,29 @@ def initial_fields(outer, Kp, E, G, tiles_i, tiles_j):
                     E[i, j] = INF32
                 if Kp[i, j] == 0:
                     G[i, j] = INF32
+
+
+@nb.njit(cache=True, parallel=True)
+def rebase(E, G, R, Ro, tiles_i, tiles_j):
+    """Subtract the cumulative reaches from both stored fields (``R, Ro -> 0``).
+
+    float32 keeps about 7 digits, so bounds stored against a growing reach lose their
+    sub-cell part on long missions; re-basing keeps them exact for any mission length.
+    ``T = E - R`` and ``U = max(F - Ro, -Kp)`` are unchanged (values at or below the
+    clamp collapse onto it), rounded on the safe side; cells already at 0 are not
+    written (untouched memory stays untouched).
+    """
+    ny, nx = E.shape
+    for t in nb.prange(tiles_i.shape[0]):
+        ti = tiles_i[t]
+        tj = tiles_j[t]
+        for i in range(ti * TILE, min((ti + 1) * TILE, ny)):
+            for j in range(tj * TILE, min((tj + 1) * TILE, nx)):
+                e = E[i, j]
+                if e != INF32 and e != 0:
+                    v = np.float64(e) - R
+                    E[i, j] = down32(v) if v > 0.0 else np.float32(0.0)
+                g = G[i, j]
+                if g != INF32 and g != 0:
+                    v = np.float64(g) - Ro
+                    G[i, j] = up32(v) if v > 0.0 else np.float32(0.0)
