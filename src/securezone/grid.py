@@ -293,8 +293,10 @@ def lazy_zeros(shape, dtype) -> np.ndarray:
 #: Vertices kept of the convex hull of a coastal cell's sea part; a hull with more
 #: is replaced by its bounding box's corners (farther from any point: safe).
 HULL_MAX = 8
-#: Sub-squares per side of a coastal cell in :attr:`CoastCells.sub` (a 16-bit mask).
-COAST_SUB = 4
+#: Sub-squares per side of a coastal cell in :attr:`CoastCells.sub` (a 64-bit mask):
+#: where in a coastal cell X may lie, to an eighth of a cell (a coast at 45° cuts the
+#: cells' bounding boxes to nothing, so this is what keeps X off the land there).
+COAST_SUB = 8
 
 
 @dataclass(frozen=True)
@@ -318,7 +320,7 @@ class CoastCells:
         ``cell ∩ O``: its convex hull, or the bounding box when the hull has more than
         ``HULL_MAX`` vertices; ``nhull`` says how many rows are used.
     sub
-        ``uint16``: bit ``a * COAST_SUB + b`` is set when sub-square ``(a, b)`` (row
+        ``uint64``: bit ``a * COAST_SUB + b`` is set when sub-square ``(a, b)`` (row
         ``a`` along y, column ``b`` along x) may meet O.
     edges
         ``(m, 4, 2)``: the part of each edge (west, east, south, north) in O, as an
@@ -352,7 +354,7 @@ class CoastCells:
             bbox=np.zeros((1, 4)),
             hull=np.zeros((1, HULL_MAX, 2)),
             nhull=np.zeros(1, np.int64),
-            sub=np.zeros(1, np.uint16),
+            sub=np.zeros(1, np.uint64),
             edges=np.zeros((1, 4, 2)),
             corners=np.zeros(1, np.uint8),
         )
@@ -399,9 +401,9 @@ def _coast_cells(grid: Grid, ii, jj, pieces, cells) -> CoastCells:
     sy0 = yb[:, None] + a[None, :] * s - pad
     subs = shapely.box(sx0, sy0, sx0 + s + 2 * pad, sy0 + s + 2 * pad)
     hit = shapely.intersects(subs, np.asarray(pieces)[:, None])
-    sub = (hit.astype(np.uint32) << np.arange(COAST_SUB * COAST_SUB, dtype=np.uint32)).sum(
-        axis=1
-    ).astype(np.uint16)
+    sub = (hit.astype(np.uint64) << np.arange(COAST_SUB * COAST_SUB, dtype=np.uint64)).sum(
+        axis=1, dtype=np.uint64
+    )
     # the sea part of each edge, as one interval along it (exact GEOS intersections)
     x_r, y_t = xl + h, yb + h
     ends = [

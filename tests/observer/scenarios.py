@@ -242,21 +242,22 @@ def make(name: str, c: float | None, **kw) -> Scenario:
 
 
 def coast(angle_deg: float, offset: float = 0.37, overshoot: float = 0.15, c: float = 1.0,
-          steps: int = 80, d_cells: float = 6.0) -> Scenario:
+          steps: int = 80, d_cells: float = 6.0, speed: float = 1.5) -> Scenario:
     """A chain sweeping along a channel whose coasts run at ``angle_deg`` to the grid.
 
     The channel is a long strip 12 d wide; the chain spans it perpendicular to the
     coasts, 1.2 d between neighbours, and its two end disks reach only ``overshoot``
     cells past each coast. ``offset`` (cells) shifts the whole world off the grid
-    lines. The chain moves 1.5 vbar: everything behind it is cleared in the
+    lines. The chain outruns the intruders: everything behind it is cleared in the
     continuum, so a raster that judges coastal cells on the whole square (land
-    included) loses the coastal strip and lets it follow the chain (issue 10).
+    included) loses the coastal strip and lets it follow the chain (issue 10). The
+    chain moves ``speed`` vbar.
     """
     h = H
     vbar, times = _regular(c, steps)
     d = d_cells * h
     width = 8 * d
-    length = 1.5 * vbar * steps + 6 * d
+    length = speed * vbar * steps + 6 * d
     th = math.radians(angle_deg)
     u = np.array([math.cos(th), math.sin(th)])  # along the channel
     n = np.array([-math.sin(th), math.cos(th)])  # across
@@ -271,6 +272,6 @@ def coast(angle_deg: float, offset: float = 0.37, overshoot: float = 0.15, c: fl
     across = np.linspace(q, width - q, max(len(across), 2))
     pos = []
     for k in range(steps):
-        s = 2 * d + 1.5 * vbar * k
+        s = 2 * d + speed * vbar * k
         pos.append(o + s * u + across[:, None] * n)
     return Scenario(f"coast{angle_deg:g}", world, h, d, vbar, times, tuple(pos))

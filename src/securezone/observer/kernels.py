@@ -24,6 +24,8 @@ import math
 import numba as nb
 import numpy as np
 
+from ..grid import COAST_SUB
+
 TILE = 64
 BLOCK = 8  # cells per side of the blocks that the re-tightening search skips whole
 INF32 = np.float32(np.inf)
@@ -110,6 +112,7 @@ def _near(xl, yb, h, ax, ay):
 
 
 SUB = 4  # sub-squares per side for the union-of-disks test
+CSUB = COAST_SUB  # sub-squares per side of a coastal cell (grid.CoastCells.sub)
 FAR = 8  # cells: beyond, the lazy re-tightening reuses the row's previous bound
 
 
@@ -202,14 +205,15 @@ def _coastal_seen(coast, c, x0, y0, h, radius, px, py, order, bstart, bend, qa, 
     if ntouch < 2:
         return b
     mask = sub[c]
-    s = h / SUB
+    s = h / CSUB
     # the cell's own origin, from its bbox (the bbox lies inside the cell)
     cx = math.floor(bx0 / h + 1e-9) * h
     cy = math.floor(by0 / h + 1e-9) * h
     b = np.inf
-    for a in range(SUB):
-        for q in range(SUB):
-            if not (mask >> (a * SUB + q)) & 1:
+    one = np.uint64(1)
+    for a in range(CSUB):
+        for q in range(CSUB):
+            if not (mask >> np.uint64(a * CSUB + q)) & one:
                 continue
             xa = max(cx + q * s, bx0)
             xb = min(cx + (q + 1) * s, bx1)
@@ -517,11 +521,12 @@ def _coastal_part_dist(E, R, ii, jj, h, coast, c, aw, ae, as_, an, cx0, cy0, cx1
     rse *= rse
     rnw *= rnw
     rne *= rne
-    s = h / SUB
+    s = h / CSUB
     best = np.inf
-    for a in range(SUB):
-        for b in range(SUB):
-            if not (mask >> (a * SUB + b)) & 1:
+    one = np.uint64(1)
+    for a in range(CSUB):
+        for b in range(CSUB):
+            if not (mask >> np.uint64(a * CSUB + b)) & one:
                 continue
             x0 = max(xw + b * s, qx0)
             x1 = min(xw + (b + 1) * s, qx1)
