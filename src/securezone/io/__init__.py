@@ -22,7 +22,7 @@ import shapely
 from shapely.geometry import mapping
 from shapely.geometry.base import BaseGeometry
 
-from .errors import InputError
+from ..errors import InputError
 
 
 @contextlib.contextmanager
@@ -100,6 +100,8 @@ class Tracks:
         True when the file had ``lon,lat`` columns (WGS 84).
     path
         The file read.
+    epoch0
+        POSIX seconds of ``t = 0`` when the log had absolute (UTC) times, else ``None``.
     """
 
     t: np.ndarray
@@ -109,6 +111,7 @@ class Tracks:
     geographic: bool
     path: str = "<memory>"
     lines: np.ndarray | None = None
+    epoch0: float | None = None
 
     @property
     def times(self) -> np.ndarray:
