@@ -225,7 +225,7 @@ def test_tracks_round_trip_through_observe(quick, tmp_path):
                "--out", str(o), "--no-progress"])
     assert rc == 0
     a = json.loads((out / "summary.json").read_text())["secure_area_km2"]
-    b = np.array(json.loads((o / "summary.json").read_text())["secure_area"]) / 1e6
+    b = np.array(json.loads((o / "summary.json").read_text())["secure_area_km2"])
     assert len(a) == len(b)
     np.testing.assert_allclose(b, a, rtol=0.005)
     assert b[-1] == pytest.approx(a[-1], rel=0.005)
@@ -261,7 +261,7 @@ def test_open_boundary_lets_intruders_in_through_the_mouth(quick, tmp_path):
     assert main(["observe", str(tmp_path / "open" / "tracks.csv"), "--world", "biscay", "--open-boundary",
                  "--range", f"{sc.range_m:g}", "--intruder-speed", f"{sc.intruder_speed_mps:g}",
                  "--cell", f"{sc.cell_m:g}", "--out", str(o), "--no-progress"]) == 0
-    b = np.array(json.loads((o / "summary.json").read_text())["secure_area"]) / 1e6
+    b = np.array(json.loads((o / "summary.json").read_text())["secure_area_km2"])
     np.testing.assert_allclose(b, opened, rtol=0.005)
 
 

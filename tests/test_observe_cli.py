@@ -44,26 +44,30 @@ def test_observe_example_writes_every_output(tmp_path, capsys):
     assert rc == 0, se
     s = json.loads((out / "summary.json").read_text())
     for key in (
-        "times",
-        "secure_area",
-        "secure_area_outer",
-        "world_area",
-        "cell",
-        "steps",
+        "times_s",
+        "secure_area_km2",
+        "secure_area_outer_km2",
+        "world_area_km2",
+        "cell_m",
+        "samples",
         "elapsed_s",
     ):
         assert key in s
-    assert len(s["times"]) == len(s["secure_area"]) == len(s["secure_area_outer"]) == s["steps"]
-    assert all(a <= b + 1e-6 for a, b in zip(s["secure_area"], s["secure_area_outer"], strict=True))
-    assert s["world_area"] == pytest.approx(160e6)
+    assert len(s["times_s"]) == len(s["secure_area_km2"]) == len(s["secure_area_outer_km2"]) == s["samples"]
+    assert all(
+        a <= b + 1e-12 for a, b in zip(s["secure_area_km2"], s["secure_area_outer_km2"], strict=True)
+    )
+    assert s["world_area_km2"] == pytest.approx(160)
     # the sweep ends at the far wall: the whole strait is proven free
-    assert s["secure_area"][-1] > 0.95 * s["world_area"]
+    assert s["secure_area_km2"][-1] > 0.95 * s["world_area_km2"]
     gj = json.loads((out / "secure_zone.geojson").read_text())
     geom = shapely.union_all([shape(f["geometry"]) for f in gj["features"]])
-    assert geom.area == pytest.approx(s["secure_area"][-1], rel=1e-6)
+    assert geom.area / 1e6 == pytest.approx(s["secure_area_km2"][-1], rel=1e-6)
     at = json.loads((out / "secure_zone_t600.geojson").read_text())
-    k = s["times"].index(600.0)
-    assert shape(at["features"][0]["geometry"]).area == pytest.approx(s["secure_area"][k], rel=1e-6)
+    k = s["times_s"].index(600.0)
+    assert shape(at["features"][0]["geometry"]).area / 1e6 == pytest.approx(
+        s["secure_area_km2"][k], rel=1e-6
+    )
     assert (out / "secure_zone.png").stat().st_size > 1000
     assert (out / "run.json").exists() and (out / "run.npz").exists()
 

@@ -11,7 +11,7 @@ import numpy as np
 import typer
 
 from ..errors import InputError
-from ._args import parse_bbox
+from ._args import parse_bbox, parse_floats
 
 __all__ = ["register", "observe_tracks", "parse_bbox"]
 
@@ -33,7 +33,7 @@ def _progress(total: int, label: str, enabled: bool | None):
 
 
 def observe_tracks(
-    tracks_path: Path,
+    tracks_path: Path | list[Path],
     *,
     range_m: float,
     intruder_speed: float,
@@ -46,18 +46,33 @@ def observe_tracks(
     progress: bool | None = None,
     png: bool = True,
     open_boundary: bool = False,
+    log_format: str = "auto",
+    columns: str | None = None,
+    topic: list[str] | None = None,
+    origin: str | None = None,
+    sample_period: float | None = None,
+    crs: str | None = None,
+    gis: bool = True,
 ) -> dict:
-    """Run the guaranteed observer on a tracks CSV and write the outputs into ``out``.
+    """Run the guaranteed observer on logged tracks and write the outputs into ``out``.
+
+    ``tracks_path`` is one log or several (one fleet); ``log_format``, ``columns``,
+    ``topic`` and ``origin`` say how to read them (:mod:`securezone.io.logs`);
+    ``sample_period`` merges irregular fixes onto regular sample times on the safe
+    side (:mod:`securezone.samples`); ``crs`` names the CRS of metric tracks for the
+    GIS layers; ``gis`` writes the GeoPackage, GeoTIFF, KML and report.
 
     Returns the summary written to ``out/summary.json``.
     """
     import shapely
 
     from ..grid import Grid, mask_to_geometry, rasterize
-    from ..io import read_tracks, write_geojson, write_json
+    from ..io import write_geojson, write_json
+    from ..io.logs import ReadOptions, parse_columns, read_logs
     from ..observer import ObserverSettings
     from ..pipeline import run_pass
     from ..runstore import save_run
+    from ..samples import merge_samples
     from ..world import World, load_world
 
     t_start = time.perf_counter()
@@ -69,7 +84,23 @@ def observe_tracks(
         raise InputError(f"--position-error must be >= 0 m, got {position_error!r}")
     if world_spec and bbox:
         raise InputError("give either --world or --bbox, not both")
-    tracks = read_tracks(tracks_path)
+    paths = [Path(p) for p in (tracks_path if isinstance(tracks_path, list | tuple) else [tracks_path])]
+    opts = ReadOptions(
+        columns=parse_columns(columns),
+        topic=tuple(topic) if topic else None,
+        origin=parse_floats(origin, 2, "--origin", "LAT,LON") if origin else None,
+    )
+    tracks = read_logs(paths, log_format, opts)
+    tracks_path = Path(tracks.path)
+    crs_wkt = None
+    if crs:
+        from pyproj import CRS
+        from pyproj.exceptions import CRSError
+
+        try:
+            crs_wkt = CRS.from_user_input(crs).to_wkt()
+        except CRSError:
+            raise InputError(f"--crs {crs!r} is not a CRS pyproj knows (e.g. EPSG:32630)") from None
     # --- the world, in the frame of the tracks
     if world_spec:
         world = load_world(world_spec)
@@ -110,7 +141,11 @@ def observe_tracks(
             tracks.path,
             int(tracks.lines[k]),
         )
-    times = tracks.times
+    merged = merge_samples(tracks.t, tracks.robot, mx, my, intruder_speed=intruder_speed,
+                           detection_range=range_m, sample_period=sample_period)
+    times = merged.times
+    # a delayed fix sees a disk shrunk by vbar x delay: the observer's position error
+    effective_error = position_error + merged.range_loss_m
     # --- --at times must be sample times
     at = at or []
     at_idx: dict[str, int] = {}
@@ -136,12 +171,17 @@ def observe_tracks(
     settings = ObserverSettings(
         range=range_m,
         intruder_speed=intruder_speed,
-        position_error=position_error,
+        position_error=effective_error,
         scale_min=frame.scale_min,
         scale_max=frame.scale_max,
         open_boundary=world.mouth if open_boundary else None,
     )
-    positions = tracks.positions_by_time(mx, my)
+    positions = merged.positions
+    if frame.geographic:
+        crs_wkt = frame.crs.to_wkt()
+    from ..exports import frame_indices
+
+    frames_idx = frame_indices(len(times), grid.ny * grid.nx) if gis else np.array([], int)
     cb, close = _progress(len(times), "observe", progress)
     small = grid.ny * grid.nx * len(times) <= 4e9  # packed possible sets under ~500 MB
     try:
@@ -150,7 +190,7 @@ def observe_tracks(
             settings,
             times,
             positions,
-            keep=sorted(set(at_idx.values())),
+            keep=sorted(set(at_idx.values()) | set(int(k) for k in frames_idx)),
             store_possible=small,
             progress=cb,
         )
@@ -177,21 +217,21 @@ def observe_tracks(
             out / f"secure_zone_t{a}.geojson",
             [(_geo(res.kept[k][0]), {**props, "time": float(times[k])})],
         )
-    order = np.argsort(tracks.t, kind="stable")
     save_run(
         out,
         world=world,
         grid=grid,
         range=range_m,
         intruder_speed=intruder_speed,
-        position_error=position_error,
+        position_error=effective_error,
         times=times,
-        pos_t=tracks.t[order],
-        pos_x=mx[order],
-        pos_y=my[order],
-        pos_robot=tracks.robot[order],
+        pos_t=merged.t,
+        pos_x=merged.x,
+        pos_y=merged.y,
+        pos_robot=merged.robot,
         possible=res.possible,
-        extra={"source": str(tracks_path), "command": "observe", "open_boundary": bool(open_boundary)},
+        extra={"source": str(tracks_path), "command": "observe", "open_boundary": bool(open_boundary),
+               "sample_period_s": sample_period, "time_origin_posix_s": tracks.epoch0},
     )
     if png:
         from ..viz.maps import save_secure_zone_png
@@ -213,17 +253,37 @@ def observe_tracks(
             title=f"secure zone at t = {times[-1]:g} s: {res.secure_area[-1] / 1e6:.4g} km² "
             f"(outer {res.secure_area_outer[-1] / 1e6:.4g} km²)",
         )
-    summary = {
-        "times": [float(t) for t in times],
-        "secure_area": [float(a) for a in res.secure_area],
-        "secure_area_outer": [float(a) for a in res.secure_area_outer],
-        "world_area": float(wr.area),
-        "cell": float(grid.h),
-        "steps": int(len(times)),
-        "elapsed_s": float(time.perf_counter() - t_start),
-        "observer_s": float(res.elapsed_s),
-        "grid": [int(grid.ny), int(grid.nx)],
-    }
+    from ..exports import frames_from_pass, summary_common, write_zone_outputs
+
+    summary = summary_common(
+        times=times, secure_area_m2=res.secure_area, secure_area_outer_m2=res.secure_area_outer,
+        world_area_m2=wr.area, cell_m=grid.h, grid_shape=grid.shape, range_m=range_m,
+        intruder_speed_mps=intruder_speed, position_error_m=position_error, open_boundary=open_boundary,
+        epoch0=tracks.epoch0,
+    )
+    summary.update({
+        "command": "observe",
+        "source": [str(p) for p in paths],
+        "robots": int(len(np.unique(tracks.robot))),
+        "fixes": int(len(tracks.t)),
+        "sample_period_s": sample_period,
+        "fix_delay_max_s": float(merged.delay_max_s),
+        "range_loss_m": float(merged.range_loss_m),
+        "crs": "local LAEA of the world (see secure_zone.gpkg)" if frame.geographic else crs,
+    })
+    if gis:
+        frames = frames_from_pass(res, wr, frames_idx, tracks.epoch0)
+        params = {k: summary[k] for k in ("range_m", "intruder_speed_mps", "position_error_m", "cell_m",
+                                          "open_boundary", "robots", "fixes", "sample_period_s",
+                                          "range_loss_m", "time_origin_posix_s", "source")}
+        summary["gis_outputs"] = write_zone_outputs(
+            out, world=world, world_raster=wr, frames=frames, fix_t=merged.t, fix_robot=merged.robot,
+            fix_x=merged.x, fix_y=merged.y, detection_range_m=range_m, summary=summary, params=params,
+            title=f"securezone observe: {tracks_path.name}", positions_at=lambda k: positions[k],
+            crs_wkt=crs_wkt,
+        )
+    summary["observer_s"] = float(res.elapsed_s)
+    summary["elapsed_s"] = float(time.perf_counter() - t_start)
     write_json(out / "summary.json", summary)
     return summary
 
@@ -231,8 +291,10 @@ def observe_tracks(
 def register(app: typer.Typer) -> None:
     @app.command("observe")
     def observe(
-        tracks: Path = typer.Argument(
-            ..., help="CSV with header t,robot,x,y (metres) or t,robot,lon,lat (WGS 84)."
+        tracks: list[Path] = typer.Argument(
+            ...,
+            help="Logs, one fleet: CSV (t,robot,x,y / t,robot,lon,lat, ISO-8601 or seconds, or any "
+            "header with --columns), GPX, NMEA, AIS, ROS bags, MAVLink .tlog, MOOS .alog.",
         ),
         range_m: float = typer.Option(..., "--range", help="Detection range d of each robot (metres)."),
         intruder_speed: float = typer.Option(
@@ -264,13 +326,38 @@ def register(app: typer.Typer) -> None:
         open_boundary: bool = typer.Option(
             False, "--open-boundary", help="Intruders may enter through the world's mouth line at any time."
         ),
+        log_format: str = typer.Option(
+            "auto", "--format", help="auto|csv|gpx|nmea|ais|rosbag|mavlink|alog (auto: suffix, then content)."
+        ),
+        columns: str | None = typer.Option(
+            None, "--columns", help="CSV columns, e.g. time=BaseDateTime,robot=MMSI,lon=LON,lat=LAT."
+        ),
+        topic: list[str] | None = typer.Option(
+            None, "--topic", help="ROS bag topic (NavSatFix or Odometry) to read (repeatable; default all)."
+        ),
+        origin: str | None = typer.Option(
+            None, "--origin", help="LAT,LON of a MOOS alog's local X/Y grid (LatOrigin, LongOrigin)."
+        ),
+        sample_period: float | None = typer.Option(
+            None,
+            "--sample-period",
+            help="Observer sample period (s); each fix is used at the next sample with its disk "
+            "shrunk by intruder speed x delay. Default: every fix at its own time.",
+        ),
+        crs: str | None = typer.Option(
+            None, "--crs", help="CRS of metric (x,y) tracks for the GIS layers, e.g. EPSG:32630."
+        ),
+        gis: bool = typer.Option(
+            True, "--gis/--no-gis", help="Write secure_zone.gpkg, secure_zone.tif, .kml and report.html."
+        ),
     ) -> None:
         """Prove where no undetected intruder can be, from logged robot positions.
 
         At each sample time the robots with a row then see a disk of radius --range; an
         intruder moves at most --intruder-speed inside the world. Writes summary.json,
         secure_zone.geojson (the guaranteed inner approximation at the last time),
-        secure_zone.png and run.json/run.npz (for 'securezone escape' and 'audit').
+        secure_zone.png, secure_zone.gpkg/.tif/.kml, report.html and run.json/run.npz
+        (for 'securezone escape' and 'audit').
         """
         s = observe_tracks(
             tracks,
@@ -284,9 +371,16 @@ def register(app: typer.Typer) -> None:
             at=at,
             progress=progress,
             open_boundary=open_boundary,
+            log_format=log_format,
+            columns=columns,
+            topic=topic,
+            origin=origin,
+            sample_period=sample_period,
+            crs=crs,
+            gis=gis,
         )
         typer.echo(
-            f"secure zone at t={s['times'][-1]:g} s: {s['secure_area'][-1] / 1e6:.6g} km² guaranteed, "
-            f"{s['secure_area_outer'][-1] / 1e6:.6g} km² at most, of {s['world_area'] / 1e6:.6g} km² "
-            f"({s['steps']} samples, {s['elapsed_s']:.1f} s) -> {out}"
+            f"secure zone at t={s['times_s'][-1]:g} s: {s['secure_area_km2'][-1]:.6g} km² guaranteed, "
+            f"{s['secure_area_outer_km2'][-1]:.6g} km² at most, of {s['world_area_km2']:.6g} km² "
+            f"({s['samples']} samples, {s['elapsed_s']:.1f} s) -> {out}"
         )
