@@ -1,0 +1,223 @@
+"""GIS layers and the report of ``securezone observe``, opened back with the reading
+libraries (pyogrio, rasterio, lxml for KML) and a headless Chromium.
+
+The secure-zone geometry is checked against what the run stored for escape and audit
+(``run.npz``: the possible sets) and against the world: nothing written as secure lies
+outside O, and the layers' times are the run's sample times.
+"""
+
+from __future__ import annotations
+
+import json
+import re
+import shutil
+import subprocess
+import sys
+from datetime import UTC, datetime
+from pathlib import Path
+
+import numpy as np
+import pytest
+import shapely
+from pyproj import CRS
+
+from securezone.cli import main
+from securezone.io.gis import LAYERS, NODATA
+
+sys.path.insert(0, str(Path(__file__).parent))
+from test_logs_roundtrip import BBOX, ROWS, _iso  # noqa: E402
+
+ROOT = Path(__file__).resolve().parents[1]
+
+
+@pytest.fixture(scope="module")
+def lonlat_run(tmp_path_factory):
+    d = tmp_path_factory.mktemp("gis")
+    p = d / "fleet.csv"
+    p.write_text("time,robot,lon,lat\n" + "".join(f"{_iso(t)},{r},{lo!r},{la!r}\n" for t, r, lo, la in ROWS))
+    out = d / "o"
+    rc = main(["observe", str(p), "--bbox", BBOX, "--range", "600", "--intruder-speed", "0.5",
+               "--out", str(out), "--no-progress"])
+    assert rc == 0
+    return out
+
+
+def _inner_at(out: Path, k: int) -> tuple[np.ndarray, dict]:
+    run = json.loads((out / "run.json").read_text())
+    z = np.load(out / "run.npz")
+    g = run["grid"]
+    possible = np.unpackbits(z["possible"][k], axis=-1, count=g["nx"]).astype(bool)
+    world = shapely.from_wkb(z["world_wkb"].tobytes())
+    return possible, {"grid": g, "world": world, "crs": run["crs"], "times": z["times"]}
+
+
+def test_gpkg_layers_crs_bounds_and_times(lonlat_run):
+    import pyogrio
+    import pyogrio.raw
+
+    out = lonlat_run
+    s = json.loads((out / "summary.json").read_text())
+    path = out / "secure_zone.gpkg"
+    assert [name for name, _ in pyogrio.list_layers(path)] == list(LAYERS)
+    _, rec = _inner_at(out, -1)
+    world = rec["world"]
+    for layer in LAYERS:
+        info = pyogrio.read_info(path, layer=layer)
+        assert CRS.from_user_input(info["crs"]).equals(CRS.from_wkt(rec["crs"])), layer
+        assert {"t_start", "t_end", "t_s"} <= set(info["fields"]), layer
+        assert info["dtypes"][list(info["fields"]).index("t_start")].startswith("datetime64"), layer
+    meta, _, geom, fields = pyogrio.raw.read(path, layer="secure_zone")
+    names = list(meta["fields"])
+    t_s = fields[names.index("t_s")]
+    np.testing.assert_allclose(t_s, s["times_s"])  # 28 samples: every one is a feature
+    t_start = fields[names.index("t_start")].astype("datetime64[ms]")
+    t_end = fields[names.index("t_end")].astype("datetime64[ms]")
+    first = datetime.fromtimestamp(s["time_origin_posix_s"] + s["times_s"][0], UTC).replace(tzinfo=None)
+    assert t_start[0] == np.datetime64(first, "ms")
+    assert np.all(t_end[:-1] == t_start[1:]) and np.all(t_end >= t_start)
+    assert s["time_origin_posix_s"] == min(t for t, *_ in ROWS)
+    zones = shapely.from_wkb(geom)
+    # never more than O, and the area of the guaranteed cells at every time
+    for k, z in enumerate(zones):
+        assert shapely.difference(z, world).area < 1e-6 * max(z.area, 1.0)
+        assert z.area / 1e6 == pytest.approx(s["secure_area_km2"][k], rel=1e-6, abs=1e-9)
+    # the last feature is the secure zone that escape and audit read from run.npz
+    possible, rec = _inner_at(out, -1)
+    g = rec["grid"]
+    cx = g["x0"] + (np.arange(g["nx"]) + 0.5) * g["h"]
+    cy = g["y0"] + (np.arange(g["ny"]) + 0.5) * g["h"]
+    X, Y = np.meshgrid(cx, cy)
+    inside = shapely.contains_xy(zones[-1], X, Y)
+    assert inside.any() and not (inside & possible).any()
+    # the other layers: bounds inside the world box, one detection per fix
+    ext = world.bounds
+    for layer in ("possible_set", "tracks"):
+        b = pyogrio.read_info(path, layer=layer, force_total_bounds=True)["total_bounds"]
+        assert b[0] >= ext[0] - 1 and b[1] >= ext[1] - 1 and b[2] <= ext[2] + 1 and b[3] <= ext[3] + 1
+    assert pyogrio.read_info(path, layer="detections")["features"] == len(ROWS)
+    assert pyogrio.read_info(path, layer="tracks")["features"] == len(ROWS) - 2
+
+
+def test_geotiff_bands_crs_and_land_nodata(lonlat_run):
+    import rasterio
+
+    out = lonlat_run
+    s = json.loads((out / "summary.json").read_text())
+    possible, rec = _inner_at(out, -1)
+    g = rec["grid"]
+    with rasterio.open(out / "secure_zone.tif") as ds:
+        assert ds.count == 3 and ds.descriptions == ("inner", "outer", "first_secure_s")
+        assert CRS.from_user_input(ds.crs.to_wkt()).equals(CRS.from_wkt(rec["crs"]))
+        assert ds.nodata == NODATA and ds.res == (g["h"], g["h"])
+        assert ds.bounds.left == pytest.approx(g["x0"]) and ds.bounds.bottom == pytest.approx(g["y0"])
+        inner, outer, first = (ds.read(k)[::-1] for k in (1, 2, 3))
+    sea = inner != NODATA
+    assert np.array_equal(inner == 1, sea & ~possible)  # the possible set of run.npz, complemented
+    assert np.all((inner == 1) <= (outer == 1))
+    assert (inner[sea] == 1).sum() * g["h"] ** 2 / 1e6 == pytest.approx(s["secure_area_km2"][-1], rel=0.05)
+    # first proven secure: a sample time, not after the last, set where the cell is secure now
+    ok = ~np.isnan(first) & sea
+    assert np.isin(first[ok], np.asarray(s["times_s"], np.float32)).all()
+    assert np.all(ok[inner == 1])
+    # land: cells of the covering grid that touch no sea are nodata in every band
+    world = rec["world"]
+    cx = g["x0"] + (np.arange(g["nx"]) + 0.5) * g["h"]
+    cy = g["y0"] + (np.arange(g["ny"]) + 0.5) * g["h"]
+    X, Y = np.meshgrid(cx, cy)
+    far = ~shapely.intersects_xy(world.buffer(g["h"]), X, Y)
+    assert far.any() and np.all(inner[far] == NODATA) and np.all(first[far] == NODATA)
+
+
+def test_kml_has_timespans(lonlat_run):
+    from lxml import etree
+
+    doc = etree.parse(str(lonlat_run / "secure_zone.kml"))
+    ns = {"k": "http://www.opengis.net/kml/2.2"}
+    begins = doc.findall(".//k:TimeSpan/k:begin", ns)
+    assert begins and begins[0].text.endswith("Z")
+    lon = [float(c.split(",")[0]) for e in doc.findall(".//k:coordinates", ns) for c in e.text.split()]
+    assert -4.61 < min(lon) and max(lon) < -4.49
+
+
+def test_metric_run_carries_the_given_crs(tmp_path, capsys):
+    import pyogrio
+    import rasterio
+
+    out = tmp_path / "m"
+    rc = main(["observe", str(ROOT / "examples" / "patrol.csv"), "--range", "900", "--intruder-speed", "1",
+               "--bbox", "0,0,20000,8000", "--crs", "EPSG:32630", "--out", str(out), "--no-progress"])
+    assert rc == 0, capsys.readouterr().err
+    with rasterio.open(out / "secure_zone.tif") as ds:
+        assert ds.crs.to_epsg() == 32630
+    assert CRS.from_user_input(pyogrio.read_info(out / "secure_zone.gpkg", layer="secure_zone")["crs"]
+                               ).to_epsg() == 32630
+    assert not (out / "secure_zone.kml").exists()  # KML is lon/lat only
+    assert main(["observe", str(ROOT / "examples" / "patrol.csv"), "--range", "900", "--intruder-speed",
+                 "1", "--bbox", "0,0,20000,8000", "--crs", "EPSG:nope", "--out", str(tmp_path / "x"),
+                 "--no-progress"]) == 2
+    assert not (tmp_path / "x").exists()
+
+
+def test_report_is_self_contained(lonlat_run):
+    page = (lonlat_run / "report.html").read_text()
+    # no external script, style sheet, image or frame: plotly's JavaScript is inline
+    assert not re.search(r"<(script|link|img|iframe)[^>]*(src|href)\s*=", page)
+    assert page.count("<script") >= 2
+    assert "securezone-map" in page and "securezone-area" in page and "intruder_speed_mps" in page
+
+
+_HOOK = """<script>window.__errors=[];
+window.addEventListener('error',function(e){__errors.push(String(e.message))});
+var _ce=console.error;
+console.error=function(){__errors.push(Array.from(arguments).join(' '));_ce.apply(console,arguments)};
+</script>"""
+_DRIVE = """<script>
+setTimeout(function(){
+ var out={errors:window.__errors};
+ try{
+  var gd=document.getElementById('securezone-map');
+  var img=function(){var i=gd.querySelector('.hm image');return i?i.getAttribute('href'):null};
+  out.before=img(); out.title0=gd.layout.title.text;
+  gd.on('plotly_animatingframe',function(e){out.frame=e.name});
+  var rail=gd.querySelector('.slider-rail-touch-rect'); var b=rail.getBoundingClientRect();
+  var x=b.right-2, y=(b.top+b.bottom)/2;  /* a click at the right end of the slider */
+  rail.dispatchEvent(new MouseEvent('mousedown',{bubbles:true,clientX:x,clientY:y,view:window,buttons:1}));
+  gd.dispatchEvent(new MouseEvent('mouseup',{bubbles:true,clientX:x,clientY:y,view:window}));
+ }catch(e){out.errors.push('driver: '+e)}
+ setTimeout(function(){
+  try{ out.after=img(); out.title1=gd.layout.title.text; out.changed=out.before!==out.after;
+       out.before=!!out.before; out.after=!!out.after;
+       out.resources=performance.getEntriesByType('resource').map(function(e){return e.name});
+  }catch(e){out.errors.push('driver: '+e)}
+  var pre=document.createElement('pre');pre.id='sz-result';pre.textContent=JSON.stringify(out);
+  document.body.appendChild(pre);
+ },1500);
+},1000);
+</script>"""
+
+
+@pytest.mark.browser
+@pytest.mark.skipif(shutil.which("chromium") is None, reason="needs chromium (apt-get install chromium)")
+def test_report_in_headless_chromium(lonlat_run, tmp_path):
+    """The page loads with no console error and the slider changes the drawn time."""
+    page = (lonlat_run / "report.html").read_text()
+    page = page.replace("<head>", "<head>" + _HOOK, 1).replace("</body>", _DRIVE + "</body>", 1)
+    probe = tmp_path / "probe.html"
+    probe.write_text(page)
+    r = subprocess.run(
+        # every network request goes to a dead proxy; the page lists what it tried to fetch
+        ["chromium", "--headless", "--no-sandbox", "--disable-gpu", "--enable-begin-frame-control",
+         "--proxy-server=127.0.0.1:9", "--proxy-bypass-list=<-loopback>",
+         "--virtual-time-budget=20000", "--dump-dom", probe.as_uri()],
+        capture_output=True, text=True, timeout=120,
+    )
+    m = re.search(r'<pre id="sz-result">(.*?)</pre>', r.stdout)
+    assert m, r.stderr[-2000:]
+    res = json.loads(m.group(1).replace("&quot;", '"').replace("&amp;", "&"))
+    s = json.loads((lonlat_run / "summary.json").read_text())
+    last = f"{s['times_s'][-1]:g}"
+    assert res["errors"] == []
+    assert res["resources"] == []  # nothing fetched, not even a failed request
+    assert res["title0"].startswith(f"t = {s['times_s'][0]:g} s")
+    assert res["frame"] == last and res["title1"].startswith(f"t = {last} s")
+    assert res["before"] and res["after"] and res["changed"]
