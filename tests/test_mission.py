@@ -157,7 +157,8 @@ def quick(tmp_path_factory):
 def test_quick_mission_writes_every_output(quick):
     sc, out, res, elapsed = quick
     for name in ("summary.json", "map.png", "area.png", "frames.png", "secure_zone.geojson", "tracks.csv",
-                 "run.json", "run.npz", "scenario.json"):
+                 "run.json", "run.npz", "scenario.json", "secure_zone.gpkg", "secure_zone.tif",
+                 "secure_zone.kml", "report.html"):
         assert (out / name).stat().st_size > 0, name
     anim = [p for p in out.iterdir() if p.suffix in (".gif", ".mp4")]
     assert len(anim) == 1
@@ -224,8 +225,17 @@ def test_tracks_round_trip_through_observe(quick, tmp_path):
                "--intruder-speed", f"{sc.intruder_speed_mps:g}", "--cell", f"{sc.cell_m:g}",
                "--out", str(o), "--no-progress"])
     assert rc == 0
-    a = json.loads((out / "summary.json").read_text())["secure_area_km2"]
-    b = np.array(json.loads((o / "summary.json").read_text())["secure_area_km2"])
+    sa = json.loads((out / "summary.json").read_text())
+    sb = json.loads((o / "summary.json").read_text())
+    from securezone.exports import summary_common
+
+    shared = set(summary_common(times=[0.0], secure_area_m2=[0.0], secure_area_outer_m2=[0.0], world_area_m2=1.0,
+                                cell_m=1.0, grid_shape=(1, 1), range_m=1.0, intruder_speed_mps=1.0,
+                                position_error_m=0.0, open_boundary=False, epoch0=None))
+    assert shared <= set(sa) and shared <= set(sb)  # one summary schema for run and observe
+    assert sa["command"] == "run" and sb["command"] == "observe"
+    a = sa["secure_area_km2"]
+    b = np.array(sb["secure_area_km2"])
     assert len(a) == len(b)
     np.testing.assert_allclose(b, a, rtol=0.005)
     assert b[-1] == pytest.approx(a[-1], rel=0.005)

@@ -636,6 +636,11 @@ def run_mission(
 
         mid = nsamp // 2
         keep = sorted({mid, nsamp})
+        if outputs:  # the GIS layers' frames (securezone.exports), with their outer masks
+            from .exports import frame_indices
+
+            keep = sorted(set(keep) | set(frame_indices(nsamp + 1, grid.ny * grid.nx, max_bytes=2e8 / passes)
+                                          .tolist()))
         t0_obs = time.perf_counter()
         pos_list = [positions[k] for k in range(nsamp + 1)]
         if sc.smoother:
@@ -698,6 +703,15 @@ def run_mission(
         "fleet_s": fleet_s,
         "observer_s": observer_s,
     }
+    from .exports import summary_common
+
+    shared = summary_common(
+        times=times, secure_area_m2=area, secure_area_outer_m2=fwd.secure_area_outer, world_area_m2=world_area,
+        cell_m=grid.h, grid_shape=grid.shape, range_m=sc.range_m, intruder_speed_mps=sc.intruder_speed_mps,
+        position_error_m=sc.position_error_m, open_boundary=sc.open_boundary, epoch0=None,
+    )
+    summary.update({k: v for k, v in shared.items() if k not in summary})  # one schema with observe
+    summary["command"] = "run"
     result = MissionResult(scenario=sc, summary=summary, times=times, positions=positions, out=out,
                            world=world, raster=wr, strategy=strategy, forward=fwd, backward=bwd)
     if outputs:
@@ -766,6 +780,18 @@ def _write_outputs(result: MissionResult, world, wr, grid, strategy, fwd, bwd) -
     ks = sorted({int(round(f * (K - 1))) for f in (0.1, 0.35, 0.6, 0.85)})
     vm.save_frame_strip(out / "frames.png", world, wr, times, positions, masks, ks, curve=strategy.curve,
                         open_boundary=sc.open_boundary, title=sc.name)
+    # GIS layers and report.html (causal secure zone, forward pass), as for observe
+    from .exports import frames_from_pass, write_zone_outputs
+
+    frames = frames_from_pass(fwd, wr, sorted(fwd.kept), None)
+    params = {k: summ.get(k) for k in ("scenario", "world", "robots", "range_m", "robot_speed_mps",
+                                       "intruder_speed_mps", "cell_m", "dt_s", "open_boundary")}
+    summ["gis_outputs"] = write_zone_outputs(
+        out, world=world, world_raster=wr, frames=frames, fix_t=tt, fix_robot=robot,
+        fix_x=positions[..., 0].ravel(), fix_y=positions[..., 1].ravel(), detection_range_m=sc.range_m,
+        summary=summ, params=params, title=_title(sc, summ), positions_at=lambda k: positions[k],
+        crs_wkt=frame.crs.to_wkt() if frame.crs is not None else None,
+    )
 
 
 def _first_time(times: Array, frac: Array, level: float) -> float | None:

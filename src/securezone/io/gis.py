@@ -153,7 +153,7 @@ def _polys(geoms: Sequence[BaseGeometry]) -> np.ndarray:
 
 def write_gpkg(path: str | Path, *, grid, world, frames: Frames, crs_wkt: str | None,
                fix_t: np.ndarray, fix_robot: np.ndarray, fix_x: np.ndarray, fix_y: np.ndarray,
-               detection_range_m: float) -> None:
+               detection_range_m: float, max_detections: int = 20000) -> None:
     """Write ``secure_zone.gpkg`` (see the module docstring) atomically.
 
     Parameters
@@ -168,6 +168,9 @@ def write_gpkg(path: str | Path, *, grid, world, frames: Frames, crs_wkt: str | 
         Every detection used by the observer (metric frame).
     detection_range_m
         Radius of the detection disks layer.
+    max_detections
+        Above this many fixes, the ``detections`` layer holds only the fixes at the
+        written frames' times (a week-long mission has hundreds of thousands).
     """
     import pyogrio.raw
 
@@ -206,6 +209,9 @@ def write_gpkg(path: str | Path, *, grid, world, frames: Frames, crs_wkt: str | 
     layers.append(("tracks", np.array(shapely.to_wkb(segs), dtype=object).reshape(-1),
                    {"robot": r[a].astype(object), "t_s": t[a], "t_start": _datetimes(t[a], frames.epoch0),
                     "t_end": _datetimes(t[a + 1], frames.epoch0)}, "LineString"))
+    if len(t) > max_detections:
+        sel = np.isin(t, ts)
+        r, t, x, y = r[sel], t[sel], x[sel], y[sel]
     disks = shapely.buffer(shapely.points(np.column_stack([x, y])), detection_range_m, quad_segs=16)
     layers.append(("detections", np.array(shapely.to_wkb(disks), dtype=object).reshape(-1),
                    {"robot": r.astype(object), "t_s": t, "t_start": _datetimes(t, frames.epoch0),
