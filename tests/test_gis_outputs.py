@@ -221,3 +221,18 @@ def test_report_in_headless_chromium(lonlat_run, tmp_path):
     assert res["title0"].startswith(f"t = {s['times_s'][0]:g} s")
     assert res["frame"] == last and res["title1"].startswith(f"t = {last} s")
     assert res["before"] and res["after"] and res["changed"]
+
+
+def test_python_api_three_lines(lonlat_run, tmp_path):
+    """README's three lines give the CLI's secure zone."""
+    import pyogrio.raw
+
+    from securezone.api import observe, read_logs
+
+    run = observe(read_logs([lonlat_run.parent / "fleet.csv"]), range_m=600, intruder_speed=0.5,
+                  bbox=tuple(map(float, BBOX.split(","))))
+    run.save_gpkg(tmp_path / "secure_zone.gpkg")
+    s = json.loads((lonlat_run / "summary.json").read_text())
+    np.testing.assert_allclose(run.secure_area_km2, s["secure_area_km2"], rtol=1e-12)
+    _, _, geom, _ = pyogrio.raw.read(tmp_path / "secure_zone.gpkg", layer="secure_zone")
+    assert shapely.from_wkb(geom[-1]).area / 1e6 == pytest.approx(s["secure_area_km2"][-1], rel=1e-6)

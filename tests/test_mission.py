@@ -229,7 +229,8 @@ def test_tracks_round_trip_through_observe(quick, tmp_path):
     sb = json.loads((o / "summary.json").read_text())
     from securezone.exports import summary_common
 
-    shared = set(summary_common(times=[0.0], secure_area_m2=[0.0], secure_area_outer_m2=[0.0], world_area_m2=1.0,
+    shared = set(summary_common(times=[0.0], secure_area_m2=[0.0], secure_area_outer_m2=[0.0],
+                                world_area_m2=1.0,
                                 cell_m=1.0, grid_shape=(1, 1), range_m=1.0, intruder_speed_mps=1.0,
                                 position_error_m=0.0, open_boundary=False, epoch0=None))
     assert shared <= set(sa) and shared <= set(sb)  # one summary schema for run and observe

@@ -706,7 +706,8 @@ def run_mission(
     from .exports import summary_common
 
     shared = summary_common(
-        times=times, secure_area_m2=area, secure_area_outer_m2=fwd.secure_area_outer, world_area_m2=world_area,
+        times=times, secure_area_m2=area, secure_area_outer_m2=fwd.secure_area_outer,
+        world_area_m2=world_area,
         cell_m=grid.h, grid_shape=grid.shape, range_m=sc.range_m, intruder_speed_mps=sc.intruder_speed_mps,
         position_error_m=sc.position_error_m, open_boundary=sc.open_boundary, epoch0=None,
     )
