@@ -36,8 +36,21 @@ def lonlat_run(tmp_path_factory):
     p = d / "fleet.csv"
     p.write_text("time,robot,lon,lat\n" + "".join(f"{_iso(t)},{r},{lo!r},{la!r}\n" for t, r, lo, la in ROWS))
     out = d / "o"
-    rc = main(["observe", str(p), "--bbox", BBOX, "--range", "600", "--intruder-speed", "0.5",
-               "--out", str(out), "--no-progress"])
+    rc = main(
+        [
+            "observe",
+            str(p),
+            "--bbox",
+            BBOX,
+            "--range",
+            "600",
+            "--intruder-speed",
+            "0.5",
+            "--out",
+            str(out),
+            "--no-progress",
+        ]
+    )
     assert rc == 0
     return out
 
@@ -144,17 +157,51 @@ def test_metric_run_carries_the_given_crs(tmp_path, capsys):
     import rasterio
 
     out = tmp_path / "m"
-    rc = main(["observe", str(ROOT / "examples" / "patrol.csv"), "--range", "900", "--intruder-speed", "1",
-               "--bbox", "0,0,20000,8000", "--crs", "EPSG:32630", "--out", str(out), "--no-progress"])
+    rc = main(
+        [
+            "observe",
+            str(ROOT / "examples" / "patrol.csv"),
+            "--range",
+            "900",
+            "--intruder-speed",
+            "1",
+            "--bbox",
+            "0,0,20000,8000",
+            "--crs",
+            "EPSG:32630",
+            "--out",
+            str(out),
+            "--no-progress",
+        ]
+    )
     assert rc == 0, capsys.readouterr().err
     with rasterio.open(out / "secure_zone.tif") as ds:
         assert ds.crs.to_epsg() == 32630
-    assert CRS.from_user_input(pyogrio.read_info(out / "secure_zone.gpkg", layer="secure_zone")["crs"]
-                               ).to_epsg() == 32630
+    assert (
+        CRS.from_user_input(pyogrio.read_info(out / "secure_zone.gpkg", layer="secure_zone")["crs"]).to_epsg()
+        == 32630
+    )
     assert not (out / "secure_zone.kml").exists()  # KML is lon/lat only
-    assert main(["observe", str(ROOT / "examples" / "patrol.csv"), "--range", "900", "--intruder-speed",
-                 "1", "--bbox", "0,0,20000,8000", "--crs", "EPSG:nope", "--out", str(tmp_path / "x"),
-                 "--no-progress"]) == 2
+    assert (
+        main(
+            [
+                "observe",
+                str(ROOT / "examples" / "patrol.csv"),
+                "--range",
+                "900",
+                "--intruder-speed",
+                "1",
+                "--bbox",
+                "0,0,20000,8000",
+                "--crs",
+                "EPSG:nope",
+                "--out",
+                str(tmp_path / "x"),
+                "--no-progress",
+            ]
+        )
+        == 2
+    )
     assert not (tmp_path / "x").exists()
 
 
@@ -206,10 +253,21 @@ def test_report_in_headless_chromium(lonlat_run, tmp_path):
     probe.write_text(page)
     r = subprocess.run(
         # every network request goes to a dead proxy; the page lists what it tried to fetch
-        ["chromium", "--headless", "--no-sandbox", "--disable-gpu", "--enable-begin-frame-control",
-         "--proxy-server=127.0.0.1:9", "--proxy-bypass-list=<-loopback>",
-         "--virtual-time-budget=20000", "--dump-dom", probe.as_uri()],
-        capture_output=True, text=True, timeout=120,
+        [
+            "chromium",
+            "--headless",
+            "--no-sandbox",
+            "--disable-gpu",
+            "--enable-begin-frame-control",
+            "--proxy-server=127.0.0.1:9",
+            "--proxy-bypass-list=<-loopback>",
+            "--virtual-time-budget=20000",
+            "--dump-dom",
+            probe.as_uri(),
+        ],
+        capture_output=True,
+        text=True,
+        timeout=120,
     )
     m = re.search(r'<pre id="sz-result">(.*?)</pre>', r.stdout)
     assert m, r.stderr[-2000:]
@@ -229,8 +287,12 @@ def test_python_api_three_lines(lonlat_run, tmp_path):
 
     from securezone.api import observe, read_logs
 
-    run = observe(read_logs([lonlat_run.parent / "fleet.csv"]), range_m=600, intruder_speed=0.5,
-                  bbox=tuple(map(float, BBOX.split(","))))
+    run = observe(
+        read_logs([lonlat_run.parent / "fleet.csv"]),
+        range_m=600,
+        intruder_speed=0.5,
+        bbox=tuple(map(float, BBOX.split(","))),
+    )
     run.save_gpkg(tmp_path / "secure_zone.gpkg")
     s = json.loads((lonlat_run / "summary.json").read_text())
     np.testing.assert_allclose(run.secure_area_km2, s["secure_area_km2"], rtol=1e-12)

@@ -48,8 +48,12 @@ def _observe(paths, out: Path, capsys, *extra) -> dict:
     assert rc == 0, capsys.readouterr().err
     s = json.loads((out / "summary.json").read_text())
     z = np.load(out / "run.npz")
-    return {"area": np.array(s["secure_area_km2"]), "times": np.array(s["times_s"]),
-            "possible": z["possible"], "summary": s}
+    return {
+        "area": np.array(s["secure_area_km2"]),
+        "times": np.array(s["times_s"]),
+        "possible": z["possible"],
+        "summary": s,
+    }
 
 
 def _iso(t):
@@ -60,15 +64,20 @@ def _iso(t):
 def reference(tmp_path_factory):
     d = tmp_path_factory.mktemp("csv")
     p = d / "fleet.csv"
-    p.write_text("time,vehicle,longitude,latitude\n"
-                 + "".join(f"{_iso(t)},{r},{lo!r},{la!r}\n" for t, r, lo, la in ROWS))
+    p.write_text(
+        "time,vehicle,longitude,latitude\n"
+        + "".join(f"{_iso(t)},{r},{lo!r},{la!r}\n" for t, r, lo, la in ROWS)
+    )
     rc = main(["observe", str(p), *ARGS, "--out", str(d / "o")])
     assert rc == 0
     s = json.loads((d / "o" / "summary.json").read_text())
     assert s["robots"] == 2 and s["fixes"] == len(ROWS)
     assert s["secure_area_km2"][-1] > 1.0  # the fleet proves something: the comparison means something
-    return {"area": np.array(s["secure_area_km2"]), "times": np.array(s["times_s"]),
-            "possible": np.load(d / "o" / "run.npz")["possible"]}
+    return {
+        "area": np.array(s["secure_area_km2"]),
+        "times": np.array(s["times_s"]),
+        "possible": np.load(d / "o" / "run.npz")["possible"],
+    }
 
 
 def _same(got, ref):
@@ -113,10 +122,22 @@ def test_nmea_one_file_per_robot(tmp_path, capsys, reference):
             hms = dt.strftime("%H%M%S.00")
             lat, ns = _dm(la, "N", "S", 2)
             lon, ew = _dm(lo, "E", "W", 3)
-            lines.append(str(pynmea2.RMC("GP", "RMC", (hms, "A", lat, ns, lon, ew, "3.0", "90.0",
-                                                        dt.strftime("%d%m%y"), "", "", "A"))))
-            lines.append(str(pynmea2.GGA("GP", "GGA", (hms, lat, ns, lon, ew, "1", "08", "0.9", "0.0",
-                                                        "M", "0.0", "M", "", ""))))
+            lines.append(
+                str(
+                    pynmea2.RMC(
+                        "GP",
+                        "RMC",
+                        (hms, "A", lat, ns, lon, ew, "3.0", "90.0", dt.strftime("%d%m%y"), "", "", "A"),
+                    )
+                )
+            )
+            lines.append(
+                str(
+                    pynmea2.GGA(
+                        "GP", "GGA", (hms, lat, ns, lon, ew, "1", "08", "0.9", "0.0", "M", "0.0", "M", "", "")
+                    )
+                )
+            )
         p = tmp_path / f"{name}.nmea"
         p.write_text("\n".join(lines) + "\n")
         paths.append(p)
@@ -130,8 +151,9 @@ def test_ais_receiver_time_stamps(tmp_path, capsys, reference):
     lines = []
     for t, r, lo, la in ROWS:
         mmsi = {"a": 227000001, "b": 227000002}[r]
-        msg = encode_dict({"msg_type": 1, "mmsi": mmsi, "lon": lo, "lat": la}, radio_channel="A",
-                          talker_id="AI")[0]
+        msg = encode_dict(
+            {"msg_type": 1, "mmsi": mmsi, "lon": lo, "lat": la}, radio_channel="A", talker_id="AI"
+        )[0]
         tag = TagBlock.create(receiver_timestamp=str(int(t)), source_station="rcv1").decode()
         lines.append(f"\\{tag}\\{msg}")
     p = tmp_path / "feed.txt"
@@ -155,26 +177,43 @@ def test_rosbag_navsatfix(tmp_path, capsys, reference, version):
     path = tmp_path / ("fleet.bag" if version == 1 else "fleet_bag")
     if version == 1:
         from rosbags.rosbag1 import Writer
+
         writer = Writer(path)
     else:
         from rosbags.rosbag2 import Writer
+
         writer = Writer(path, version=9)
     with writer:
         conns = {r: writer.add_connection(f"/{r}/fix", Fix.__msgtype__, typestore=store) for r in "ab"}
         other = writer.add_connection("/a/odom_not_read", "std_msgs/msg/String", typestore=store)
         for k, (t, r, lo, la) in enumerate(sorted(ROWS)):
             sec = int(t)
-            msg = Fix(header=Header(stamp=Time(sec=sec, nanosec=0), frame_id="gps") if version == 2 else
-                      Header(seq=k, stamp=Time(sec=sec, nanosec=0), frame_id="gps"),
-                      status=Status(status=0, service=1), latitude=la, longitude=lo, altitude=0.0,
-                      position_covariance=np.zeros(9), position_covariance_type=0)
-            raw = (store.serialize_ros1(msg, Fix.__msgtype__) if version == 1
-                   else store.serialize_cdr(msg, Fix.__msgtype__))
+            msg = Fix(
+                header=Header(stamp=Time(sec=sec, nanosec=0), frame_id="gps")
+                if version == 2
+                else Header(seq=k, stamp=Time(sec=sec, nanosec=0), frame_id="gps"),
+                status=Status(status=0, service=1),
+                latitude=la,
+                longitude=lo,
+                altitude=0.0,
+                position_covariance=np.zeros(9),
+                position_covariance_type=0,
+            )
+            raw = (
+                store.serialize_ros1(msg, Fix.__msgtype__)
+                if version == 1
+                else store.serialize_cdr(msg, Fix.__msgtype__)
+            )
             writer.write(conns[r], sec * 10**9 + 5, raw)
         String = store.types["std_msgs/msg/String"]
         s = String(data="x")
-        writer.write(other, int(T0) * 10**9, store.serialize_ros1(s, String.__msgtype__) if version == 1
-                     else store.serialize_cdr(s, String.__msgtype__))
+        writer.write(
+            other,
+            int(T0) * 10**9,
+            store.serialize_ros1(s, String.__msgtype__)
+            if version == 1
+            else store.serialize_cdr(s, String.__msgtype__),
+        )
     _same(_observe([path], tmp_path / "o", capsys, "--format", "rosbag"), reference)
     only_a = read_log(path, "rosbag", ReadOptions(topic=("/a/fix",)))
     assert set(only_a.robot) == {"a"}
@@ -188,7 +227,8 @@ def test_mavlink_tlog(tmp_path, capsys, reference):
         for t, r, lo, la in sorted(ROWS):
             mav = mavlink2.MAVLink(None, srcSystem={"a": 1, "b": 2}[r], srcComponent=1)
             msg = mavlink2.MAVLink_global_position_int_message(
-                int((t - T0) * 1000), int(round(la * 1e7)), int(round(lo * 1e7)), 0, 0, 0, 0, 0, 0)
+                int((t - T0) * 1000), int(round(la * 1e7)), int(round(lo * 1e7)), 0, 0, 0, 0, 0, 0
+            )
             f.write(struct.pack(">Q", int(round(t * 1e6))) + msg.pack(mav))
             hb = mavlink2.MAVLink_heartbeat_message(1, 0, 0, 0, 0, 3)  # other traffic
             f.write(struct.pack(">Q", int(round(t * 1e6))) + hb.pack(mav))
@@ -201,8 +241,10 @@ def test_moos_alog_node_report(tmp_path, capsys, reference):
     # the .alog format has no Python library: it is a whitespace table, written as such
     lines = ["%% LOGFILE  fleet.alog", f"%% LOGSTART  {T0:.2f}", "%% (some header)", ""]
     for t, r, lo, la in sorted(ROWS):
-        lines.append(f"{t - T0:<12.3f} NODE_REPORT  pNodeReporter  NAME={r},X=0,Y=0,LAT={la!r},LON={lo!r},"
-                     "SPD=1.5,HDG=90,TYPE=kayak")
+        lines.append(
+            f"{t - T0:<12.3f} NODE_REPORT  pNodeReporter  NAME={r},X=0,Y=0,LAT={la!r},LON={lo!r},"
+            "SPD=1.5,HDG=90,TYPE=kayak"
+        )
         lines.append(f"{t - T0:<12.3f} DESIRED_SPEED  pHelmIvP  1.5")
     p = tmp_path / "fleet.alog"
     p.write_text("\n".join(lines) + "\n")
@@ -210,8 +252,13 @@ def test_moos_alog_node_report(tmp_path, capsys, reference):
 
 
 def test_moos_alog_nav_xy_metric(tmp_path):
-    lines = ["%% LOGSTART  1000.0", "1.0 NAV_X uSimMarine 10.5", "1.0 NAV_Y uSimMarine -3.0",
-             "2.5 NAV_X uSimMarine 12.0", "2.5 NAV_Y uSimMarine -2.0"]
+    lines = [
+        "%% LOGSTART  1000.0",
+        "1.0 NAV_X uSimMarine 10.5",
+        "1.0 NAV_Y uSimMarine -3.0",
+        "2.5 NAV_X uSimMarine 12.0",
+        "2.5 NAV_Y uSimMarine -2.0",
+    ]
     p = tmp_path / "nav.alog"
     p.write_text("\n".join(lines) + "\n")
     tr = read_logs([p])
@@ -224,11 +271,14 @@ def test_moos_alog_nav_xy_metric(tmp_path):
 
 def test_marinecadastre_layout_guessed_and_mapped(tmp_path):
     p = tmp_path / "ais.csv"
-    p.write_text("BaseDateTime,LON,LAT,MMSI,SOG\n2020-06-30T00:00:00,-74.0,40.5,1,0\n"
-                 "2020-06-30T00:01:07,-74.01,40.51,1,0\n2020-06-30T00:01:07,-74.0,40.6,2,0\n")
+    p.write_text(
+        "BaseDateTime,LON,LAT,MMSI,SOG\n2020-06-30T00:00:00,-74.0,40.5,1,0\n"
+        "2020-06-30T00:01:07,-74.01,40.51,1,0\n2020-06-30T00:01:07,-74.0,40.6,2,0\n"
+    )
     guessed = read_logs([p])
-    mapped = read_logs([p], options=ReadOptions(columns=parse_columns("time=BaseDateTime,robot=MMSI,"
-                                                                      "lon=LON,lat=LAT")))
+    mapped = read_logs(
+        [p], options=ReadOptions(columns=parse_columns("time=BaseDateTime,robot=MMSI,lon=LON,lat=LAT"))
+    )
     for tr in (guessed, mapped):
         assert tr.geographic and tr.epoch0 == datetime(2020, 6, 30, tzinfo=UTC).timestamp()
         np.testing.assert_allclose(tr.t, [0, 67, 67])
@@ -264,6 +314,104 @@ def test_missing_library_names_the_extra(tmp_path, monkeypatch):
 def test_several_files_merge_into_one_fleet(tmp_path, capsys, reference):
     for name in ("a", "b"):
         (tmp_path / f"{name}.csv").write_text(
-            "time,robot,lon,lat\n" + "".join(f"{_iso(t)},{r},{lo!r},{la!r}\n" for t, r, lo, la in ROWS
-                                             if r == name))
+            "time,robot,lon,lat\n"
+            + "".join(f"{_iso(t)},{r},{lo!r},{la!r}\n" for t, r, lo, la in ROWS if r == name)
+        )
     _same(_observe([tmp_path / "a.csv", tmp_path / "b.csv"], tmp_path / "o", capsys), reference)
+
+
+def test_rosbag_odometry_metric_and_nmea_id_field(tmp_path, capsys):
+    """Odometry topics are metric tracks; an NMEA line may carry the robot's id before ``$``."""
+    import pynmea2
+    from rosbags.rosbag2 import Writer
+    from rosbags.typesys import Stores, get_typestore
+
+    store = get_typestore(Stores.ROS2_HUMBLE)
+    T = store.types
+    Odom = T["nav_msgs/msg/Odometry"]
+    fixes = [
+        (10 + 7 * k + 3 * i, f"auv{i}", 200.0 + 60.0 * k, 300.0 + 700.0 * i)
+        for k in range(20)
+        for i in (0, 1)
+    ]
+    bag = tmp_path / "odom_bag"
+    with Writer(bag, version=9) as w:
+        conns = {
+            r: w.add_connection(f"/{r}/odom", Odom.__msgtype__, typestore=store) for r in ("auv0", "auv1")
+        }
+        for t, r, x, y in sorted(fixes):
+            stamp = T["builtin_interfaces/msg/Time"](sec=int(t), nanosec=0)
+            pose = T["geometry_msgs/msg/PoseWithCovariance"](
+                pose=T["geometry_msgs/msg/Pose"](
+                    position=T["geometry_msgs/msg/Point"](x=x, y=y, z=0.0),
+                    orientation=T["geometry_msgs/msg/Quaternion"](x=0, y=0, z=0, w=1),
+                ),
+                covariance=np.zeros(36),
+            )
+            tw = T["geometry_msgs/msg/TwistWithCovariance"](
+                twist=T["geometry_msgs/msg/Twist"](
+                    linear=T["geometry_msgs/msg/Vector3"](x=0, y=0, z=0),
+                    angular=T["geometry_msgs/msg/Vector3"](x=0, y=0, z=0),
+                ),
+                covariance=np.zeros(36),
+            )
+            msg = Odom(
+                header=T["std_msgs/msg/Header"](stamp=stamp, frame_id="odom"),
+                child_frame_id="base",
+                pose=pose,
+                twist=tw,
+            )
+            w.write(conns[r], int(t) * 10**9, store.serialize_cdr(msg, Odom.__msgtype__))
+    csvp = tmp_path / "odom.csv"
+    csvp.write_text("t,robot,x,y\n" + "".join(f"{t - 10},{r},{x!r},{y!r}\n" for t, r, x, y in fixes))
+    args = [
+        "--bbox",
+        "0,0,2000,1500",
+        "--range",
+        "250",
+        "--intruder-speed",
+        "0.5",
+        "--no-progress",
+        "--no-gis",
+    ]
+    assert main(["observe", str(bag), *args, "--out", str(tmp_path / "b")]) == 0
+    assert main(["observe", str(csvp), *args, "--out", str(tmp_path / "c")]) == 0
+    a, b = (json.loads((tmp_path / d / "summary.json").read_text()) for d in ("b", "c"))
+    assert a["time_origin_posix_s"] == 10.0 and b["time_origin_posix_s"] is None
+    np.testing.assert_allclose(a["times_s"], b["times_s"])
+    np.testing.assert_allclose(a["secure_area_km2"], b["secure_area_km2"], rtol=1e-12)
+    assert a["secure_area_km2"][-1] > 0.2
+    # NMEA: one file, the robot named before each sentence
+    lines = []
+    for t, r, lo, la in ROWS:
+        dt = datetime.fromtimestamp(t, UTC)
+        lat, ns = _dm(la, "N", "S", 2)
+        lon, ew = _dm(lo, "E", "W", 3)
+        lines.append(
+            f"{r},"
+            + str(
+                pynmea2.RMC(
+                    "GP",
+                    "RMC",
+                    (
+                        dt.strftime("%H%M%S.00"),
+                        "A",
+                        lat,
+                        ns,
+                        lon,
+                        ew,
+                        "3.0",
+                        "90.0",
+                        dt.strftime("%d%m%y"),
+                        "",
+                        "",
+                        "A",
+                    ),
+                )
+            )
+        )
+    p = tmp_path / "fleet.nmea"
+    p.write_text("\n".join(lines) + "\n")
+    tr = read_log(p)
+    assert sorted(set(tr.robot)) == ["a", "b"] and len(tr.t) == len(ROWS)
+    np.testing.assert_allclose(np.sort(tr.t), np.sort([r[0] for r in ROWS]))

@@ -48,9 +48,23 @@ def test_cutters_secure_zone_against_the_exact_oracle(tmp_path, capsys):
     import rasterio
 
     out = tmp_path / "ny"
-    rc = main(["observe", str(DATA), "--columns", "time=BaseDateTime,robot=MMSI,lon=LON,lat=LAT",
-               "--bbox", ",".join(map(str, BBOX)), "--range", f"{RANGE:g}", "--intruder-speed", f"{VBAR:g}",
-               "--out", str(out), "--no-progress"])
+    rc = main(
+        [
+            "observe",
+            str(DATA),
+            "--columns",
+            "time=BaseDateTime,robot=MMSI,lon=LON,lat=LAT",
+            "--bbox",
+            ",".join(map(str, BBOX)),
+            "--range",
+            f"{RANGE:g}",
+            "--intruder-speed",
+            f"{VBAR:g}",
+            "--out",
+            str(out),
+            "--no-progress",
+        ]
+    )
     assert rc == 0, capsys.readouterr().err
     s = json.loads((out / "summary.json").read_text())
     assert s["robots"] == 4 and s["fixes"] == 90

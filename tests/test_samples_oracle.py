@@ -63,8 +63,9 @@ def _check(period, shrink=True):
     grid = Grid.covering(world.bounds, CELL)
     wr = rasterize(grid, world)
     m = merge_samples(t, r, x, y, intruder_speed=VBAR, detection_range=D, sample_period=period)
-    settings = ObserverSettings(range=D, intruder_speed=VBAR,
-                                position_error=m.range_loss_m if shrink else 0.0)
+    settings = ObserverSettings(
+        range=D, intruder_speed=VBAR, position_error=m.range_loss_m if shrink else 0.0
+    )
     res = run_pass(wr, settings, m.times, m.positions, store_possible=True)
     # the oracle starts at the first fix; an observer sample before it does not exist
     check = m.times[np.linspace(len(m.times) // 3, len(m.times) - 1, 4).astype(int)]
@@ -100,10 +101,12 @@ def test_delayed_fixes_without_the_shrink_are_caught():
 
 def test_merge_never_moves_a_fix_earlier_and_refuses_long_periods():
     t = np.array([0.0, 0.1, 29.999999, 30.0, 30.000001, 95.0])
-    m = merge_samples(t, np.array(list("abcdef")), t, t, intruder_speed=1.0, detection_range=100.0,
-                      sample_period=30.0)
+    m = merge_samples(
+        t, np.array(list("abcdef")), t, t, intruder_speed=1.0, detection_range=100.0, sample_period=30.0
+    )
     order = np.argsort(m.robot)
     assert np.all(m.t[order] >= t) and np.all(m.t[order] - t < 30.0 + 1e-9)
     with pytest.raises(InputError, match="--sample-period"):
-        merge_samples(t, np.array(list("abcdef")), t, t, intruder_speed=1.0, detection_range=10.0,
-                      sample_period=30.0)
+        merge_samples(
+            t, np.array(list("abcdef")), t, t, intruder_speed=1.0, detection_range=10.0, sample_period=30.0
+        )

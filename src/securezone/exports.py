@@ -50,8 +50,12 @@ def write_zone_outputs(out: Path, *, world, world_raster, frames: Frames, fix_t,
                        detection_range_m: float, summary: dict, params: dict, title: str,
                        positions_at: Callable[[int], np.ndarray], crs_wkt: str | None) -> list[str]:
     """Write the GeoPackage, GeoTIFF, KML (lon/lat runs) and report; return the file names."""
+    import time
+
     from .io.gis import write_geotiff, write_gpkg, write_kml
     from .io.report import write_report
+
+    t0 = time.perf_counter()
 
     grid = world_raster.grid
     names = ["secure_zone.gpkg", "secure_zone.tif", "report.html"]
@@ -67,6 +71,7 @@ def write_zone_outputs(out: Path, *, world, world_raster, frames: Frames, fix_t,
         names.append("secure_zone.kml")
     write_report(out / "report.html", grid=grid, world_raster=world_raster, frames=frames,
                  positions_at=positions_at, summary=summary, params=params, title=title)
+    summary["gis_outputs_s"] = time.perf_counter() - t0
     return names
 
 

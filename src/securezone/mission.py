@@ -639,7 +639,7 @@ def run_mission(
         if outputs:  # the GIS layers' frames (securezone.exports), with their outer masks
             from .exports import frame_indices
 
-            keep = sorted(set(keep) | set(frame_indices(nsamp + 1, grid.ny * grid.nx, max_bytes=2e8 / passes)
+            keep = sorted(set(keep) | set(frame_indices(nsamp + 1, grid.ny * grid.nx, max_bytes=1e8 / passes)
                                           .tolist()))
         t0_obs = time.perf_counter()
         pos_list = [positions[k] for k in range(nsamp + 1)]

@@ -18,7 +18,8 @@ What is written
     Float32 bands ``inner`` (1: proven secure at the last time), ``outer`` (1: may be
     secure at the last time) and ``first_secure_s`` (the first sample time at which the
     cell was proven secure, seconds of the run; NaN: never), north up, land (cells that
-    touch no sea) as nodata ``-1``, same CRS.
+    touch no sea) as nodata ``-1``, same CRS. A coastal cell's value speaks of its sea
+    part only (the vector layers, clipped to O, draw the exact line).
 ``secure_zone.kml``
     Lon/lat polygons of the secure zone with a ``TimeSpan`` per sample time, for
     Google Earth (lon/lat runs only: KML has no other CRS).
@@ -87,8 +88,8 @@ class Frames:
         return np.append(t[1:], t[-1])
 
 
-def frame_indices(n_times: int, cells: int, *, max_frames: int = 200,
-                  max_bytes: float = 4e8) -> np.ndarray:
+def frame_indices(n_times: int, cells: int, *, max_frames: int = 100,
+                  max_bytes: float = 2e8) -> np.ndarray:
     """Which sample indices to write: all when few, else evenly spaced with the last one.
 
     Each frame keeps two boolean masks, so their number is capped by ``max_bytes``.
@@ -256,17 +257,26 @@ def write_geotiff(path: str | Path, *, grid, world_raster, inner: np.ndarray, ou
                             software="securezone")
 
 
-def write_kml(path: str | Path, *, grid, world, frames: Frames, max_segment_m: float) -> None:
-    """Lon/lat secure zones with a ``TimeSpan`` each (lon/lat runs only)."""
+def write_kml(path: str | Path, *, grid, world, frames: Frames, max_segment_m: float,
+              max_frames: int = 50) -> None:
+    """Lon/lat secure zones with a ``TimeSpan`` each (lon/lat runs only).
+
+    At most ``max_frames`` evenly spaced frames (the last one kept): Google Earth slows
+    down on tens of megabytes of polygons.
+    """
     import simplekml
 
     frame = world.frame
     kml = simplekml.Kml(name="securezone: guaranteed secure zone")
-    ts = frames.times[frames.index]
-    te = frames.t_end()
+    n = len(frames.index)
+    shown = np.unique(np.round(np.linspace(0, n - 1, min(max_frames, n))).astype(int))
+    t_all = frames.times[frames.index]
+    ts = t_all[shown]
+    te = np.append(ts[1:], ts[-1])
     iso = [str(v) + "Z" for v in _datetimes(ts, frames.epoch0)]
     iso_end = [str(v) + "Z" for v in _datetimes(te, frames.epoch0)]
-    for k, inner in enumerate(frames.inner):
+    for k, f in enumerate(shown):
+        inner = frames.inner[f]
         g = to_lonlat(zone_geometry(grid, inner, world), frame, max_segment_m)
         folder = kml.newfolder(name=f"t = {ts[k]:g} s")
         for p in getattr(g, "geoms", [g]) if not g.is_empty else []:
