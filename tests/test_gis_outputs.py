@@ -150,6 +150,25 @@ def test_kml_has_timespans(lonlat_run):
     assert begins and begins[0].text.endswith("Z")
     lon = [float(c.split(",")[0]) for e in doc.findall(".//k:coordinates", ns) for c in e.text.split()]
     assert -4.61 < min(lon) and max(lon) < -4.49
+    # the last time's polygons, back in the metric frame: inside O, and the summary's area
+    from pyproj import Transformer
+
+    _, rec = _inner_at(lonlat_run, -1)
+    to_m = Transformer.from_crs("EPSG:4326", CRS.from_wkt(rec["crs"]), always_xy=True)
+    last = doc.findall(".//k:Folder", ns)[-1]
+    polys = []
+    for pm in last.findall(".//k:Polygon", ns):
+        rings = [
+            [tuple(map(float, c.split(",")[:2])) for c in r.text.split()]
+            for r in pm.findall(".//k:coordinates", ns)
+        ]
+        polys.append(shapely.Polygon(rings[0], rings[1:]))
+    g = shapely.transform(
+        shapely.union_all(polys), lambda c: np.column_stack(to_m.transform(c[:, 0], c[:, 1]))
+    )
+    s = json.loads((lonlat_run / "summary.json").read_text())
+    assert g.area / 1e6 == pytest.approx(s["secure_area_km2"][-1], rel=1e-4)
+    assert shapely.difference(g, rec["world"]).area < 1e-6 * g.area
 
 
 def test_metric_run_carries_the_given_crs(tmp_path, capsys):

@@ -18,7 +18,9 @@ Several fixes of one robot at one time
 --------------------------------------
 Real logs repeat themselves (an AIS message heard by two receivers, GGA and RMC of the
 same second): for each ``(t, robot)`` the first fix read is kept and the others are
-dropped (``Tracks`` keeps one row per pair, as the observer expects).
+dropped (``Tracks`` keeps one row per pair, as the observer expects). The project's own
+``t,robot,x,y`` CSV layout keeps :func:`securezone.io.read_tracks`' checks, which refuse
+such duplicates.
 """
 
 from __future__ import annotations
@@ -279,6 +281,10 @@ def _read_csv(path: Path, opts: ReadOptions) -> Tracks:
                 except ValueError:
                     raise InputError(f"column {header[c]!r}: {v!r} is not a number", str(path),
                                      line) from None
+                if not math.isfinite(vals[-1]):
+                    raise InputError(f"column {header[c]!r}: {v!r} is not a finite number", str(path), line)
+            if not math.isfinite(tv):
+                raise InputError(f"time {s!r} is not a finite number", str(path), line)
             r = row[idx["robot"]].strip()
             if not r:
                 raise InputError(f"column {header[idx['robot']]!r} is empty", str(path), line)
