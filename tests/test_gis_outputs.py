@@ -236,13 +236,17 @@ _HOOK = """<script>window.__errors=[];
 window.addEventListener('error',function(e){__errors.push(String(e.message))});
 var _ce=console.error;
 console.error=function(){__errors.push(Array.from(arguments).join(' '));_ce.apply(console,arguments)};
+/* headless Chromium under a virtual time budget schedules animation frames erratically:
+   frames on a timer, as a display would give them */
+window.requestAnimationFrame=function(cb){return setTimeout(function(){cb(performance.now())},16)};
+window.cancelAnimationFrame=function(id){clearTimeout(id)};
 </script>"""
 _DRIVE = """<script>
 setTimeout(function(){
- var out={errors:window.__errors};
+ var out={errors:window.__errors}, gd, img, tries=0;
  try{
-  var gd=document.getElementById('securezone-map');
-  var img=function(){var i=gd.querySelector('.hm image');return i?i.getAttribute('href'):null};
+  gd=document.getElementById('securezone-map');
+  img=function(){var i=gd.querySelector('.hm image');return i?i.getAttribute('href'):null};
   out.before=img(); out.title0=gd.layout.title.text;
   gd.on('plotly_animatingframe',function(e){out.frame=e.name});
   var rail=gd.querySelector('.slider-rail-touch-rect'); var b=rail.getBoundingClientRect();
@@ -250,14 +254,17 @@ setTimeout(function(){
   rail.dispatchEvent(new MouseEvent('mousedown',{bubbles:true,clientX:x,clientY:y,view:window,buttons:1}));
   gd.dispatchEvent(new MouseEvent('mouseup',{bubbles:true,clientX:x,clientY:y,view:window}));
  }catch(e){out.errors.push('driver: '+e)}
- setTimeout(function(){
-  try{ out.after=img(); out.title1=gd.layout.title.text; out.changed=out.before!==out.after;
-       out.before=!!out.before; out.after=!!out.after;
+ var done=function(){
+  try{ var a=img(); out.title1=gd.layout.title.text; out.changed=out.before!==a;
+       out.after=!!a; out.before=!!out.before;
        out.resources=performance.getEntriesByType('resource').map(function(e){return e.name});
   }catch(e){out.errors.push('driver: '+e)}
   var pre=document.createElement('pre');pre.id='sz-result';pre.textContent=JSON.stringify(out);
   document.body.appendChild(pre);
- },1500);
+ };
+ var poll=function(){ if((out.frame && img()!==out.before) || ++tries>100){setTimeout(done,200)}
+                      else{setTimeout(poll,100)} };
+ poll();
 },1000);
 </script>"""
 
@@ -293,10 +300,11 @@ def test_report_in_headless_chromium(lonlat_run, tmp_path):
     res = json.loads(m.group(1).replace("&quot;", '"').replace("&amp;", "&"))
     s = json.loads((lonlat_run / "summary.json").read_text())
     last = f"{s['times_s'][-1]:g}"
-    assert res["errors"] == []
+    assert res["errors"] == [], res
     assert res["resources"] == []  # nothing fetched, not even a failed request
     assert res["title0"].startswith(f"t = {s['times_s'][0]:g} s")
-    assert res["frame"] == last and res["title1"].startswith(f"t = {last} s")
+    assert res.get("frame") == last, res
+    assert res["title1"].startswith(f"t = {last} s")
     assert res["before"] and res["after"] and res["changed"]
 
 
