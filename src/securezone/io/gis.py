@@ -80,7 +80,13 @@ class Frames:
     outer: list[np.ndarray | None]
     first_secure_s: np.ndarray
     epoch0: float | None = None
-    params: dict = field(default_factory=dict)
+    _zones: dict = field(default_factory=dict, repr=False)
+
+    def secure_geometry(self, f: int, grid, world) -> BaseGeometry:
+        """:func:`zone_geometry` of frame ``f``'s inner mask (computed once per frame)."""
+        if f not in self._zones:
+            self._zones[f] = zone_geometry(grid, self.inner[f], world)
+        return self._zones[f]
 
     def t_end(self) -> np.ndarray:
         """End of each frame's display interval: the next written frame (the last: itself)."""
@@ -178,8 +184,8 @@ def write_gpkg(path: str | Path, *, grid, world, frames: Frames, crs_wkt: str | 
     ts = frames.times[frames.index]
     te = frames.t_end()
     sec, band, poss = [], [], []
-    for inner, outer in zip(frames.inner, frames.outer, strict=True):
-        sec.append(zone_geometry(grid, inner, world))
+    for f, (inner, outer) in enumerate(zip(frames.inner, frames.outer, strict=True)):
+        sec.append(frames.secure_geometry(f, grid, world))
         band.append(zone_geometry(grid, outer & ~inner, world) if outer is not None
                     else shapely.MultiPolygon())
         poss.append(shapely.difference(world.geometry, sec[-1]))
@@ -276,8 +282,7 @@ def write_kml(path: str | Path, *, grid, world, frames: Frames, max_segment_m: f
     iso = [str(v) + "Z" for v in _datetimes(ts, frames.epoch0)]
     iso_end = [str(v) + "Z" for v in _datetimes(te, frames.epoch0)]
     for k, f in enumerate(shown):
-        inner = frames.inner[f]
-        g = to_lonlat(zone_geometry(grid, inner, world), frame, max_segment_m)
+        g = to_lonlat(frames.secure_geometry(int(f), grid, world), frame, max_segment_m)
         folder = kml.newfolder(name=f"t = {ts[k]:g} s")
         for p in getattr(g, "geoms", [g]) if not g.is_empty else []:
             if p.geom_type != "Polygon":
