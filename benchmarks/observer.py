@@ -117,6 +117,7 @@ def main() -> int:
                 cell=H,
                 progress=False,
                 png=True,
+                gis=False,  # the GIS layers and report are not part of the paper's loop
             )
             t_cmd.append(time.perf_counter() - t0)
     tc, tb = float(np.median(t_cmd)), float(np.median(t_base))

@@ -95,7 +95,7 @@ def observe_case(case: dict, folder: Path, *, range_m: float | None = None) -> P
     out = folder / "run"
     observe_tracks(tracks, range_m=float(case["d"] if range_m is None else range_m),
                    intruder_speed=float(case["vbar"]), out=out, world_spec=str(world), cell=H,
-                   progress=False, png=False)
+                   progress=False, png=False, gis=False)
     return out
 
 

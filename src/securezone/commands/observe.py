@@ -318,7 +318,10 @@ def register(app: typer.Typer) -> None:
             0.0, "--position-error", help="Bound on each robot's position error (metres)."
         ),
         at: list[str] | None = typer.Option(
-            None, "--at", help="Also write secure_zone_t<T>.geojson at sample time T (repeatable)."
+            None,
+            "--at",
+            help="Also write secure_zone_t<T>.geojson at sample time T (repeatable; seconds since the "
+            "first fix for logs with absolute times, see time_origin_posix_s in summary.json).",
         ),
         progress: bool | None = typer.Option(
             None, "--progress/--no-progress", help="Progress bar (default: on a terminal)."
