@@ -9,6 +9,7 @@ move them by at most 5 mm.
 from __future__ import annotations
 
 import json
+import re
 import struct
 from datetime import UTC, datetime
 from pathlib import Path
@@ -415,3 +416,48 @@ def test_rosbag_odometry_metric_and_nmea_id_field(tmp_path, capsys):
     tr = read_log(p)
     assert sorted(set(tr.robot)) == ["a", "b"] and len(tr.t) == len(ROWS)
     np.testing.assert_allclose(np.sort(tr.t), np.sort([r[0] for r in ROWS]))
+
+
+def test_cli_errors_are_one_line_exit_2_and_write_nothing(tmp_path, capsys, monkeypatch):
+    import sys
+
+    gpx = tmp_path / "x.gpx"
+    gpx.write_text("<gpx></gpx>")
+    monkeypatch.setitem(sys.modules, "gpxpy", None)
+    cases = [
+        (
+            [str(gpx)],
+            r"x\.gpx: reading gpx logs needs the Python package gpxpy: pip install 'securezone\[logs\]'",
+        ),
+        ([str(gpx), "--format", "kml"], r"--format 'kml'"),
+        ([str(gpx), "--columns", "when=t"], r"--columns 'when=t'"),
+        ([str(gpx), "--sample-period", "5000"], r"no position fixes|needs the Python package"),
+    ]
+    for k, (args, msg) in enumerate(cases):
+        out = tmp_path / f"o{k}"
+        rc = main(["observe", *args, *ARGS, "--out", str(out)])
+        err = capsys.readouterr().err.strip()
+        assert rc == 2 and len(err.splitlines()) == 1, err
+        assert re.search(msg, err), err
+        assert not out.exists()
+
+
+def test_ais_repeats_from_two_receivers_are_one_fix(tmp_path):
+    from pyais import encode_dict
+    from pyais.messages import TagBlock
+
+    msg = encode_dict({"msg_type": 18, "mmsi": 227000009, "lon": -4.55, "lat": 48.33}, talker_id="AI")[0]
+    lines = [
+        f"\\{TagBlock.create(receiver_timestamp=str(int(T0)), source_station=s).decode()}\\{msg}"
+        for s in ("rcv1", "rcv2")
+    ]
+    lines.append(f"2020-06-30T12:00:30Z {msg}")  # a receiver writing ISO times instead
+    lines.append(msg)  # no time at all: refused, not guessed
+    p = tmp_path / "two.ais"
+    p.write_text("\n".join(lines[:3]) + "\n")
+    tr = read_logs([p])
+    np.testing.assert_allclose(tr.t, [0.0, 30.0])
+    assert tr.epoch0 == T0 and set(tr.robot) == {"227000009"}
+    p.write_text("\n".join(lines) + "\n")
+    with pytest.raises(InputError, match=r"two.ais:4: AIS report without a receiver time stamp"):
+        read_logs([p])

@@ -109,15 +109,16 @@ def parse_columns(text: str | None) -> dict[str, str] | None:
     return out
 
 
-def _need(fmt: str):
-    """Import the library of ``fmt`` or say which extra to install."""
+def _need(fmt: str, path: Path | None = None):
+    """Import the library of ``fmt`` or say which extra to install (naming ``path``)."""
     name = _LIBS[fmt]
     module = {"pymavlink": "pymavlink.mavutil"}.get(name, name)
     try:
         return importlib.import_module(module)
     except ImportError:
         raise InputError(
-            f"reading {fmt} logs needs the Python package {name}: pip install 'securezone[logs]'"
+            f"reading {fmt} logs needs the Python package {name}: pip install 'securezone[logs]'",
+            None if path is None else str(path),
         ) from None
 
 
@@ -295,7 +296,7 @@ def _read_csv(path: Path, opts: ReadOptions) -> Tracks:
 
 # --- GPX (gpxpy) -------------------------------------------------------------------
 def _read_gpx(path: Path, opts: ReadOptions) -> Tracks:
-    gpxpy = _need("gpx")
+    gpxpy = _need("gpx", path)
     try:
         gpx = gpxpy.parse(path.read_text())
     except Exception as e:  # noqa: BLE001 - gpxpy raises its own and XML errors
@@ -316,7 +317,7 @@ def _read_gpx(path: Path, opts: ReadOptions) -> Tracks:
 
 # --- NMEA 0183 GGA / RMC (pynmea2) -----------------------------------------------
 def _read_nmea(path: Path, opts: ReadOptions) -> Tracks:
-    pynmea2 = _need("nmea")
+    pynmea2 = _need("nmea", path)
     rows = _Rows(path)
     rows.utc = True
     date = None
@@ -366,7 +367,7 @@ def _read_ais(path: Path, opts: ReadOptions) -> Tracks:
     or an ISO-8601 time at the start of the line. Reports without one are refused
     (AIS messages carry only the second of the minute).
     """
-    _need("ais")
+    _need("ais", path)
     from pyais import decode
 
     rows = _Rows(path)
@@ -416,7 +417,7 @@ def _read_rosbag(path: Path, opts: ReadOptions) -> Tracks:
     The robot is the topic's first namespace (``/alpha/fix`` -> ``alpha``), or the
     topic itself; the time is the message's header stamp.
     """
-    _need("rosbag")
+    _need("rosbag", path)
     from rosbags.highlevel import AnyReader
     from rosbags.typesys import Stores, get_typestore
 
@@ -456,7 +457,7 @@ def _read_rosbag(path: Path, opts: ReadOptions) -> Tracks:
 # --- MAVLink telemetry logs (pymavlink) -------------------------------------
 def _read_mavlink(path: Path, opts: ReadOptions) -> Tracks:
     """``GLOBAL_POSITION_INT`` messages of a ``.tlog``; one robot per system id."""
-    mavutil = _need("mavlink")
+    mavutil = _need("mavlink", path)
     try:
         mlog = mavutil.mavlink_connection(str(path), robust_parsing=True)
     except Exception as e:  # noqa: BLE001
