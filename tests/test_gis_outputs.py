@@ -88,6 +88,9 @@ def test_gpkg_layers_crs_bounds_and_times(lonlat_run):
     first = datetime.fromtimestamp(s["time_origin_posix_s"] + s["times_s"][0], UTC).replace(tzinfo=None)
     assert t_start[0] == np.datetime64(first, "ms")
     assert np.all(t_end[:-1] == t_start[1:]) and np.all(t_end >= t_start)
+    # stored as UTC (GeoPackage text with Z), which QGIS reads without a local-time shift
+    _, _, _, as_text = pyogrio.raw.read(path, layer="secure_zone", datetime_as_string=True)
+    assert all(v.endswith("Z") for v in as_text[names.index("t_start")])
     assert s["time_origin_posix_s"] == min(t for t, *_ in ROWS)
     zones = shapely.from_wkb(geom)
     # never more than O, and the area of the guaranteed cells at every time

@@ -229,9 +229,13 @@ def write_gpkg(path: str | Path, *, grid, world, frames: Frames, crs_wkt: str | 
         tmp.unlink()  # GDAL refuses to open mkstemp's empty file as a GeoPackage
         for k, (name, geom, fields, gtype) in enumerate(layers):
             names = list(fields)
+            # date-times are UTC: GDAL's time-zone flag 100 means GMT (RFC 56)
+            tz = {n: np.full(len(geom), 100, np.int32) for n in names
+                  if np.asarray(fields[n]).dtype.kind == "M"}
             pyogrio.raw.write(
                 tmp, geom, [np.asarray(fields[n]) for n in names], names, layer=name, driver="GPKG",
                 crs=crs_wkt, geometry_type=gtype, append=k > 0, promote_to_multi=False,
+                gdal_tz_offsets=tz,
             )
 
 
