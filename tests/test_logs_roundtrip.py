@@ -461,3 +461,18 @@ def test_ais_repeats_from_two_receivers_are_one_fix(tmp_path):
     p.write_text("\n".join(lines) + "\n")
     with pytest.raises(InputError, match=r"two.ais:4: AIS report without a receiver time stamp"):
         read_logs([p])
+
+
+def test_sample_period_through_the_cli(tmp_path, capsys):
+    p = tmp_path / "fleet.csv"
+    p.write_text("time,robot,lon,lat\n" + "".join(f"{_iso(t)},{r},{lo!r},{la!r}\n" for t, r, lo, la in ROWS))
+    got = _observe([p], tmp_path / "o", capsys, "--sample-period", "60")
+    s = got["summary"]
+    span = max(r[0] for r in ROWS) - min(r[0] for r in ROWS)
+    assert s["sample_period_s"] == 60 and 0 < s["fix_delay_max_s"] < 60
+    assert s["range_loss_m"] == pytest.approx(0.5 * s["fix_delay_max_s"])
+    assert s["samples"] <= span // 60 + 2 and np.all(np.diff(s["times_s"]) >= 60 - 1e-9)
+    run = json.loads((tmp_path / "o" / "run.json").read_text())
+    assert run["position_error"] == pytest.approx(s["range_loss_m"])  # escape and audit see the shrink
+    assert main(["observe", str(p), *ARGS, "--out", str(tmp_path / "x"), "--sample-period", "1200"]) == 2
+    assert "--sample-period 1200 s" in capsys.readouterr().err
