@@ -16,6 +16,9 @@ intruder. Two merges are sound, and securezone offers both:
     would have been seen. The shrink is applied to every disk of the run as the largest
     delay met (it is added to the position error of the observer, whose inner range is
     ``(d - position_error) scale_min``), so ``vbar P`` must stay well below ``d``.
+    The outer approximation grows the disk by the same bound (``d + position_error``),
+    which keeps it outer: a point outside ``D(a, d + vbar delta)`` at ``t_k`` is reached
+    from a point outside ``D(a, d)`` at ``t_f``.
 
 Neither merge assumes anything about where a robot is between its fixes (no
 interpolation, no robot speed): the sensor is only trusted at the logged times. A
