@@ -84,6 +84,7 @@ def test_cutters_secure_zone_against_the_exact_oracle(tmp_path, capsys):
     # the reported zone, read back from the GeoTIFF
     with rasterio.open(out / "secure_zone.tif") as ds:
         inner = ds.read(1)[::-1] == 1
+        outer = ds.read(2)[::-1] == 1
         tr = ds.transform
         x0, h, y0 = tr.c, tr.a, tr.f - ds.height * tr.a
     cmp = orc.compare(inner, x0, y0, h, world, S)
@@ -91,3 +92,7 @@ def test_cutters_secure_zone_against_the_exact_oracle(tmp_path, capsys):
     assert cmp.violation_pct < 0.1, cmp
     assert cmp.reported_area > 0.5 * cmp.oracle_area, cmp
     assert s["secure_area_km2"][-1] == pytest.approx(cmp.reported_area / 1e6, rel=0.02)
+    # the outer band holds every truly secure point (oracle with inscribed arcs: inside the truth)
+    S_in = orc.run(world, times, positions, RANGE, VBAR, mode="inner")[len(times) - 1]
+    out_cmp = orc.compare(outer, x0, y0, h, world, S_in)
+    assert out_cmp.missed < 1e-3 * out_cmp.oracle_area, out_cmp
