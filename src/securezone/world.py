@@ -218,7 +218,9 @@ class World:
         if secure.is_empty:
             return shapely.MultiPolygon()
         if not self.frame.geographic:
-            return shapely.intersection(secure, self.source if self.source is not None else self.geometry)
+            return polygonal_part(
+                shapely.intersection(secure, self.source if self.source is not None else self.geometry)
+            )
         grid = 10.0 ** (-precision)
         # metres that a rounding of the lon/lat coordinates may move a point, with room
         round_m = 3.0 * grid * 111_320.0 * self.frame.scale_max
@@ -232,7 +234,16 @@ class World:
         sea_in = shapely.buffer(sea, -ROUND_MARGIN_DEG, quad_segs=8)
         out = shapely.intersection(lonlat, sea_in)
         out = shapely.set_precision(out, grid)
-        return _polygons(out)
+        return polygonal_part(out)
+
+    @functools.cached_property
+    def sea_inside(self) -> BaseGeometry:
+        """A metric sea no larger than the true one: ``geometry`` shrunk by twice its
+        margin (the true sea lies within the margin of the projected edges), for metric
+        outputs that must not claim land."""
+        if self.margin_m <= 0:
+            return self.geometry
+        return shapely.buffer(self.geometry, -2.0 * self.margin_m, quad_segs=8)
 
     @property
     def area(self) -> float:
@@ -317,7 +328,7 @@ class World:
         return cls(geometry=geom, name=path.stem, mouth=mouth)
 
 
-def _polygons(geom: BaseGeometry) -> BaseGeometry:
+def polygonal_part(geom: BaseGeometry) -> BaseGeometry:
     """The polygonal part of a geometry (an intersection may add lines and points)."""
     if geom.geom_type in ("Polygon", "MultiPolygon"):
         return geom

@@ -22,7 +22,7 @@ import shapely
 from shapely.geometry import mapping
 from shapely.geometry.base import BaseGeometry
 
-from .errors import InputError
+from ..errors import InputError
 
 
 @contextlib.contextmanager
@@ -147,7 +147,7 @@ def write_secure_zone(path: str | Path, world, features: list[tuple[BaseGeometry
     in lon/lat, shrunk so that the file read per RFC 7946 claims nothing that was not
     proved; lon/lat coordinates get 7 decimals.
     """
-    from .world import LONLAT_DECIMALS
+    from ..world import LONLAT_DECIMALS
 
     decimals = LONLAT_DECIMALS if world.frame.geographic else None
     write_geojson(path, [(world.export(g), props) for g, props in features], decimals=decimals)
@@ -167,6 +167,8 @@ class Tracks:
         True when the file had ``lon,lat`` columns (WGS 84).
     path
         The file read.
+    epoch0
+        POSIX seconds of ``t = 0`` when the log had absolute (UTC) times, else ``None``.
     """
 
     t: np.ndarray
@@ -176,6 +178,7 @@ class Tracks:
     geographic: bool
     path: str = "<memory>"
     lines: np.ndarray | None = None
+    epoch0: float | None = None
 
     @property
     def times(self) -> np.ndarray:
