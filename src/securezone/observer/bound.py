@@ -81,6 +81,10 @@ class ObserverSettings:
     search_cells
         Radius (cells) of the re-tightening search (rounded up to whole blocks of
         ``kernels.BLOCK`` cells); beyond it, the tile-level gap bounds the distance.
+    occlusion
+        :class:`securezone.observer.visibility.Occlusion`: land blocks detection, and
+        a robot with land within ``d`` raises the inner bound on the cells it can see
+        (line of sight) instead of its whole disk; ``None``: the paper's plain disks.
     """
 
     range: float
@@ -90,6 +94,7 @@ class ObserverSettings:
     scale_max: float = 1.0
     open_boundary: object | None = None
     search_cells: int = 64
+    occlusion: object | None = None
 
     def __post_init__(self):
         if not (math.isfinite(self.range) and self.range > 0):
@@ -355,14 +360,17 @@ def _observe_disks(
     ci, cj = model.mouth_i, model.mouth_j
     if len(ci):
         K.apply_sources(state.E, state.R, ci, cj, touched, state.bmin)
-    if len(px) and s.inner_range > 0:
-        order, bstart, bend, bsize, bx0, by0 = _buckets(px, py, s.inner_range, g)
+    dpx, dpy = px, py  # robots whose footprint is the plain disk
+    if len(px) and s.inner_range > 0 and s.occlusion is not None:
+        dpx, dpy = _observe_visible(model, state, px, py, touched)
+    if len(dpx) and s.inner_range > 0:
+        order, bstart, bend, bsize, bx0, by0 = _buckets(dpx, dpy, s.inner_range, g)
         sval = 2 * (state.k % 32767) + 1
         K.seen_raise(
             state.E,
             state.R,
-            px,
-            py,
+            dpx,
+            dpy,
             s.inner_range,
             g.x0,
             g.y0,
@@ -388,6 +396,26 @@ def _observe_disks(
     for fp in footprints or ():
         _apply_footprint(model, state, fp, touched, dirty)
     return touched, dirty
+
+
+def _observe_visible(model: ObserverModel, state: ObserverState, px, py, touched):
+    """Line-of-sight raise for the robots with land within reach; returns the others."""
+    from .visibility import los_raise
+
+    s = model.settings
+    g = model.grid
+    coast = s.occlusion.coast
+    err = s.position_error * s.scale_max  # the position error in the metric frame
+    near = coast.near(px, py, s.inner_range + 2.0 * err)
+    if not near.any():
+        return px, py
+    los_raise(
+        state.E, state.R, np.ascontiguousarray(px[near]), np.ascontiguousarray(py[near]),
+        s.inner_range, err, g.x0, g.y0, g.h, touched, model.mouth_i, model.mouth_j,
+        *coast.args(), coast.estamp,
+    )
+    far = ~near
+    return np.ascontiguousarray(px[far]), np.ascontiguousarray(py[far])
 
 
 def _buckets(px, py, radius, grid: Grid):
