@@ -1524,8 +1524,11 @@ def witness_fraction(problem: EscapeProblem, possible: np.ndarray, k: int, n: in
 def observer_settings(run):
     """The :class:`~securezone.observer.ObserverSettings` a stored run was made with."""
     from .observer import ObserverSettings
+    from .observer.visibility import occlusion_for
 
     open_b = bool(run.meta.get("open_boundary", False))
+    # runs made before line-of-sight footprints (issue 17) used plain disks
+    occl = bool(run.meta.get("occlusion", False))
     return ObserverSettings(
         range=float(run.range),
         intruder_speed=float(run.intruder_speed),
@@ -1533,6 +1536,7 @@ def observer_settings(run):
         scale_min=float(run.world.frame.scale_min),
         scale_max=float(run.world.frame.scale_max),
         open_boundary=run.world.mouth if open_b else None,
+        occlusion=occlusion_for(run.world.geometry, float(run.range), float(run.grid.h), occl),
     )
 
 

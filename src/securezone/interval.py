@@ -10,7 +10,8 @@ Sets and equations
 - The world O, a polygon with holes (islands): :func:`sep_world`.
 - The visibility set of robot ``i``, ``g_{a_i}^{-1}([0, d])``: with the distance
   ``g_a(x) = ||x - a||`` of equation (11) it is the detection disk
-  (:class:`Disk`); :class:`Sector` (range, heading, half-angle),
+  (:class:`Disk`); :class:`LineOfSight` (the disk cut by land, codac's
+  ``SepVisible``); :class:`Sector` (range, heading, half-angle),
   :class:`RangeField` (a range that depends on the observed position) and
   :class:`InverseFootprint` (any expression ``g`` of the robot pose) are the first
   non-disk sensors. :func:`sep_visibility`, :func:`sep_fleet`.
@@ -476,6 +477,63 @@ class RangeField(_FootprintBase):
 
     def bounds(self, pose: np.ndarray, d: float) -> Bounds:
         return self._disk_bounds(pose, float(d) * float(self.factor_max))
+
+
+@dataclass(frozen=True, eq=False)
+class LineOfSight(_FootprintBase):
+    """The detection disk cut by land (issue 17): ``D(a, d) ∩ {x : [a, x] crosses no edge}``.
+
+    The visible part is codac's own ``SepVisible`` (codac 2.1.2) from the point ``a``
+    over the edges of every ring of ``world`` within ``d`` of ``a``, intersected with
+    the :class:`Disk` separator; it is computed independently of the raster's
+    shadow wedges (:mod:`securezone.observer.visibility`), so that ``securezone
+    static`` cross-checks them.
+
+    Parameters
+    ----------
+    world
+        The world O (metric Polygon or MultiPolygon; its boundary is the obstacle).
+    """
+
+    world: BaseGeometry
+
+    def __post_init__(self) -> None:
+        segs = []
+        for ring in _rings(self.world):
+            a, b = ring[:-1], ring[1:]
+            keep = np.any(a != b, axis=1)
+            segs.append(np.hstack([a[keep], b[keep]]))
+        object.__setattr__(self, "_edges", np.vstack(segs) if segs else np.zeros((0, 4)))
+
+    def edges_near(self, a: np.ndarray, d: float) -> np.ndarray:
+        """The edges (``(m, 4)`` ends) within ``d`` of the point ``a``."""
+        e = self._edges  # type: ignore[attr-defined]
+        p = e[:, :2]
+        u = e[:, 2:] - p
+        t = np.einsum("ij,ij->i", np.asarray(a[:2], float) - p, u) / np.maximum(
+            np.einsum("ij,ij->i", u, u), 1e-300)
+        q = p + np.clip(t, 0.0, 1.0)[:, None] * u
+        return e[np.hypot(q[:, 0] - a[0], q[:, 1] - a[1]) <= d * (1 + 1e-9)]
+
+    @_in_codac_mode
+    def separator(self, pose: np.ndarray, d: float) -> Any:
+        c = _codac()
+        if not hasattr(c, "SepVisible"):
+            raise InputError("line-of-sight footprints need codac >= 2.1.2 (SepVisible): "
+                             "pip install -U codac, or use --no-occlusion")
+        disk = Disk().separator(pose, d)
+        near = self.edges_near(np.asarray(pose, float), d)
+        if not len(near):
+            return disk
+
+        def pt(x: float, y: float) -> Any:
+            return c.IntervalVector([[float(x), float(x)], [float(y), float(y)]])
+
+        segs = [c.Segment(pt(px, py), pt(qx, qy)) for px, py, qx, qy in near]
+        return disk & c.SepVisible(pt(pose[0], pose[1]), segs)
+
+    def bounds(self, pose: np.ndarray, d: float) -> Bounds:
+        return self._disk_bounds(pose, float(d))
 
 
 @dataclass(frozen=True)

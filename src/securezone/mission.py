@@ -146,6 +146,10 @@ class Scenario(_Strict):
         A built-in world name (``biscay``) or a GeoJSON path (relative to the file).
     open_boundary
         Intruders may also enter through the world's mouth line at every step.
+    occlusion
+        Land blocks detection: a robot with land within ``range_m`` sees only what its
+        line of sight reaches (:mod:`securezone.observer.visibility`); ``false``: the
+        paper's plain disks.
     robots
         Fleet size ``n``.
     range_m
@@ -180,6 +184,7 @@ class Scenario(_Strict):
     description: str = ""
     world: str = "biscay"
     open_boundary: bool = False
+    occlusion: bool = True
     robots: int = Field(100, ge=1, le=100000)
     range_m: float = Field(6000.0, gt=0)
     position_error_m: float = Field(0.0, ge=0)
@@ -499,6 +504,17 @@ def _progress(enabled: bool | None, total: int):
                 dynamic_ncols=True)
 
 
+def _near_land_fraction(settings, positions) -> float | None:
+    """Fraction of the robot samples that used a line-of-sight footprint (land within d)."""
+    if settings.occlusion is None:
+        return None
+    p = np.asarray(positions, float).reshape(-1, 2)
+    err = settings.position_error * settings.scale_max
+    near = settings.occlusion.coast.near(np.ascontiguousarray(p[:, 0]), np.ascontiguousarray(p[:, 1]),
+                                         settings.inner_range + 2.0 * err)
+    return float(near.mean()) if len(near) else 0.0
+
+
 def run_mission(
     scenario: Scenario,
     out: str | Path,
@@ -528,6 +544,7 @@ def run_mission(
     from .dynamics import Unicycle, UnicycleParams
     from .grid import Grid, rasterize
     from .observer import ObserverSettings
+    from .observer.visibility import occlusion_for
     from .pipeline import run_pass, run_smoother
     from .simulate import step_tracking
     from .strategies import SecureZoneView, make_strategy
@@ -546,6 +563,7 @@ def run_mission(
         range=sc.range_m, intruder_speed=sc.intruder_speed_mps, position_error=sc.position_error_m,
         scale_min=frame.scale_min, scale_max=frame.scale_max,
         open_boundary=world.mouth if sc.open_boundary else None,
+        occlusion=occlusion_for(world.geometry, sc.range_m, grid.h, sc.occlusion),
     )
     # --- the strategy, with what the mission's arithmetic says
     params = sc.strategy.params()
@@ -674,6 +692,8 @@ def run_mission(
         "cell_m": grid.h,
         "dt_s": sc.dt_s,
         "open_boundary": sc.open_boundary,
+        "occlusion": settings.occlusion is not None,
+        "occlusion_near_land_fraction": _near_land_fraction(settings, positions),
         "times_s": [float(t) for t in times],
         "secure_area_km2": [float(a) / 1e6 for a in area],
         "secure_area_outer_km2": [float(a) / 1e6 for a in fwd.secure_area_outer],
@@ -741,7 +761,8 @@ def _write_outputs(result: MissionResult, world, wr, grid, strategy, fwd, bwd) -
              pos_x=positions[..., 0].ravel()[order], pos_y=positions[..., 1].ravel()[order],
              pos_robot=robot[order], possible=fwd.possible,
              possible_backward=None if bwd is None else bwd.possible,
-             extra={"command": "run", "scenario": sc.name, "open_boundary": sc.open_boundary})
+             extra={"command": "run", "scenario": sc.name, "open_boundary": sc.open_boundary,
+                    "occlusion": bool(result.summary["occlusion"])})
     write_json(out / "scenario.json", json.loads(sc.model_dump_json()))
     # pictures
     masks = result.masks

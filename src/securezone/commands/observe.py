@@ -46,6 +46,7 @@ def observe_tracks(
     progress: bool | None = None,
     png: bool = True,
     open_boundary: bool = False,
+    occlusion: bool = True,
 ) -> dict:
     """Run the guaranteed observer on a tracks CSV and write the outputs into ``out``.
 
@@ -56,6 +57,7 @@ def observe_tracks(
     from ..grid import Grid, mask_to_geometry, rasterize
     from ..io import read_tracks, write_geojson, write_json
     from ..observer import ObserverSettings
+    from ..observer.visibility import occlusion_for
     from ..pipeline import run_pass
     from ..runstore import save_run
     from ..world import World, load_world
@@ -140,6 +142,8 @@ def observe_tracks(
         scale_min=frame.scale_min,
         scale_max=frame.scale_max,
         open_boundary=world.mouth if open_boundary else None,
+        # land blocks detection (issue 17); None for a convex world or --no-occlusion
+        occlusion=occlusion_for(world.geometry, range_m, grid.h, occlusion),
     )
     positions = tracks.positions_by_time(mx, my)
     cb, close = _progress(len(times), "observe", progress)
@@ -191,7 +195,8 @@ def observe_tracks(
         pos_y=my[order],
         pos_robot=tracks.robot[order],
         possible=res.possible,
-        extra={"source": str(tracks_path), "command": "observe", "open_boundary": bool(open_boundary)},
+        extra={"source": str(tracks_path), "command": "observe", "open_boundary": bool(open_boundary),
+               "occlusion": settings.occlusion is not None},
     )
     if png:
         from ..viz.maps import save_secure_zone_png
@@ -223,6 +228,7 @@ def observe_tracks(
         "elapsed_s": float(time.perf_counter() - t_start),
         "observer_s": float(res.elapsed_s),
         "grid": [int(grid.ny), int(grid.nx)],
+        "occlusion": settings.occlusion is not None,
     }
     write_json(out / "summary.json", summary)
     return summary
@@ -264,10 +270,15 @@ def register(app: typer.Typer) -> None:
         open_boundary: bool = typer.Option(
             False, "--open-boundary", help="Intruders may enter through the world's mouth line at any time."
         ),
+        occlusion: bool = typer.Option(
+            True, "--occlusion/--no-occlusion",
+            help="Land blocks detection (line of sight, the default); --no-occlusion: the paper's plain disks.",
+        ),
     ) -> None:
         """Prove where no undetected intruder can be, from logged robot positions.
 
-        At each sample time the robots with a row then see a disk of radius --range; an
+        At each sample time the robots with a row then see the part of a disk of radius
+        --range that land does not hide (the whole disk with --no-occlusion); an
         intruder moves at most --intruder-speed inside the world. Writes summary.json,
         secure_zone.geojson (the guaranteed inner approximation at the last time),
         secure_zone.png and run.json/run.npz (for 'securezone escape' and 'audit').
@@ -284,6 +295,7 @@ def register(app: typer.Typer) -> None:
             at=at,
             progress=progress,
             open_boundary=open_boundary,
+            occlusion=occlusion,
         )
         typer.echo(
             f"secure zone at t={s['times'][-1]:g} s: {s['secure_area'][-1] / 1e6:.6g} km² guaranteed, "

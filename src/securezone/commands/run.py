@@ -22,6 +22,12 @@ def register(app: typer.Typer) -> None:
             "--progress/--no-progress",
             help="Progress bar with the secured fraction (default: on a terminal).",
         ),
+        occlusion: bool | None = typer.Option(
+            None,
+            "--occlusion/--no-occlusion",
+            help="Land blocks detection (line of sight); --no-occlusion: the paper's plain disks "
+            "(default: the scenario's 'occlusion' key, true unless set).",
+        ),
     ) -> None:
         """Sweep a sea with a fleet and prove where no intruder can be.
 
@@ -33,12 +39,15 @@ def register(app: typer.Typer) -> None:
         from ..mission import resolve_scenario, run_mission
 
         sc = resolve_scenario(scenario)
+        if occlusion is not None:
+            sc = sc.model_copy(update={"occlusion": occlusion})
         res = run_mission(sc, out, progress=progress)
         s = res.summary
         frac = s["secured_fraction_final"]
         msg = (f"{sc.name}: {100 * frac:.1f}% of {s['world_area_km2']:,.0f} km² proven secure after "
                f"{s['duration_s'] / 86400:.2f} days ({s['robots']} robots, {s['samples']} samples, "
-               f"{s['elapsed_s']:.0f} s) -> {out}")
+               f"{s['elapsed_s']:.0f} s, {'line-of-sight' if s.get('occlusion') else 'plain-disk'} "
+               f"footprints) -> {out}")
         typer.echo(msg)
         if s.get("tracking_warning"):
             typer.echo(f"securezone: warning: {s['tracking_warning']}", err=True)

@@ -119,7 +119,7 @@ class RasterStatic:
 
 
 def raster_static(
-    grid: Grid, world_geom: BaseGeometry, positions: np.ndarray, d: float
+    grid: Grid, world_geom: BaseGeometry, positions: np.ndarray, d: float, *, occlusion: bool = False
 ) -> RasterStatic:
     """The static case by exact cell geometry: complement of equation (12) on ``grid``.
 
@@ -130,7 +130,36 @@ def raster_static(
     """
     wr = rasterize(grid, world_geom)
     inside, touch = disk_cells(grid, positions, d)
+    if occlusion:  # land blocks detection: a cell must also be wholly visible (issue 17)
+        inside = _visible_cells(grid, world_geom, positions, d)
     return RasterStatic(world=wr, secure_inner=~wr.outer | inside, secure_outer=~wr.inner | touch)
+
+
+def _visible_cells(grid: Grid, world_geom: BaseGeometry, positions: np.ndarray, d: float) -> np.ndarray:
+    """Cells wholly inside some disk and wholly visible from its centre (shadow wedges)."""
+    from ..observer.visibility import Coast, seen_cells
+
+    coast = Coast.from_geometry(world_geom, max(d, 16 * grid.h))
+    out = np.zeros(grid.shape, bool)
+    h = grid.h
+    m = int(math.ceil(d / h)) + 2
+    n = 2 * m + 1
+    ii, jj = np.mgrid[0:n, 0:n]
+    for a in np.asarray(positions, float).reshape(-1, 2):
+        ic, jc = grid.cell_of(np.array([a[0]]), np.array([a[1]]))
+        i0, j0 = int(ic[0]) - m, int(jc[0]) - m
+        coast.estamp[-1] += 1
+        vis = seen_cells(a[0], a[1], d, 0.0, grid.x0, grid.y0, h, i0, j0, n, n, *coast.args(),
+                         coast.estamp, int(coast.estamp[-1]))
+        xl = grid.x0 + (j0 + jj) * h
+        yb = grid.y0 + (i0 + ii) * h
+        fx = np.maximum(np.abs(xl - a[0]), np.abs(xl + h - a[0]))
+        fy = np.maximum(np.abs(yb - a[1]), np.abs(yb + h - a[1]))
+        vis &= fx * fx + fy * fy <= d * d * (1 - 1e-12)
+        gi, gj = i0 + ii, j0 + jj
+        ok = vis & (gi >= 0) & (gi < grid.ny) & (gj >= 0) & (gj < grid.nx)
+        out[gi[ok], gj[ok]] = True
+    return out
 
 
 def observer_static(
@@ -143,6 +172,7 @@ def observer_static(
     scale_min: float = 1.0,
     scale_max: float = 1.0,
     footprints: list | None = None,
+    occlusion: bool = False,
 ) -> RasterStatic:
     """The static case from the guaranteed raster observer: one ``Observer.start(t, positions)``.
 
@@ -151,10 +181,12 @@ def observer_static(
     inner and outer approximations of the static secure zone (cells of O).
     """
     from ..observer.bound import Observer, ObserverSettings
+    from ..observer.visibility import occlusion_for
 
     wr = rasterize(grid, world_geom)
     settings = ObserverSettings(
-        range=d, intruder_speed=0.0, scale_min=scale_min, scale_max=scale_max
+        range=d, intruder_speed=0.0, scale_min=scale_min, scale_max=scale_max,
+        occlusion=occlusion_for(world_geom, d, grid.h, occlusion),
     )
     obs = Observer(wr, settings)
     obs.start(t, positions, footprints=footprints)
@@ -230,13 +262,19 @@ def static_case(
     cell: float,
     eps: float,
     raster: str = "observer",
+    occlusion: bool = False,
 ):
-    """Raster (``"observer"`` or ``"exact"``), codac paving and their cross-check."""
+    """Raster (``"observer"`` or ``"exact"``), codac paving and their cross-check.
+
+    With ``occlusion`` both sides use line-of-sight footprints (land blocks detection):
+    the raster its shadow wedges, codac its ``SepVisible`` (:class:`interval.LineOfSight`).
+    """
     from .. import interval
 
     grid = Grid.covering(world_geom.bounds, cell)
-    rs = _raster(raster, grid, world_geom, positions, d)
-    paving = interval.pave_static(world_geom, positions, d, eps)
+    rs = _raster(raster, grid, world_geom, positions, d, occlusion=occlusion)
+    fp = interval.LineOfSight(world_geom) if occlusion else None
+    paving = interval.pave_static(world_geom, positions, d, eps, fp)
     return rs, paving, cross_check(rs, paving, world_geom)
 
 
@@ -246,7 +284,7 @@ def _raster(
     if kind == "observer":
         return observer_static(grid, world_geom, positions, d, **kw)
     if kind == "exact":
-        return raster_static(grid, world_geom, positions, d)
+        return raster_static(grid, world_geom, positions, d, occlusion=kw.get("occlusion", False))
     raise InputError(f"--raster {kind!r}: choose one of {', '.join(RASTERS)}")
 
 
@@ -360,6 +398,7 @@ def run_static(
     cell: float | None = None,
     eps: float | None = None,
     raster: str = "observer",
+    occlusion: bool = True,
     echo=print,
 ) -> CrossCheck:
     """The ``securezone static`` command as a function (see the module docstring)."""
@@ -405,11 +444,14 @@ def run_static(
             t=at,
             scale_min=world.frame.scale_min,
             scale_max=world.frame.scale_max,
+            occlusion=occlusion,
         )
     else:
-        rs = raster_static(grid, geom, positions, d_eff)
+        rs = raster_static(grid, geom, positions, d_eff, occlusion=occlusion)
     t_raster = time.perf_counter() - t0
-    paving = interval.pave_static(geom, positions, d_eff, eps)
+    # land blocks detection on both sides (issue 17): codac's SepVisible, the raster's wedges
+    fp = interval.LineOfSight(geom) if occlusion else None
+    paving = interval.pave_static(geom, positions, d_eff, eps, fp)
     check = cross_check(rs, paving, geom)
 
     out = Path(out)
@@ -422,6 +464,7 @@ def run_static(
         "world_area_m2": float(geom.area),
         "cell_m": float(grid.h),
         "eps_m": float(eps),
+        "occlusion": bool(occlusion),
         "raster": {
             "method": raster,
             "inner_area_m2": check.raster_inner,
@@ -506,6 +549,14 @@ def register(app: typer.Typer) -> None:
                 "(exact cell/disk geometry).",
             ),
         ] = "observer",
+        occlusion: Annotated[
+            bool,
+            typer.Option(
+                "--occlusion/--no-occlusion",
+                help="Land blocks detection (line of sight, both sides; the default); "
+                "--no-occlusion: the paper's plain disks.",
+            ),
+        ] = True,
     ) -> None:
         """Cross-check the static secure zone (eq. 12, figure 5a) at time T: raster vs codac.
 
@@ -524,6 +575,7 @@ def register(app: typer.Typer) -> None:
             cell=cell,
             eps=eps,
             raster=raster,
+            occlusion=occlusion,
             echo=typer.echo,
         )
         if not check.ok:

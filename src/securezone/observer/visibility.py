@@ -195,6 +195,22 @@ class Occlusion:
         return cls(Coast.from_geometry(world, max(float(range_m), 16.0 * float(cell_m))))
 
 
+def occlusion_for(world: BaseGeometry, range_m: float, cell_m: float,
+                  enabled: bool = True) -> Occlusion | None:
+    """The :class:`Occlusion` of ``world`` (metric frame), or ``None`` when nothing can
+    block a line of sight: occlusion turned off, or a convex world without holes (no
+    edge of a convex set faces away from a point inside it).
+    """
+    if not enabled or world.is_empty:
+        return None
+    parts = list(getattr(world, "geoms", [world]))
+    if len(parts) == 1 and not list(parts[0].interiors):
+        hull = world.convex_hull.area
+        if hull - world.area <= 1e-9 * hull:
+            return None
+    return Occlusion.for_world(world, range_m, cell_m)
+
+
 # --- kernels ------------------------------------------------------------------------
 @nb.njit(cache=True, inline="always")
 def _seg_dist(ax, ay, px, py, qx, qy):

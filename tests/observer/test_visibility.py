@@ -1,0 +1,247 @@
+"""Line-of-sight footprints (issue 17) against an independent shapely oracle.
+
+The judge is ``los_oracle.py``: the visible part of each detection disk is the disk minus
+the shadow polygons of *every* edge of the world's boundary, built in vector geometry
+without any code of securezone. Checked:
+
+- footprint level, on a convex island, a thin peninsula (narrower than a cell), a ria
+  behind a cape, an archipelago of small islands and random star-shaped lands: no cell
+  counted seen has any point of O inside a shadow (the shadows are exact polygons, so
+  the only tolerance is 1e-3 m² of GEOS noise), and every cell that the oracle would
+  call seen but the code does not touches a shadow (the missed cells lie at the shadow
+  edges);
+- observer level, the whole recursion of eq. (2) with line-of-sight footprints against
+  the oracle's: no violation at any checked step, a missed band of at most 2 cells, the
+  outer approximation contains the oracle's secure zone;
+- the plain disks (``occlusion=None``) *do* violate the line-of-sight oracle on these
+  worlds, so the checks above can fail.
+"""
+
+from __future__ import annotations
+
+import functools
+import math
+
+import los_oracle as lo
+import numpy as np
+import oracle as orc
+import pytest
+import shapely
+from scipy import ndimage
+
+from securezone.grid import Grid, rasterize
+from securezone.observer import Observer, ObserverSettings
+from securezone.observer.visibility import _edt, occlusion_for, seen_cells
+
+H = 50.0  # cell (m)
+D = 600.0  # detection range (m): 12 cells
+VBAR = 1.0
+DT = 25.0  # vbar dt = half a cell
+STEPS = 41
+TOL = 1e-3  # allowed violation / area(S) (the oracle's inscribed arcs, see oracle.py)
+BAND = 2.0
+#: GEOS noise on shadow intersections (the shadows are exact polygons: a real violation
+#: is a sliver of a cell, h² = 2,500 m²)
+VIOL_M2 = 1e-3
+
+
+def _window(grid: Grid, a, d):
+    m = int(math.ceil(d / grid.h)) + 2
+    ci = int(math.floor((a[1] - grid.y0) / grid.h))
+    cj = int(math.floor((a[0] - grid.x0) / grid.h))
+    return ci - m, cj - m, 2 * m + 1
+
+
+def _seen(world, grid, a, d, err=0.0):
+    """Cells counted seen from ``a`` (the kernel's mask), their window origin, and boxes."""
+    occ = occlusion_for(world, d, grid.h)
+    c = occ.coast
+    i0, j0, n = _window(grid, a, d)
+    c.estamp[-1] += 1
+    vis = seen_cells(a[0], a[1], d, err, grid.x0, grid.y0, grid.h, i0, j0, n, n,
+                     *c.args(), c.estamp, int(c.estamp[-1]))
+    ii, jj = np.mgrid[0:n, 0:n]
+    xl = grid.x0 + (j0 + jj) * grid.h
+    yb = grid.y0 + (i0 + ii) * grid.h
+    far = np.hypot(np.maximum(abs(xl - a[0]), abs(xl + grid.h - a[0])),
+                   np.maximum(abs(yb - a[1]), abs(yb + grid.h - a[1])))
+    boxes = shapely.box(xl, yb, xl + grid.h, yb + grid.h)
+    return vis & (far <= d), far, boxes
+
+
+def _footprint_check(world, points, d=D, h=H):
+    """Violation area (m²), hidden cells, missed cells and the worst missed-cell distance
+    (cells) to the shadows, over robot ``points``."""
+    grid = Grid.covering(world.bounds, h)
+    edges = lo.edges(world)
+    viol = 0.0
+    hidden_total = 0
+    missed = 0
+    worst = 0.0
+    for a in points:
+        seen, far, boxes = _seen(world, grid, a, d)
+        sh = lo.shadows(edges, a, d)
+        part = shapely.intersection(boxes, world)
+        inter = shapely.area(part)
+        hid = np.zeros(seen.shape, bool)
+        cand = np.nonzero(shapely.intersects(boxes, sh) & (inter > 0))
+        for k in zip(*cand, strict=True):
+            hid[k] = shapely.intersection(part[k], sh).area > 0
+        viol += sum(shapely.intersection(part[k], sh).area for k in zip(*np.nonzero(seen & hid), strict=True))
+        hidden_total += int(np.count_nonzero(hid & (far <= d)))
+        miss = (far <= d) & (inter > 0) & ~hid & ~seen
+        missed += int(np.count_nonzero(miss))
+        if miss.any():
+            worst = max(worst, float(shapely.distance(boxes[miss], sh).max() / h))
+    return viol, hidden_total, missed, worst
+
+
+def _sea_points(world, n, seed):
+    rng = np.random.default_rng(seed)
+    x0, y0, x1, y1 = world.bounds
+    p = rng.uniform([x0 + 100, y0 + 100], [x1 - 100, y1 - 100], size=(4 * n, 2))
+    return p[shapely.contains_xy(world, p[:, 0], p[:, 1])][:n]
+
+
+@pytest.mark.parametrize("name", lo.WORLDS)
+def test_footprint_never_sees_into_a_shadow(name):
+    w = lo.world(name)
+    viol, hidden, missed, worst = _footprint_check(w, _sea_points(w, 30, 1))
+    assert hidden > 0, "the test world hides nothing: the check could not fail"
+    assert viol <= VIOL_M2, f"{viol:.3g} m² of cells counted seen lie in a shadow"
+    assert worst <= 2.0, f"a missed cell lies {worst:.2f} cells from every shadow"
+    print(f"{name}: {hidden} hidden cells, {missed} missed, all touching a shadow")
+
+
+def _star(rng, c, r0, n):
+    ang = np.sort(rng.uniform(0, 2 * np.pi, n))
+    rad = r0 * rng.uniform(0.15, 1.0, n)
+    return shapely.Polygon(np.c_[c[0] + rad * np.cos(ang), c[1] + rad * np.sin(ang)]).buffer(0)
+
+
+@pytest.mark.parametrize("seed", range(4))
+def test_footprint_random_lands(seed):
+    """Lands nobody drew: concave stars, spikes thinner than a cell, a jagged outer coast."""
+    rng = np.random.default_rng(100 + seed)
+    sea = shapely.Polygon(np.c_[[0, 3000, 3000, 1800, 1500, 1200, 0], [0, 0, 2000, 2000, 1300, 2000, 2000]])
+    lands = [_star(rng, rng.uniform([500, 400], [2500, 1600]), rng.uniform(80, 400), int(rng.integers(5, 14)))
+             for _ in range(int(rng.integers(2, 6)))]
+    w = shapely.difference(sea, shapely.union_all(lands))
+    viol, hidden, _, worst = _footprint_check(w, _sea_points(w, 12, seed))
+    assert hidden > 0
+    assert viol <= VIOL_M2, f"{viol:.3g} m² counted seen inside a shadow"
+    assert worst <= 2.0
+
+
+def test_position_error_sees_from_every_possible_position():
+    w = lo.world("ria")
+    grid = Grid.covering(w.bounds, H)
+    edges = lo.edges(w)
+    err = 40.0
+    for a in _sea_points(w, 10, 3):
+        if shapely.distance(shapely.Point(a), shapely.boundary(w)) <= 2 * err:
+            continue
+        seen, _, boxes = _seen(w, grid, a, D - err, err)
+        ang = np.linspace(0, 2 * np.pi, 24, endpoint=False)
+        alts = np.vstack([a, a + err * np.c_[np.cos(ang), np.sin(ang)]])
+        sh = shapely.union_all([lo.shadows(edges, b, D) for b in alts])
+        bad = shapely.intersection(shapely.intersection(shapely.union_all(boxes[seen]), w), sh).area
+        assert bad <= VIOL_M2
+
+
+def test_robot_over_land_sees_nothing():
+    w = lo.world("island")
+    grid = Grid.covering(w.bounds, H)
+    seen, _, boxes = _seen(w, grid, np.array([1500.0, 1000.0]), D)
+    assert shapely.intersection(shapely.union_all(boxes[seen]), w).area == 0.0
+
+
+def test_convex_world_needs_no_occlusion():
+    assert occlusion_for(shapely.box(0, 0, 10, 10), 5.0, 1.0) is None
+    assert occlusion_for(lo.world("island"), D, H) is not None
+    assert occlusion_for(lo.world("island"), D, H, enabled=False) is None
+
+
+def test_edt_is_exact():
+    rng = np.random.default_rng(0)
+    for shape in [(7, 9), (30, 30), (1, 5)]:
+        m = rng.random(shape) < 0.08
+        m[0, 0] = True
+        want = ndimage.distance_transform_edt(~m) ** 2
+        np.testing.assert_allclose(_edt(m), want, atol=1e-9)
+
+
+# --- the observer over whole runs -------------------------------------------------------
+@functools.cache
+def _run(name: str, occlusion: bool):
+    w = lo.world(name)
+    grid = Grid.covering(w.bounds, H)
+    wr = rasterize(grid, w)
+    t, pos = lo.tracks(name, STEPS, DT)
+    st = ObserverSettings(range=D, intruder_speed=VBAR, occlusion=occlusion_for(w, D, H, occlusion))
+    obs = Observer(wr, st)
+    ora = lo.LineOfSightOracle(w, D, VBAR)
+    out = []
+    for k in range(STEPS):
+        (obs.start if k == 0 else obs.update)(t[k], pos[k])
+        (ora.start if k == 0 else ora.update)(t[k], pos[k])
+        if k % 10 == 0 or k == STEPS - 1:
+            sec = ora.secure()
+            inner = orc.compare(obs.secure_inner(), grid.x0, grid.y0, H, w, sec)
+            outer_cells = orc.cells_to_geometry(obs.secure_outer(), grid.x0, grid.y0, H)
+            outer_miss = shapely.difference(sec, outer_cells).area
+            out.append((k, inner, outer_miss))
+    return out
+
+
+@pytest.mark.parametrize("name", lo.WORLDS)
+def test_observer_inside_line_of_sight_oracle(name):
+    for k, c, outer_miss in _run(name, True):
+        assert c.violation <= TOL * c.oracle_area, (
+            f"step {k}: {c.violation:.1f} m² reported secure outside the oracle's S ({c.violation_pct:.3f}%)"
+        )
+        assert c.missed <= BAND * H * c.perimeter, f"step {k}: missed band {c.band:.2f} cells"
+        assert outer_miss <= TOL * c.oracle_area, f"step {k}: the outer approximation misses {outer_miss:.0f} m²"
+    print(f"{name}: missed band by step " + ", ".join(f"{k}: {c.band:.2f}" for k, c, _ in _run(name, True)))
+
+
+@pytest.mark.parametrize("name", ["peninsula", "ria", "archipelago"])
+def test_plain_disks_see_through_land(name):
+    """Without occlusion the observer claims cells no sensor could cover: the oracle catches it."""
+    worst = max(c.violation_pct for _, c, _ in _run(name, False))
+    assert worst > 1.0, f"plain disks only {worst:.3f}% outside the line-of-sight S"
+
+
+def test_far_from_land_keeps_the_disk_path():
+    w = lo.world("island")
+    grid = Grid.covering(w.bounds, H)
+    wr = rasterize(grid, w)
+    pos = [np.array([[300.0, 300.0], [2700.0, 1700.0]]) + [[5.0 * k, 0.0], [0.0, -5.0 * k]] for k in range(6)]
+    E = []
+    for occ in (occlusion_for(w, D, H), None):
+        obs = Observer(wr, ObserverSettings(range=D, intruder_speed=VBAR, occlusion=occ))
+        for k, p in enumerate(pos):
+            (obs.start if k == 0 else obs.update)(DT * k, p)
+        E.append(obs.secure_inner())
+    np.testing.assert_array_equal(E[0], E[1])
+
+
+# --- securezone static: codac's SepVisible against the raster's shadow wedges -----------
+@pytest.mark.parametrize(("name", "raster"), [("island", "observer"), ("peninsula", "observer"),
+                                              ("ria", "exact"), ("archipelago", "observer")])
+def test_static_codac_and_raster_agree_with_occlusion(name, raster):
+    pytest.importorskip("codac")
+    from securezone.commands.static import static_case
+
+    w = lo.world(name)
+    _, pos = lo.tracks(name, STEPS, DT)
+    rs, paving, chk = static_case(w, pos[20], D, H, 2 * H, raster=raster, occlusion=True)
+    assert chk.ok, chk.as_dict()
+    assert chk.raster_inner > 0.5 * chk.codac_inner  # both sides see something
+    if name == "archipelago":
+        # the plain disks' raster claims area that codac's line of sight proves hidden:
+        # the cross-check would catch a raster that ignores land
+        plain = static_case(w, pos[20], D, H, 2 * H, raster=raster, occlusion=False)[0]
+        from securezone.commands.static import cross_check
+
+        assert not cross_check(plain, paving, w).ok
