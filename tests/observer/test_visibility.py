@@ -201,7 +201,9 @@ def test_observer_inside_line_of_sight_oracle(name):
             f"step {k}: {c.violation:.1f} m² reported secure outside the oracle's S ({c.violation_pct:.3f}%)"
         )
         assert c.missed <= BAND * H * c.perimeter, f"step {k}: missed band {c.band:.2f} cells"
-        assert outer_miss <= TOL * c.oracle_area, f"step {k}: the outer approximation misses {outer_miss:.0f} m²"
+        assert outer_miss <= TOL * c.oracle_area, (
+            f"step {k}: the outer approximation misses {outer_miss:.0f} m²"
+        )
     print(f"{name}: missed band by step " + ", ".join(f"{k}: {c.band:.2f}" for k, c, _ in _run(name, True)))
 
 
@@ -245,3 +247,43 @@ def test_static_codac_and_raster_agree_with_occlusion(name, raster):
         from securezone.commands.static import cross_check
 
         assert not cross_check(plain, paving, w).ok
+
+
+# --- the commands --------------------------------------------------------------------------
+def test_observe_uses_line_of_sight_by_default(tmp_path):
+    """``securezone observe`` on a world with land: occlusion on, and ``--no-occlusion``
+    gives the paper's disks (larger, and not guaranteed here); summary.json and run.json say which."""
+    import json
+
+    from securezone.cli import main
+    from securezone.escape import observer_settings
+    from securezone.io import write_tracks
+    from securezone.runstore import load_run
+
+    w = lo.world("peninsula")
+    wpath = tmp_path / "peninsula.geojson"
+    wpath.write_text(json.dumps({"type": "Feature", "properties": {},
+                                 "geometry": shapely.geometry.mapping(w)}))
+    t, pos = lo.tracks("peninsula", 11, DT)
+    p = np.vstack(pos)
+    n = len(pos[0])
+    tr = tmp_path / "t.csv"
+    write_tracks(tr, np.repeat(t, n), np.tile(["a", "b"], len(t)), p[:, 0], p[:, 1], geographic=False)
+    area = {}
+    for flag in ("--occlusion", "--no-occlusion"):
+        out = tmp_path / flag
+        rc = main(["observe", str(tr), "--range", str(D), "--intruder-speed", "1", "--world", str(wpath),
+                   "--cell", str(H), "--out", str(out), "--no-progress", flag])
+        assert rc in (0, None)
+        s = json.loads((out / "summary.json").read_text())
+        assert s["occlusion"] is (flag == "--occlusion")
+        assert (observer_settings(load_run(out)).occlusion is not None) is (flag == "--occlusion")
+        area[flag] = s["secure_area"][-1]
+    assert area["--occlusion"] < area["--no-occlusion"]
+
+
+def test_scenario_key_occlusion():
+    from securezone.mission import Scenario
+
+    assert Scenario().occlusion is True
+    assert Scenario(occlusion=False).occlusion is False

@@ -272,7 +272,8 @@ def register(app: typer.Typer) -> None:
         ),
         occlusion: bool = typer.Option(
             True, "--occlusion/--no-occlusion",
-            help="Land blocks detection (line of sight, the default); --no-occlusion: the paper's plain disks.",
+            help="Land blocks detection (line of sight, the default); "
+            "--no-occlusion: the paper's plain disks.",
         ),
     ) -> None:
         """Prove where no undetected intruder can be, from logged robot positions.

@@ -36,11 +36,17 @@ cell lies in that hull). This loses the cells that hold coast.
 
 The raise
 ---------
-With ``B`` the cells of the robot's window that touch O and are not seen, X after
-this detection lies in ``B`` (and outside the window), so for a seen cell ``c``
-``dist(c, X) >= gap(c, B)``: the lower bound ``T`` is raised to that gap (an exact
-Euclidean distance transform, squares to squares). Cells of an open boundary count
-as unseen (X is there at every step).
+After this detection X lies outside the disk or in a shadow (or on an open boundary),
+so for a seen cell ``c`` (eq. 2 and 12, the bound ``T <= dist(c, X)`` of
+:mod:`securezone.observer.bound`)
+
+.. math:: T(c) \ge \min\big(d - \max_{p \in c} |p - a|,\ \min_e \operatorname{dist}(c, W_a(e))\big),
+
+with the exact square-to-wedge distance (the wedges are convex: nearest between a
+vertex of one and an edge of the other), and the gap to the cells of an open
+boundary. With a position error the wedges are not used: the second term is the gap
+to the cells that meet the disk and are not seen (an exact Euclidean distance
+transform, squares to squares).
 
 The outer approximation keeps the plain disk of radius ``d + E``: it over-estimates
 what was seen, which is what an outer bound may do.
@@ -405,17 +411,62 @@ def _edt(block):
     return D
 
 
+@nb.njit(cache=True, inline="always")
+def _pt_seg(x, y, px, py, qx, qy, ray):
+    """Distance from ``(x, y)`` to the segment ``[p, q]`` (or the ray from ``p`` through ``q``)."""
+    ux = qx - px
+    uy = qy - py
+    L2 = ux * ux + uy * uy
+    t = ((x - px) * ux + (y - py) * uy) / L2 if L2 > 0 else 0.0
+    t = max(t, 0.0) if ray else min(max(t, 0.0), 1.0)
+    dx = px + t * ux - x
+    dy = py + t * uy - y
+    return math.sqrt(dx * dx + dy * dy)
+
+
+@nb.njit(cache=True, inline="always")
+def _square_wedge_dist(ax, ay, sx, sy, tx, ty, xl, yb, h):
+    """Distance between a square and the wedge of :func:`_in_wedge`, when they are disjoint.
+
+    Two disjoint convex sets are nearest between a vertex of one and an edge of the
+    other: the square's corners against the wedge's edge and two rays, the wedge's
+    two vertices against the square.
+    """
+    best = np.inf
+    for cx in (xl, xl + h):
+        for cy in (yb, yb + h):
+            best = min(best, _pt_seg(cx, cy, sx, sy, tx, ty, False))
+            best = min(best, _pt_seg(cx, cy, sx, sy, 2.0 * sx - ax, 2.0 * sy - ay, True))
+            best = min(best, _pt_seg(cx, cy, tx, ty, 2.0 * tx - ax, 2.0 * ty - ay, True))
+    for vx, vy in ((sx, sy), (tx, ty)):
+        dx = max(xl - vx, 0.0, vx - xl - h)
+        dy = max(yb - vy, 0.0, vy - yb - h)
+        best = min(best, math.sqrt(dx * dx + dy * dy))
+    return best
+
+
 @nb.njit(cache=True)
 def seen_cells(ax, ay, radius, err, x0, y0, h, i0, j0, ni, nj,
                cpx, cpy, cqx, cqy, bx0, by0, bsize, bstart, bend, items, estamp, sval):
+    return seen_cells_dist(ax, ay, radius, err, x0, y0, h, i0, j0, ni, nj, cpx, cpy, cqx, cqy,
+                           bx0, by0, bsize, bstart, bend, items, estamp, sval, False)[0]
+
+
+@nb.njit(cache=True)
+def seen_cells_dist(ax, ay, radius, err, x0, y0, h, i0, j0, ni, nj,
+                    cpx, cpy, cqx, cqy, bx0, by0, bsize, bstart, bend, items, estamp, sval, want):
     """The cells of the window ``[i0, i0 + ni) x [j0, j0 + nj)`` that meet the disk
     ``D(a, radius)`` and that no coast edge hides any part of (see the module docstring).
 
     A cell whose farthest corner is also within ``radius`` is *seen*; ``err`` is the
     position error. ``estamp`` (one int64 per edge) is scratch that dedupes edges
     across buckets; ``sval`` must differ from every earlier call's.
+
+    :func:`seen_cells_dist` also returns (``want``, no position error) each visible
+    cell's distance to the nearest shadow wedge (``inf`` when none is within reach).
     """
     seen = np.zeros((ni, nj), np.bool_)
+    dist = np.full((ni, nj) if want else (1, 1), np.inf)
     any_seen = False
     for i in range(ni):
         yb = y0 + (i0 + i) * h
@@ -427,8 +478,10 @@ def seen_cells(ax, ay, radius, err, x0, y0, h, i0, j0, ni, nj,
                 seen[i, j] = True
                 any_seen = True
     if not any_seen:
-        return seen
+        return seen, dist
     reach = radius + 2.0 * err + 1e-6
+    nw = 0
+    ws = np.empty((64, 4))  # the wedges (s, t ends), for the distances
     nby, nbx = bstart.shape
     r0 = max(int(math.floor((ay - reach - by0) / bsize)), 0)
     r1 = min(int(math.floor((ay + reach - by0) / bsize)), nby - 1)
@@ -490,7 +543,30 @@ def seen_cells(ax, ay, radius, err, x0, y0, h, i0, j0, ni, nj,
                     for j in range(ja, jb + 1):
                         if seen[i, j] and _in_wedge(ax, ay, sx, sy, tx, ty, wx0 + j * h, yb, h, tol):
                             seen[i, j] = False
-    return seen
+                if want:
+                    if nw == ws.shape[0]:
+                        grown = np.empty((2 * nw, 4))
+                        grown[:nw] = ws
+                        ws = grown
+                    ws[nw, 0] = sx
+                    ws[nw, 1] = sy
+                    ws[nw, 2] = tx
+                    ws[nw, 3] = ty
+                    nw += 1
+    if want and err == 0.0:
+        for i in range(ni):
+            yb = wy0 + i * h
+            for j in range(nj):
+                if not seen[i, j]:
+                    continue
+                best = np.inf
+                for w in range(nw):
+                    dd = _square_wedge_dist(ax, ay, ws[w, 0], ws[w, 1], ws[w, 2], ws[w, 3],
+                                            wx0 + j * h, yb, h)
+                    if dd < best:
+                        best = dd
+                dist[i, j] = best
+    return seen, dist
 
 
 @nb.njit(cache=True)
@@ -518,8 +594,10 @@ def los_raise(E, R, px, py, radius, err, x0, y0, h, touched, cap_i, cap_j,
         ni = nj = 2 * m + 1
         if i0 + ni <= 0 or j0 + nj <= 0 or i0 >= ny or j0 >= nx:
             continue
-        vis = seen_cells(ax, ay, radius, err, x0, y0, h, i0, j0, ni, nj, cpx, cpy, cqx, cqy,
-                         bx0, by0, bsize, bstart, bend, items, estamp, sbase + k)
+        vis, wd = seen_cells_dist(ax, ay, radius, err, x0, y0, h, i0, j0, ni, nj, cpx, cpy, cqx,
+                                  cqy, bx0, by0, bsize, bstart, bend, items, estamp, sbase + k,
+                                  err == 0.0)
+        exact = err == 0.0  # distances to the wedges themselves, else to the hidden cells
         # X after this detection lies outside the disk or in the cells that meet it
         # and are hidden (or on an open boundary): T >= min(radius - farthest corner,
         # gap to those cells). Blockers are dilated by one cell so that centre
@@ -531,7 +609,7 @@ def los_raise(E, R, px, py, radius, err, x0, y0, h, touched, cap_i, cap_j,
             yb = y0 + gi * h
             for j in range(nj):
                 gj = j0 + j
-                if vis[i, j] or gi < 0 or gj < 0 or gi >= ny or gj >= nx or E[gi, gj] == INF32:
+                if exact or vis[i, j] or gi < 0 or gj < 0 or gi >= ny or gj >= nx or E[gi, gj] == INF32:
                     continue
                 xl = x0 + gj * h
                 dx = max(xl - ax, 0.0, ax - xl - h)
@@ -572,6 +650,8 @@ def los_raise(E, R, px, py, radius, err, x0, y0, h, touched, cap_i, cap_j,
                 dx = max(abs(xl - ax), abs(xl + h - ax))
                 dy = max(abs(yb - ay), abs(yb + h - ay))
                 val = min(radius - math.sqrt(dx * dx + dy * dy), math.sqrt(D[i, j]) * h)
+                if exact:  # minus a hair for the rounding of the distances
+                    val = min(val, wd[i, j] - TOL_M - 1e-12 * (abs(xl) + abs(yb)))
                 if val <= 0.0:
                     continue
                 cand = down32(R + val)
