@@ -93,9 +93,12 @@ def observe_case(case: dict, folder: Path, *, range_m: float | None = None) -> P
 
     tracks, world = write_case(case, folder)
     out = folder / "run"
+    # plain disks: the witness search and its checker model detection by disks (eq. 11);
+    # with line-of-sight footprints (issue 17) the possible sets hold shadows that no
+    # disk-avoiding witness can reach, see docs/visibility.md
     observe_tracks(tracks, range_m=float(case["d"] if range_m is None else range_m),
                    intruder_speed=float(case["vbar"]), out=out, world_spec=str(world), cell=H,
-                   progress=False, png=False)
+                   progress=False, png=False, occlusion=False)
     return out
 
 
