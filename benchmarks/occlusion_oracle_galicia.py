@@ -1,0 +1,57 @@
+"""The line-of-sight observer and the plain disks against the continuous line-of-sight
+oracle on a clipped corner of a recorded run (issue 17, docs/visibility.md).
+
+Clipping the world to a box only removes intruder paths, so the clipped oracle's X
+is a subset of the full world's X in the box: a secure zone that shrinks there shows a
+real leak of the full world.
+
+Run: ``python benchmarks/occlusion_oracle_galicia.py RUN_DIR XMIN YMIN XMAX YMAX STEPS [CELL]``
+(metric frame of the run's world), e.g. a ``securezone run --no-occlusion`` folder and
+``-330000 -230000 -230000 -140000 80`` for the Galician end of the default barrier.
+"""
+
+import sys
+import time
+from pathlib import Path
+
+sys.path.insert(0, str(Path(__file__).resolve().parents[1] / "tests" / "observer"))
+
+import los_oracle as lo  # noqa: E402
+import oracle as orc  # noqa: E402
+import shapely  # noqa: E402
+
+from securezone.grid import Grid, rasterize  # noqa: E402
+from securezone.observer import Observer, ObserverSettings  # noqa: E402
+from securezone.observer.visibility import occlusion_for  # noqa: E402
+from securezone.runstore import load_run  # noqa: E402
+
+r = load_run(sys.argv[1])
+W = r.world.geometry
+x0, y0, x1, y1 = (float(v) for v in sys.argv[2:6])
+steps = int(sys.argv[6])
+h = float(sys.argv[7]) if len(sys.argv) > 7 else r.grid.h
+w = shapely.intersection(W, shapely.box(x0, y0, x1, y1))
+w = max(shapely.get_parts(w), key=lambda g: g.area) if w.geom_type == "MultiPolygon" else w
+print("edges", len(lo.edges(w)), "area km2", w.area / 1e6)
+g = Grid.covering(w.bounds, h)
+wr = rasterize(g, w)
+d, vbar = r.range, r.intruder_speed
+obs = {o: Observer(wr, ObserverSettings(range=d, intruder_speed=vbar, occlusion=occlusion_for(w, d, h, o)))
+       for o in (True, False)}
+ora = lo.LineOfSightOracle(w, d, vbar)
+t0 = time.perf_counter()
+for k in range(steps):
+    p = r.positions_at(k)
+    sel = (p[:, 0] > x0 - d) & (p[:, 0] < x1 + d) & (p[:, 1] > y0 - d) & (p[:, 1] < y1 + d)
+    p = p[sel]
+    for o in obs.values():
+        (o.start if k == 0 else o.update)(r.times[k], p)
+    (ora.start if k == 0 else ora.update)(r.times[k], p)
+    if k % 10 == 0 or k == steps - 1:
+        sec = ora.secure()
+        c = orc.compare(obs[True].secure_inner(), g.x0, g.y0, h, w, sec)
+        cp = orc.compare(obs[False].secure_inner(), g.x0, g.y0, h, w, sec)
+        print(k, f"robots {sel.sum()}, LOS oracle S {c.oracle_area / 1e6:.1f} km2; raster LOS "
+              f"{c.reported_area / 1e6:.1f} km2 (violation {c.violation_pct:.3f}%); plain disks "
+              f"{cp.reported_area / 1e6:.1f} km2 (outside the LOS oracle's S {cp.violation_pct:.2f}%), "
+              f"{time.perf_counter() - t0:.0f}s", flush=True)
