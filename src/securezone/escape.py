@@ -1524,7 +1524,7 @@ def witness_fraction(problem: EscapeProblem, possible: np.ndarray, k: int, n: in
 def observer_settings(run):
     """The :class:`~securezone.observer.ObserverSettings` a stored run was made with."""
     from .observer import ObserverSettings
-    from .observer.visibility import occlusion_for
+    from .observer.visibility import occlusion_of
 
     open_b = bool(run.meta.get("open_boundary", False))
     # runs made before line-of-sight footprints (issue 17) used plain disks
@@ -1536,7 +1536,7 @@ def observer_settings(run):
         scale_min=float(run.world.frame.scale_min),
         scale_max=float(run.world.frame.scale_max),
         open_boundary=run.world.mouth if open_b else None,
-        occlusion=occlusion_for(run.world.geometry, float(run.range), float(run.grid.h), occl),
+        occlusion=occlusion_of(run.world, float(run.range), float(run.grid.h), occl),
     )
 
 

@@ -544,7 +544,7 @@ def run_mission(
     from .dynamics import Unicycle, UnicycleParams
     from .grid import Grid, rasterize
     from .observer import ObserverSettings
-    from .observer.visibility import occlusion_for
+    from .observer.visibility import occlusion_of
     from .pipeline import run_pass, run_smoother
     from .simulate import step_tracking
     from .strategies import SecureZoneView, make_strategy
@@ -563,7 +563,7 @@ def run_mission(
         range=sc.range_m, intruder_speed=sc.intruder_speed_mps, position_error=sc.position_error_m,
         scale_min=frame.scale_min, scale_max=frame.scale_max,
         open_boundary=world.mouth if sc.open_boundary else None,
-        occlusion=occlusion_for(world.geometry, sc.range_m, grid.h, sc.occlusion),
+        occlusion=occlusion_of(world, sc.range_m, grid.h, sc.occlusion),
     )
     # --- the strategy, with what the mission's arithmetic says
     params = sc.strategy.params()

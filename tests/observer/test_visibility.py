@@ -287,3 +287,24 @@ def test_scenario_key_occlusion():
 
     assert Scenario().occlusion is True
     assert Scenario(occlusion=False).occlusion is False
+
+
+def test_grown_sea_is_not_used_for_obstacles():
+    """A world whose sea was grown to hold the true sea (issue 10's lon/lat margin) must
+    not thin its land for occlusion: the edges come from a sea inside the true one."""
+    from types import SimpleNamespace
+
+    from securezone.observer.visibility import occlusion_of
+
+    true_sea = lo.world("peninsula")
+    err = 2.0
+    frame = SimpleNamespace(geometry_to_metric_bounded=lambda g: (g, err))
+    grown = shapely.buffer(true_sea, 2 * err + 1e-3, join_style="mitre")
+    world = SimpleNamespace(geometry=grown, source=true_sea, margin_m=2 * err + 1e-3, frame=frame)
+    c = occlusion_of(world, D, H).coast
+    ends = shapely.points(np.c_[np.r_[c.px, c.qx], np.r_[c.py, c.qy]])
+    # every edge end lies inside the true sea, about 2 err from its coast: the land the
+    # obstacles bound holds the true land
+    assert shapely.contains(true_sea.buffer(-1.9 * err), ends).all()
+    plain = SimpleNamespace(geometry=true_sea, frame=SimpleNamespace())
+    assert occlusion_of(plain, D, H).coast.n_edges == len(lo.edges(true_sea))

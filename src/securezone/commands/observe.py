@@ -57,7 +57,7 @@ def observe_tracks(
     from ..grid import Grid, mask_to_geometry, rasterize
     from ..io import read_tracks, write_geojson, write_json
     from ..observer import ObserverSettings
-    from ..observer.visibility import occlusion_for
+    from ..observer.visibility import occlusion_of
     from ..pipeline import run_pass
     from ..runstore import save_run
     from ..world import World, load_world
@@ -143,7 +143,7 @@ def observe_tracks(
         scale_max=frame.scale_max,
         open_boundary=world.mouth if open_boundary else None,
         # land blocks detection (issue 17); None for a convex world or --no-occlusion
-        occlusion=occlusion_for(world.geometry, range_m, grid.h, occlusion),
+        occlusion=occlusion_of(world, range_m, grid.h, occlusion),
     )
     positions = tracks.positions_by_time(mx, my)
     cb, close = _progress(len(times), "observe", progress)

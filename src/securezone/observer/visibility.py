@@ -217,6 +217,25 @@ def occlusion_for(world: BaseGeometry, range_m: float, cell_m: float,
     return Occlusion.for_world(world, range_m, cell_m)
 
 
+def occlusion_of(world, range_m: float, cell_m: float, enabled: bool = True) -> Occlusion | None:
+    """:func:`occlusion_for` a :class:`securezone.world.World`, with land on the safe side.
+
+    Obstacles must be over-approximated (a thinner headland hides less). A world whose
+    metric sea was grown to hold the true sea (``margin_m > 0``: lon/lat edges and
+    their projection's chord error) is therefore not used as is: the edges come from
+    its densified projection shrunk by twice the chord error (and 1 %, 1 mm more for
+    GEOS's chords), so that the sea used here lies inside the true sea.
+    """
+    geom = world.geometry
+    margin = float(getattr(world, "margin_m", 0.0) or 0.0)
+    src = getattr(world, "source", None)
+    bounded = getattr(world.frame, "geometry_to_metric_bounded", None)
+    if enabled and margin > 0 and src is not None and bounded is not None:
+        metric, err = bounded(src)
+        geom = shapely.buffer(metric, -(2.0 * err * 1.01 + 2e-3))
+    return occlusion_for(geom, range_m, cell_m, enabled)
+
+
 # --- kernels ------------------------------------------------------------------------
 @nb.njit(cache=True, inline="always")
 def _seg_dist(ax, ay, px, py, qx, qy):
