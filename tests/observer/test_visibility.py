@@ -282,11 +282,16 @@ def test_observe_uses_line_of_sight_by_default(tmp_path):
     assert area["--occlusion"] < area["--no-occlusion"]
 
 
-def test_scenario_key_occlusion():
-    from securezone.mission import Scenario
+def test_scenario_key_occlusion(tmp_path):
+    from securezone.errors import InputError
+    from securezone.mission import Scenario, load_scenario
 
     assert Scenario().occlusion is True
-    assert Scenario(occlusion=False).occlusion is False
+    (tmp_path / "a.yaml").write_text("name: t\nworld: biscay\nocclusion: false\n")
+    assert load_scenario(tmp_path / "a.yaml").occlusion is False
+    (tmp_path / "b.yaml").write_text("name: t\nworld: biscay\nocclusion: maybe\n")
+    with pytest.raises(InputError, match="b.yaml:3"):
+        load_scenario(tmp_path / "b.yaml")
 
 
 def test_grown_sea_is_not_used_for_obstacles():
@@ -308,3 +313,22 @@ def test_grown_sea_is_not_used_for_obstacles():
     assert shapely.contains(true_sea.buffer(-1.9 * err), ends).all()
     plain = SimpleNamespace(geometry=true_sea, frame=SimpleNamespace())
     assert occlusion_of(plain, D, H).coast.n_edges == len(lo.edges(true_sea))
+
+
+def test_observer_with_position_error_inside_oracle():
+    """With a position error the reported zone must hold for every true position, the
+    reported one included: inside the line-of-sight oracle run on the reported tracks."""
+    w = lo.world("ria")
+    grid = Grid.covering(w.bounds, H)
+    t, pos = lo.tracks("ria", 21, DT)
+    st = ObserverSettings(range=D, intruder_speed=VBAR, position_error=30.0, occlusion=occlusion_for(w, D, H))
+    obs = Observer(rasterize(grid, w), st)
+    ora = lo.LineOfSightOracle(w, D, VBAR)
+    for k in range(len(t)):
+        (obs.start if k == 0 else obs.update)(t[k], pos[k])
+        (ora.start if k == 0 else ora.update)(t[k], pos[k])
+    c = orc.compare(obs.secure_inner(), grid.x0, grid.y0, H, w, ora.secure())
+    assert c.violation <= TOL * c.oracle_area
+    # the hull rule never sees cells that hold coast (docs/visibility.md): 46% of S here,
+    # against 98% without position error
+    assert c.reported_area > 0.3 * c.oracle_area
