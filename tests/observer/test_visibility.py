@@ -133,20 +133,30 @@ def test_footprint_random_lands(seed):
     assert worst <= 2.0
 
 
-def test_position_error_sees_from_every_possible_position():
-    w = lo.world("ria")
+@pytest.mark.parametrize("name", ["ria", "archipelago", "peninsula"])
+def test_position_error_sees_from_every_possible_position(name):
+    """With a position error E a seen cell must be seen from every point of D(a, E):
+    checked against the oracle's shadows from 24 points on the error circle and the
+    centre, for robots anywhere (near the coast too, where some positions are on land)."""
+    w = lo.world(name)
     grid = Grid.covering(w.bounds, H)
     edges = lo.edges(w)
     err = 40.0
-    for a in _sea_points(w, 10, 3):
-        if shapely.distance(shapely.Point(a), shapely.boundary(w)) <= 2 * err:
-            continue
+    rng = np.random.default_rng(3)
+    pts = _sea_points(w, 8, 3)
+    # and robots right at the coast: within E of it
+    b = shapely.get_coordinates(shapely.boundary(w))
+    pts = np.vstack([pts, b[rng.choice(len(b), 4)] + rng.uniform(-err, err, (4, 2))])
+    nseen = 0
+    for a in pts:
         seen, _, boxes = _seen(w, grid, a, D - err, err)
+        nseen += int(seen.sum())
         ang = np.linspace(0, 2 * np.pi, 24, endpoint=False)
         alts = np.vstack([a, a + err * np.c_[np.cos(ang), np.sin(ang)]])
-        sh = shapely.union_all([lo.shadows(edges, b, D) for b in alts])
+        sh = shapely.union_all([lo.shadows(edges, q, D) for q in alts])
         bad = shapely.intersection(shapely.intersection(shapely.union_all(boxes[seen]), w), sh).area
-        assert bad <= VIOL_M2
+        assert bad <= VIOL_M2, f"robot at {a}: {bad:.3g} m² seen but hidden from a possible position"
+    assert nseen > 0
 
 
 def test_robot_over_land_sees_nothing():
@@ -329,6 +339,5 @@ def test_observer_with_position_error_inside_oracle():
         (ora.start if k == 0 else ora.update)(t[k], pos[k])
     c = orc.compare(obs.secure_inner(), grid.x0, grid.y0, H, w, ora.secure())
     assert c.violation <= TOL * c.oracle_area
-    # the hull rule never sees cells that hold coast (docs/visibility.md): 46% of S here,
-    # against 98% without position error
-    assert c.reported_area > 0.3 * c.oracle_area
+    # 78% of S here with E = 30 m, against 98% without position error (docs/visibility.md)
+    assert c.reported_area > 0.6 * c.oracle_area

@@ -31,8 +31,9 @@ A robot over land sees nothing: the first crossing of each ray re-enters O.
 
 With a position error ``E > 0`` the robot may be anywhere in ``D(a, E)``; a cell then
 counts as seen only if the convex hull of the square ``a + [-E, E]^2`` and the cell
-meets no coast edge at all (every segment from a possible position to a point of the
-cell lies in that hull). This loses the cells that hold coast.
+(which holds every segment from a possible position to a point of the cell) meets no
+edge that faces away from some point of that square (by the argument above, only such
+an edge can hide a point of O from that point).
 
 The raise
 ---------
@@ -526,6 +527,15 @@ def seen_cells_dist(ax, ay, radius, err, x0, y0, h, i0, j0, ni, nj,
                 L = math.sqrt(ux * ux + uy * uy)
                 tol = TOL_M + 1e-12 * (abs(ax) + abs(ay) + L)
                 if err > 0.0:
+                    # only an edge that faces away from some possible position can hide
+                    # a point of O (a ray's last crossing re-enters O): skip the edges
+                    # with the whole square a + [-err, err]^2 strictly on their sea side
+                    lo_side = np.inf
+                    for sx_ in (-err, err):
+                        for sy_ in (-err, err):
+                            lo_side = min(lo_side, (ux * (ay + sy_ - py) - uy * (ax + sx_ - px)) / L)
+                    if lo_side > tol:
+                        continue
                     for i in range(ni):
                         yb = wy0 + i * h
                         for j in range(nj):
