@@ -341,3 +341,26 @@ def test_observer_with_position_error_inside_oracle():
     assert c.violation <= TOL * c.oracle_area
     # 78% of S here with E = 30 m, against 98% without position error (docs/visibility.md)
     assert c.reported_area > 0.6 * c.oracle_area
+
+
+def test_shared_coast_stamps_never_collide():
+    """A Coast used by seen_cells callers and by the observer in turn gives the same
+    footprints as a fresh one (a reused edge stamp would skip edges: unsound)."""
+    w = lo.world("archipelago")
+    grid = Grid.covering(w.bounds, H)
+    wr = rasterize(grid, w)
+    t, pos = lo.tracks("archipelago", 6, DT)
+    shared = occlusion_for(w, D, H)
+    masks = []
+    for occ in (shared, occlusion_for(w, D, H)):
+        obs = Observer(wr, ObserverSettings(range=D, intruder_speed=VBAR, occlusion=occ))
+        for k in range(len(t)):
+            if occ is shared:  # an outside caller stamps the same edges between steps
+                c = occ.coast
+                i0, j0, n = _window(grid, pos[k][0], D)
+                c.estamp[-1] += 1
+                seen_cells(pos[k][0][0], pos[k][0][1], D, 0.0, grid.x0, grid.y0, H, i0, j0, n, n,
+                           *c.args(), c.estamp, int(c.estamp[-1]))
+            (obs.start if k == 0 else obs.update)(t[k], pos[k])
+        masks.append(obs.secure_inner())
+    np.testing.assert_array_equal(masks[0], masks[1])

@@ -97,7 +97,8 @@ class Coast:
     bstart: np.ndarray
     bend: np.ndarray
     items: np.ndarray
-    estamp: np.ndarray  # int64 scratch of the kernels: one stamp per edge, then a counter
+    estamp: np.ndarray  # int64 scratch of the kernels: one stamp per edge, then the last
+    # stamp used (a stale match would skip an edge: stamps are never reused)
 
     @property
     def n_edges(self) -> int:
@@ -606,11 +607,13 @@ def los_raise(E, R, px, py, radius, err, x0, y0, h, touched, cap_i, cap_j,
     are partly hidden.
 
     ``cap_i, cap_j``: cells of an open boundary (always unseen). ``estamp`` is int64
-    scratch, one per edge plus a last entry counting the stamps used so far.
+    scratch, one per edge plus a last entry holding the last stamp used; a caller of
+    :func:`seen_cells` increments that entry and passes it.
     """
     ny, nx = E.shape
     ncap = cap_i.shape[0]
-    sbase = estamp[estamp.shape[0] - 1]
+    # the last entry holds the last stamp used (by any caller): start after it
+    sbase = estamp[estamp.shape[0] - 1] + 1
     estamp[estamp.shape[0] - 1] = sbase + px.shape[0]
     for k in range(px.shape[0]):
         ax = px[k]
