@@ -364,3 +364,28 @@ def test_shared_coast_stamps_never_collide():
             (obs.start if k == 0 else obs.update)(t[k], pos[k])
         masks.append(obs.secure_inner())
     np.testing.assert_array_equal(masks[0], masks[1])
+
+
+@pytest.mark.slow
+def test_archipelago_barrier_against_oracle():
+    """The 12-robot barrier of ``benchmarks/occlusion.py`` through 30 islands, 200 samples:
+    no violation of the continuous line-of-sight oracle (the raster's missed band grows
+    behind the islands, 4.6 cells at sample 200: docs/visibility.md)."""
+    import sys
+    from pathlib import Path
+
+    sys.path.insert(0, str(Path(__file__).resolve().parents[2] / "benchmarks"))
+    import occlusion as bench
+
+    world, times, pos = bench.archipelago()
+    h = 250.0
+    grid = Grid.covering(world.bounds, h)
+    obs = Observer(rasterize(grid, world), ObserverSettings(range=1500.0, intruder_speed=1.0,
+                                                           occlusion=occlusion_for(world, 1500.0, h)))
+    ora = lo.LineOfSightOracle(world, 1500.0, 1.0)
+    for k in range(201):
+        (obs.start if k == 0 else obs.update)(times[k], pos[k])
+        (ora.start if k == 0 else ora.update)(times[k], pos[k])
+        if k % 50 == 0:
+            c = orc.compare(obs.secure_inner(), grid.x0, grid.y0, h, world, ora.secure())
+            assert c.violation <= TOL * c.oracle_area, f"sample {k}: {c.violation_pct:.3f}%"
