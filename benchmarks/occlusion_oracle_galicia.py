@@ -2,8 +2,10 @@
 oracle on a clipped corner of a recorded run (issue 17, docs/visibility.md).
 
 Clipping the world to a box only removes intruder paths, so the clipped oracle's X
-is a subset of the full world's X in the box: a secure zone that shrinks there shows a
-real leak of the full world.
+is a subset of the full world's X in the box, as long as the detections are the same:
+line of sight is therefore computed with the *full* world's coast (the box's sides are
+open sea, not obstacles), for the oracle and for the raster. A secure zone that
+shrinks in the box then shows a real leak of the full world.
 
 Run: ``python benchmarks/occlusion_oracle_galicia.py RUN_DIR XMIN YMIN XMAX YMAX STEPS [CELL]``
 (metric frame of the run's world), e.g. a ``securezone run --no-occlusion`` folder and
@@ -36,9 +38,10 @@ print("edges", len(lo.edges(w)), "area km2", w.area / 1e6)
 g = Grid.covering(w.bounds, h)
 wr = rasterize(g, w)
 d, vbar = r.range, r.intruder_speed
-obs = {o: Observer(wr, ObserverSettings(range=d, intruder_speed=vbar, occlusion=occlusion_for(w, d, h, o)))
+obs = {o: Observer(wr, ObserverSettings(range=d, intruder_speed=vbar, occlusion=occlusion_for(W, d, h, o)))
        for o in (True, False)}
 ora = lo.LineOfSightOracle(w, d, vbar)
+ora._edges = lo.edges(W)  # the full world's coast: the box's sides do not block
 t0 = time.perf_counter()
 for k in range(steps):
     p = r.positions_at(k)
