@@ -1525,8 +1525,11 @@ def witness_fraction(problem: EscapeProblem, possible: np.ndarray, k: int, n: in
 def observer_settings(run):
     """The :class:`~securezone.observer.ObserverSettings` a stored run was made with."""
     from .observer import ObserverSettings
+    from .observer.visibility import occlusion_of
 
     open_b = bool(run.meta.get("open_boundary", False))
+    # runs made before line-of-sight footprints (issue 17) used plain disks
+    occl = bool(run.meta.get("occlusion", False))
     return ObserverSettings(
         range=float(run.range),
         intruder_speed=float(run.intruder_speed),
@@ -1535,6 +1538,7 @@ def observer_settings(run):
         scale_max=float(run.world.frame.scale_max),
         open_boundary=run.world.mouth if open_b else None,
         open_boundary_margin=run.world.margin_m,
+        occlusion=occlusion_of(run.world, float(run.range), float(run.grid.h), occl),
     )
 
 

@@ -54,6 +54,7 @@ def observe_tracks(
     sample_period: float | None = None,
     crs: str | None = None,
     gis: bool = True,
+    occlusion: bool = True,
 ) -> dict:
     """Run the guaranteed observer on logged tracks and write the outputs into ``out``.
 
@@ -71,6 +72,7 @@ def observe_tracks(
     from ..io import check_output_folder, write_json, write_secure_zone
     from ..io.logs import ReadOptions, parse_columns, read_logs
     from ..observer import ObserverSettings
+    from ..observer.visibility import occlusion_of
     from ..pipeline import run_pass
     from ..runstore import save_run
     from ..samples import merge_samples
@@ -170,6 +172,8 @@ def observe_tracks(
         scale_max=frame.scale_max,
         open_boundary=world.mouth if open_boundary else None,
         open_boundary_margin=world.margin_m,
+        # land blocks detection (issue 17); None for a convex world or --no-occlusion
+        occlusion=occlusion_of(world, range_m, grid.h, occlusion),
     )
     positions = merged.positions
     if frame.geographic:
@@ -226,7 +230,8 @@ def observe_tracks(
         pos_robot=merged.robot,
         possible=res.possible,
         extra={"source": str(tracks_path), "command": "observe", "open_boundary": bool(open_boundary),
-               "sample_period_s": sample_period, "time_origin_posix_s": tracks.epoch0},
+               "sample_period_s": sample_period, "time_origin_posix_s": tracks.epoch0,
+               "occlusion": settings.occlusion is not None},
     )
     if png:
         from ..viz.maps import save_secure_zone_png
@@ -265,6 +270,7 @@ def observe_tracks(
         "fix_delay_max_s": float(merged.delay_max_s),
         "range_loss_m": float(merged.range_loss_m),
         "crs": "local LAEA of the world (see secure_zone.gpkg)" if frame.geographic else crs,
+        "occlusion": settings.occlusion is not None,
     })
     if gis:
         frames = frames_from_pass(res, wr, frames_idx, tracks.epoch0)
@@ -348,10 +354,16 @@ def register(app: typer.Typer) -> None:
         gis: bool = typer.Option(
             True, "--gis/--no-gis", help="Write secure_zone.gpkg, secure_zone.tif, .kml and report.html."
         ),
+        occlusion: bool = typer.Option(
+            True, "--occlusion/--no-occlusion",
+            help="Land blocks detection (line of sight, the default); "
+            "--no-occlusion: the paper's plain disks.",
+        ),
     ) -> None:
         """Prove where no undetected intruder can be, from logged robot positions.
 
-        At each sample time the robots with a row then see a disk of radius --range; an
+        At each sample time the robots with a row then see the part of a disk of radius
+        --range that land does not hide (the whole disk with --no-occlusion); an
         intruder moves at most --intruder-speed inside the world. Writes summary.json,
         secure_zone.geojson (the guaranteed inner approximation at the last time),
         secure_zone.png, secure_zone.gpkg/.tif/.kml, report.html and run.json/run.npz
@@ -376,6 +388,7 @@ def register(app: typer.Typer) -> None:
             sample_period=sample_period,
             crs=crs,
             gis=gis,
+            occlusion=occlusion,
         )
         typer.echo(
             f"secure zone at t={s['times_s'][-1]:g} s: {s['secure_area_km2'][-1]:.6g} km² guaranteed, "
