@@ -75,7 +75,8 @@ class ObserveRun:
 
 def observe(tracks: Tracks, *, range_m: float, intruder_speed: float, world: str | None = None,
             bbox: tuple[float, float, float, float] | None = None, cell: float | None = None,
-            position_error: float = 0.0, sample_period: float | None = None) -> ObserveRun:
+            position_error: float = 0.0, sample_period: float | None = None,
+            occlusion: bool = True) -> ObserveRun:
     """Run the guaranteed observer (eq. 2) on ``tracks``.
 
     Parameters
@@ -93,9 +94,13 @@ def observe(tracks: Tracks, *, range_m: float, intruder_speed: float, world: str
     sample_period
         ``None``: every fix at its own time; else the safe-side merge of
         :func:`securezone.samples.merge_samples`.
+    occlusion
+        Land (and the world's boundary) blocks detection, as in ``securezone observe``;
+        ``False``: the paper's plain disks.
     """
     from .grid import Grid, rasterize
     from .observer import ObserverSettings
+    from .observer.visibility import occlusion_of
     from .pipeline import run_pass
     from .samples import merge_samples
     from .world import World, load_world
@@ -119,7 +124,8 @@ def observe(tracks: Tracks, *, range_m: float, intruder_speed: float, world: str
     wr = rasterize(grid, w.geometry)
     settings = ObserverSettings(range=range_m, intruder_speed=intruder_speed,
                                 position_error=position_error + s.range_loss_m,
-                                scale_min=w.frame.scale_min, scale_max=w.frame.scale_max)
+                                scale_min=w.frame.scale_min, scale_max=w.frame.scale_max,
+                                occlusion=occlusion_of(w, range_m, grid.h, occlusion))
     from .exports import frame_indices
 
     idx = frame_indices(len(s.times), grid.ny * grid.nx)
