@@ -17,6 +17,7 @@ MODULES = [
     "figures",
     "static",
     "scenarios",
+    "sweep",
 ]
 
 
