@@ -108,16 +108,16 @@ def _scalar(token: str) -> Any:
     return token
 
 
-def parse_values(text: Any, key: str, origin: str = "--vary") -> list[Any]:
+def parse_values(text: Any, key: str, where: str | None = None) -> list[Any]:
     """The values of one key: ``start:stop:step`` (stop included), ``start:stop`` (step 1),
     ``a,b,c``, or a YAML list.
 
     Raises
     ------
     InputError
-        Naming ``origin`` and ``key``: a malformed or empty range.
+        Naming ``where`` (default ``--vary KEY``): a malformed or empty range.
     """
-    where = f"{origin} {key}"
+    where = where or f"--vary {key}"
     if isinstance(text, list | tuple):
         vals = [_scalar(v) if isinstance(v, str) else v for v in text]
     elif isinstance(text, str) and ":" in text and not any(c.isalpha() for c in text):
@@ -550,10 +550,10 @@ def case_figures(summary: Mapping[str, Any] | None, target: float | None = None)
     if target is not None:
         levels[target_column(target)] = target
     for col, level in levels.items():
-        if col in summary and summary[col] is not None:
-            out[col] = float(summary[col])
-        elif col in summary or curve is not None:
-            t = None if curve is None else _first_time(curve[0], curve[1], level)
+        if col in summary:  # the mission's own figure (None: never reached)
+            out[col] = math.nan if summary[col] is None else float(summary[col])
+        elif curve is not None:
+            t = _first_time(curve[0], curve[1], level)
             out[col] = math.nan if t is None else t
     return out
 
