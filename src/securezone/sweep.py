@@ -73,6 +73,11 @@ FIGURES = (
 )
 
 
+#: Environment of the local cluster's worker processes: one thread each, numba's
+#: ``parallel=True`` observer kernels included (set the same on a remote cluster).
+WORKER_ENV = {"NUMBA_NUM_THREADS": "1", "OMP_NUM_THREADS": "1", "OMP_WAIT_POLICY": "PASSIVE"}
+
+
 # ---------------------------------------------------------------- axes
 @dataclass(frozen=True)
 class Axis:
@@ -870,8 +875,11 @@ def _run_on_dask(todo: list[Case], done, bar, say, *, workers: int, scheduler: s
                     raise InputError(f"--scheduler {scheduler}: no Dask scheduler answers there "
                                      f"({e})") from None
             else:
+                # one thread per process, numba's parallel kernels included: the cores are
+                # shared between the cases, not oversubscribed by each
                 own_cluster = LocalCluster(n_workers=max(1, workers), threads_per_worker=1, processes=True,
-                                           dashboard_address=":0" if _has_bokeh() else None)
+                                           dashboard_address=":0" if _has_bokeh() else None,
+                                           env=dict(WORKER_ENV))
                 client = own_client = Client(own_cluster)
         _check_workers(client)
         link = _dashboard(client)
@@ -914,13 +922,16 @@ def _dashboard(client: Any) -> str | None:
     return link or None
 
 
-def _worker_info() -> dict[str, str]:
-    """What a worker runs: its securezone version and Python (checked before any case)."""
+def _worker_info() -> dict[str, Any]:
+    """What a worker runs: its securezone version, Python and numba threads."""
     import platform
+
+    import numba
 
     from . import __version__
 
-    return {"securezone": __version__, "python": platform.python_version()}
+    return {"securezone": __version__, "python": platform.python_version(),
+            "numba_threads": numba.get_num_threads()}
 
 
 def _check_workers(client: Any) -> None:
