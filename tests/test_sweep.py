@@ -310,6 +310,28 @@ def test_a_stopped_sweep_resumes_without_redoing_finished_cases(coarse, tmp_path
     _same_as_serial(out, cases, serial)
 
 
+def test_the_command_prints_the_answer(coarse, tmp_path, capsys):
+    """`securezone sweep` end to end, one by one in this process (--workers 0)."""
+    study, cases, serial = coarse
+    p = _coarse(tmp_path, "")
+    out = tmp_path / "cli"
+    rc = main(["sweep", str(p), "--vary", "robots=32", "--vary", "range_m=20000,24000", "--target", "0.1",
+               "--within", "6h", "--workers", "0", "--out", str(out), "--no-progress"])
+    cap = capsys.readouterr()
+    assert rc == 0, cap.err
+    assert "2 cases: 2 run, 0 already done, 0 failed" in cap.out
+    assert "range_m=20000: robots=32" in cap.out and "range_m=24000: robots=32" in cap.out
+    import pyarrow.parquet as pq
+
+    t = pq.read_table(out / "sweep.parquet")
+    assert t.schema.field("time_to_95_percent_s").type == pa.float64()  # never reached: nulls, not text
+    assert t.column("time_to_95_percent_s").null_count == 2
+    ids = {c.id: c for c in cases}
+    for r in t.to_pylist():  # the same missions as the module's cases, by their hash
+        assert ids[r["case_id"]].values == {"robots": r["robots"], "range_m": r["range_m"]}
+        assert r["secured_fraction_final"] == serial[r["case_id"]]["summary"]["secured_fraction_final"]
+
+
 def test_case_id_is_the_resolved_scenarios(coarse):
     study, cases, _ = coarse
     c = cases[0]

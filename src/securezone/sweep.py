@@ -714,7 +714,9 @@ def _write_tables(study: Study, rows: list[dict[str, Any]], out: Path) -> list[P
     for c in cols:
         vals = [clean(r.get(c)) for r in rows]
         kinds = {type(v) for v in vals if v is not None}
-        if c == "error" or c == "case_id" or kinds <= {str}:
+        if c in FIGURES or (c.startswith("time_to_") and c.endswith("_percent_s")):
+            t = pa.float64()  # a figure, even when every case lacks it
+        elif c == "error" or c == "case_id" or kinds <= {str}:
             t = pa.string()
         elif kinds <= {bool}:
             t = pa.bool_()
