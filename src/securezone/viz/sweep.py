@@ -60,7 +60,8 @@ def save_sweep_plot(path: str | Path, study, rows: Sequence[Mapping[str, Any]],
     ax1, ax2 = fig.subplots(1, 2)
     colors = [f"C{i % 10}" for i in range(len(groups))]
     failed_any = False
-    for (g, rs), col in zip(groups.items(), colors, strict=True):
+    lows = ax1.get_xaxis_transform()  # x in data, y in axes coordinates: failures along the bottom
+    for gi, ((g, rs), col) in enumerate(zip(groups.items(), colors, strict=True)):
         lab = ", ".join(f"{k} = {_label(v)}" for k, v in zip(others, g, strict=True)) or "all cases"
         pts: dict[tuple, list] = {}
         for r in rs:
@@ -80,7 +81,8 @@ def save_sweep_plot(path: str | Path, study, rows: Sequence[Mapping[str, Any]],
         ax2.plot(xp, tt, "o-", color=col, ms=4, lw=1.4, label=lab)
         if bad:
             failed_any = True
-            ax1.plot(bad, [0.5] * len(bad), "x", color=col, ms=6, mew=1.5)
+            ax1.plot(bad, [0.03 + 0.035 * gi] * len(bad), "x", color=col, ms=6, mew=1.5, transform=lows,
+                     clip_on=False)
         if answer:
             for a in answer:
                 if tuple(a["group"].get(k) for k in others) == g and a["smallest"] is not None:
@@ -90,8 +92,9 @@ def save_sweep_plot(path: str | Path, study, rows: Sequence[Mapping[str, Any]],
                     if x in pos:
                         ax2.plot([pos[x]], [a["time_s"] / 86400], "*", color=col, ms=15, mec="k", mew=0.6,
                                  zorder=5)
-    ax1.axhline(100 * target, color="k", lw=0.6, ls=":")
-    ax1.set_ylim(0, 101)
+    ax1.axhline(100 * target, color="k", lw=0.6, ls=":", label=f"target {100 * target:g}%")
+    lo, hi = ax1.get_ylim()
+    ax1.set_ylim(lo - 0.3 * (hi - lo) if failed_any else lo, min(100.5, hi))  # room for the x marks
     ax1.set_ylabel("% of O proven secure at the end")
     ax2.set_ylabel(f"time to {100 * target:g}% proven secure (days)")
     if study.within_s is not None:
@@ -102,10 +105,9 @@ def save_sweep_plot(path: str | Path, study, rows: Sequence[Mapping[str, Any]],
         ax.grid(True, lw=0.3)
         if not numeric:
             ax.set_xticks(range(len(order)), [", ".join(_label(v) for v in x) for x in order])
-    ax2.set_ylim(bottom=0)
-    ax1.legend(fontsize=7, loc="lower right")
-    ax2.legend(fontsize=7, loc="upper right")
-    note = "x at 0: the case failed (see the error column of sweep.csv)" if failed_any else ""
+    ax1.legend(fontsize=7, loc="best")
+    ax2.legend(fontsize=7, loc="best")
+    note = "x along the bottom: the case failed (see the error column of sweep.csv)" if failed_any else ""
     title = f"{study.base.name}: {len(rows)} missions"
     if study.target is not None and study.within_s is not None:
         title += f"; question: {100 * study.target:g}% within {study.within_s / 86400:g} d"
