@@ -247,6 +247,21 @@ def test_sweep_on_two_workers_equals_the_cases_run_one_by_one(coarse, cluster, t
     assert {p: p.stat().st_mtime_ns for p in (out / "cases").rglob("*.json")} == stamps
 
 
+def test_scheduler_address(coarse, cluster, tmp_path, capsys):
+    """`--scheduler ADDRESS` runs the cases on that cluster's workers, not here."""
+    study, cases, serial = coarse
+    out = tmp_path / "remote"
+    addr = cluster.scheduler_info()["address"]
+    rc = main(["sweep", str(_coarse(tmp_path)), "--scheduler", addr, "--out", str(out), "--no-progress"])
+    cap = capsys.readouterr()
+    assert rc == 0, cap.err
+    assert f"on {addr}" in cap.err
+    _same_as_serial(out, cases, serial)
+    worker_pids = set(cluster.run(os.getpid).values())
+    pids = {json.loads(p.read_text())["pid"] for p in (out / "cases").glob("*/case.json")}
+    assert pids <= worker_pids and os.getpid() not in pids
+
+
 def _executing(dask_worker) -> list[str]:
     return [str(ts.key) for ts in dask_worker.state.executing]
 

@@ -41,7 +41,6 @@ from typing import Any
 
 import numpy as np
 import yaml
-from pydantic import BaseModel
 
 from .errors import InputError
 from .mission import Scenario, parse_duration
@@ -213,16 +212,8 @@ def _raw_block(text: str) -> Any:
     return None
 
 
-class _StudyBlock(BaseModel):
-    """The ``sweep:`` block of a scenario file."""
-
-    model_config = {"extra": "forbid", "frozen": True}
-    product: dict[str, Any] = {}
-    zip: dict[str, Any] | list[dict[str, Any]] = []
-    repeat: int = 1
-    seed: int = 0
-    target: float | None = None
-    within: Any = None
+#: The keys of a ``sweep:`` block (see :func:`load_study`).
+_BLOCK_KEYS = ("product", "zip", "repeat", "seed", "target", "within")
 
 
 @dataclass(frozen=True)
@@ -315,8 +306,8 @@ def load_study(
         if not isinstance(block, dict):
             raise InputError(f"{where()}: expected a mapping with product, zip, target, within")
         for k in block:
-            if k not in _StudyBlock.model_fields:
-                known = ", ".join(_StudyBlock.model_fields)
+            if k not in _BLOCK_KEYS:
+                known = ", ".join(_BLOCK_KEYS)
                 raise InputError(f"{where(k)}: unknown key {k!r} (known: {known})")
         for k, v in (block.get("product") or {}).items():
             vals = parse_values(v, k, where("product", k))
