@@ -29,6 +29,7 @@ from __future__ import annotations
 
 import hashlib
 import json
+import logging
 import math
 import os
 import socket
@@ -813,7 +814,6 @@ def run_sweep(
     by_id = {c.id: c for c in cases}
     ran: list[str] = []
     dashboard = None
-    out.mkdir(parents=True, exist_ok=True)
 
     def mission_dir(c: Case) -> str | None:
         return str((out / "cases" / c.id / "mission").resolve()) if case_outputs else None
@@ -823,6 +823,7 @@ def run_sweep(
         ran.append(cid)
 
     bar = _progress_bar(progress, len(cases), len(cases) - len(todo))
+    completed = False
     try:
         if todo and workers == 0 and scheduler is None and client is None:
             for c in todo:
@@ -832,11 +833,13 @@ def run_sweep(
         elif todo:
             dashboard = _run_on_dask(todo, done, bar, say, workers=workers, scheduler=scheduler,
                                      client=client, mission_dir=mission_dir)
+        completed = True
     finally:
         if bar is not None:
             bar.close()
         rows = [_row(study, c, records.get(c.id), out) for c in cases]
-        files = _write_tables(study, rows, out)
+        # interrupted (Ctrl-C, a lost scheduler): the tables of what is done, if anything is
+        files = _write_tables(study, rows, out) if completed or ran else []
     answer = smallest_meeting(study, rows) if study.target is not None else None
     wall = time.perf_counter() - t0
     res = SweepResult(rows=rows, ran=ran, skipped=skipped, wall_s=wall, answer=answer, dashboard=dashboard,
@@ -872,7 +875,7 @@ def _run_on_dask(todo: list[Case], done, bar, say, *, workers: int, scheduler: s
                 # shared between the cases, not oversubscribed by each
                 own_cluster = LocalCluster(n_workers=max(1, workers), threads_per_worker=1, processes=True,
                                            dashboard_address=":0" if _has_bokeh() else None,
-                                           env=dict(WORKER_ENV))
+                                           env=dict(WORKER_ENV), silence_logs=logging.ERROR)
                 client = own_client = Client(own_cluster)
         _check_workers(client)
         link = _dashboard(client)
