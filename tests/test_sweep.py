@@ -354,3 +354,21 @@ def test_case_id_is_the_resolved_scenarios(coarse):
     assert case_id(c.scenario.model_copy(update={"description": "other words"})) == c.id
     assert case_id(c.scenario.model_copy(update={"dt_s": 900.0})) != c.id
     assert isinstance(study, Study)
+
+
+def test_case_outputs_are_light_and_failed_cases_can_be_retried(tmp_path):
+    p = _coarse(tmp_path, "")
+    out = tmp_path / "o"
+    study = load_study(p, ["robots=24", "range_m=20000,24000"])
+    res = run_sweep(study, out, workers=0, case_outputs=True, picture=False)
+    failed = [r["case_id"] for r in res.rows if r["error"]]
+    good = [r["case_id"] for r in res.rows if not r["error"]]
+    assert len(failed) == 1 and len(good) == 1 and "at least" in res.rows[0]["error"]
+    mission = out / "cases" / good[0] / "mission"
+    for name in ("summary.json", "map.png", "run.json", "run.npz"):
+        assert (mission / name).is_file(), name
+    assert not [q for q in mission.iterdir() if q.suffix in (".gif", ".mp4")]  # never an animation
+    again = run_sweep(study, out, workers=0, picture=False)
+    assert again.ran == [] and sorted(again.skipped) == sorted(failed + good)
+    retried = run_sweep(study, out, workers=0, retry_failed=True, picture=False)
+    assert retried.ran == failed and retried.skipped == good
