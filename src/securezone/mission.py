@@ -16,7 +16,8 @@ scenarios live in ``securezone/data/scenarios/*.yaml`` (:func:`builtin_scenarios
 Outputs (:func:`run_mission`)
 -----------------------------
 ``summary.json``, ``map.png``, ``animation.gif`` (or ``.mp4`` with ffmpeg), ``frames.png``
-(four frames of it), ``area.png``, ``secure_zone.geojson`` (lon/lat), ``tracks.csv``
+(four frames of it), ``area.png``, ``secure_zone.geojson`` (lon/lat), ``world.geojson``
+(the sea O the run used, lon/lat, with its mouth line), ``tracks.csv``
 (``t,robot,lon,lat``, or ``x,y`` for a metric world), ``run.json`` / ``run.npz`` (for
 ``securezone escape`` and ``audit``) and ``scenario.json`` (the scenario as run).
 ``securezone observe DIR/tracks.csv --world W --range D --intruder-speed V --cell H``
@@ -530,7 +531,7 @@ def run_mission(
     from .observer import ObserverSettings
     from .pipeline import run_pass, run_smoother
     from .simulate import step_tracking
-    from .strategies import SecureZoneView, make_strategy
+    from .strategies import MissionContext, SecureZoneView, make_strategy
     from .world import load_world
 
     t_start = time.perf_counter()
@@ -569,6 +570,10 @@ def run_mission(
                 f"robots' speed_max_mps ({sc.robot.speed_max_mps:g}): the controller needs a margin"
             )
     strategy = make_strategy(sc.strategy.name, params)
+    strategy.configure(MissionContext(
+        range_m=sc.range_m, cell_m=grid.h, dt_s=sc.dt_s, intruder_speed_mps=sc.intruder_speed_mps,
+        speed_max_mps=sc.robot.speed_max_mps, waist_cells=sc.waist_cells,
+        position_error_m=sc.position_error_m, scale_min=frame.scale_min, open_boundary=sc.open_boundary))
     x = strategy.reset(world, sc.robots, t0=0.0)
     if sc.duration_s == "auto":
         plan = strategy.duration
@@ -663,6 +668,15 @@ def run_mission(
     from shapely import contains_xy
 
     onland = ~contains_xy(world.geometry, positions[..., 0].ravel(), positions[..., 1].ravel())
+    far = _far_outside(world.geometry, positions.reshape(-1, 2), grid.h, onland)
+    frac = area / world_area
+    t95 = _first_time(times, frac, 0.95)
+    k_eff = int(np.searchsorted(times, t95)) if t95 is not None else len(times) - 1
+    sweep_rate = 2.0 * n * sc.range_m * v_max  # m²/s, the fleet's sweep limit
+    empty = None
+    if fwd.possible is not None:
+        none_left = ~fwd.possible.reshape(len(times), -1).any(axis=1)
+        empty = float(times[int(np.argmax(none_left))]) if none_left.any() else None
     summary: dict[str, Any] = {
         "scenario": sc.name,
         "world": sc.world,
@@ -684,13 +698,23 @@ def run_mission(
         "time_to_80_percent_s": _first_time(times, area / world_area, 0.8),
         "time_to_80_percent_smoothed_s": (None if smoothed is None
                                           else _first_time(times, smoothed / world_area, 0.8)),
-        "sweep_efficiency": float(area[-1] / swept_max[-1]),
-        "sweep_efficiency_note": "secured area / (2 n d V t), V = robot_speed_mps, at the last time",
+        "time_to_95_percent_s": t95,
+        "sweep_limit_s": float(world_area / sweep_rate),
+        "sweep_efficiency": float(area[k_eff] / swept_max[k_eff]),
+        "sweep_efficiency_note": ("secured area / (2 n d V t), V = robot_speed_mps, at time_to_95_percent_s "
+                                  "(the last time when 95% is not reached): sweep_limit_s / t at 95%"),
+        "robot_hours": float(n * t_last / 3600.0),
+        "robot_hours_to_95_percent": None if t95 is None else float(n * t95 / 3600.0),
+        "time_to_capture_s": empty,
         "duration_s": t_last,
         "samples": int(nsamp + 1),
         "grid": [int(grid.ny), int(grid.nx)],
         "possible_sets_bytes": int(passes * fwd.possible.nbytes),
-        "robots_on_land_fraction": float(onland.mean()),
+        "robots_on_land_fraction": float(far.mean()),
+        "robots_on_land_note": "robot positions more than one cell (cell_m) outside O",
+        "robots_outside_sea_fraction": float(onland.mean()),
+        "robot_distance_outside_max_m": float(_outside_distance(world.geometry, positions.reshape(-1, 2),
+                                                                onland).max(initial=0.0)),
         "max_tracking_error_m": track_err,
         "tracking_warning": warn,
         "strategy": strategy.info(),
@@ -734,6 +758,13 @@ def _write_outputs(result: MissionResult, world, wr, grid, strategy, fwd, bwd) -
     props = {"time": float(times[-1]), "approximation": "inner (guaranteed), causal", "cell_m": grid.h,
              "range_m": sc.range_m, "intruder_speed_mps": sc.intruder_speed_mps, "scenario": sc.name}
     write_geojson(out / "secure_zone.geojson", [(geom, props)])
+    # the world the run used (lon/lat for a geographic world), beside tracks.csv
+    wfeat = [(frame.geometry_to_input(world.geometry) if frame.geographic else world.geometry,
+              {"name": world.name, "role": "sea O", "scenario": sc.name})]
+    if world.mouth is not None:
+        wfeat.append((frame.geometry_to_input(world.mouth) if frame.geographic else world.mouth,
+                      {"mouth": True, "open_boundary": sc.open_boundary}))
+    write_geojson(out / "world.geojson", wfeat)
     # the run record, for escape and audit
     order = np.lexsort((robot, tt))
     save_run(out, world=world, grid=grid, range=sc.range_m, intruder_speed=sc.intruder_speed_mps,
@@ -766,6 +797,21 @@ def _write_outputs(result: MissionResult, world, wr, grid, strategy, fwd, bwd) -
     ks = sorted({int(round(f * (K - 1))) for f in (0.1, 0.35, 0.6, 0.85)})
     vm.save_frame_strip(out / "frames.png", world, wr, times, positions, masks, ks, curve=strategy.curve,
                         open_boundary=sc.open_boundary, title=sc.name)
+
+
+def _outside_distance(geom, pts: Array, outside: Array) -> Array:
+    """Distance (m) from each point flagged ``outside`` to O (0 for the others)."""
+    import shapely
+
+    d = np.zeros(len(pts))
+    if outside.any():
+        d[outside] = shapely.distance(geom, shapely.points(pts[outside]))
+    return d
+
+
+def _far_outside(geom, pts: Array, h: float, outside: Array) -> Array:
+    """Whether each point is more than one cell ``h`` outside O."""
+    return _outside_distance(geom, pts, outside) > h
 
 
 def _first_time(times: Array, frac: Array, level: float) -> float | None:

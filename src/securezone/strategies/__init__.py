@@ -1,10 +1,13 @@
 """Fleet strategies: (time, fleet state, secure zone) -> reference points.
 
 * :mod:`.base`: the :class:`Strategy` interface and :class:`SecureZoneView`;
-* :mod:`.barrier`: the flat-ellipse barrier sweep of the paper's section 4.3 (figure 6).
+* :mod:`.barrier`: the flat-ellipse barrier sweep of the paper's section 4.3 (figure 6);
+* :mod:`.fronts`: geodesic fronts, chains on the level sets of a distance through the sea
+  (any sea, islands included).
 
 :func:`make_strategy` builds one from its registry name and a parameter mapping (what a
-scenario file's ``strategy:`` section holds).
+scenario file's ``strategy:`` section holds); a strategy class with a ``from_params``
+class method parses its own parameters.
 """
 
 from __future__ import annotations
@@ -15,13 +18,17 @@ from typing import Any
 
 from ..errors import InputError
 from .barrier import BarrierParams, BarrierPlan, BarrierStrategy, ellipse_perimeter_points
-from .base import SecureZoneView, Strategy
+from .base import MissionContext, SecureZoneView, Strategy
+from .fronts import FrontsParams, FrontsStrategy
 
 __all__ = [
     "STRATEGIES",
     "BarrierParams",
     "BarrierPlan",
     "BarrierStrategy",
+    "FrontsParams",
+    "FrontsStrategy",
+    "MissionContext",
     "SecureZoneView",
     "Strategy",
     "ellipse_perimeter_points",
@@ -32,6 +39,7 @@ __all__ = [
 #: Strategy classes by name, with the dataclass of their parameters.
 STRATEGIES: dict[str, tuple[type[Strategy], type]] = {
     "barrier": (BarrierStrategy, BarrierParams),
+    "fronts": (FrontsStrategy, FrontsParams),
 }
 
 
@@ -70,6 +78,12 @@ def make_strategy(name: str, params: Mapping[str, Any] | None = None) -> Strateg
         raise StrategyParamError(f"unknown strategy {name!r}: choose one of {', '.join(STRATEGIES)}",
                                  None) from None
     params = dict(params or {})
+    if hasattr(cls, "from_params"):  # the strategy parses its own parameters
+        try:
+            return cls.from_params(params)
+        except InputError as e:
+            key = next((k for k in params if f"{k} " in f"{e} "), None)
+            raise StrategyParamError(str(e), key) from None
     known = {f.name: f for f in fields(ptype)}
     bad = sorted(set(params) - set(known))
     if bad:

@@ -28,7 +28,7 @@ from ..control.tracking import Reference
 from ..grid import Grid
 from ..world import World
 
-__all__ = ["SecureZoneView", "Strategy"]
+__all__ = ["MissionContext", "SecureZoneView", "Strategy"]
 
 Array = np.ndarray
 
@@ -56,6 +56,43 @@ class SecureZoneView:
     fraction: float
 
 
+@dataclass(frozen=True)
+class MissionContext:
+    """What a mission tells its strategy before planning (:meth:`Strategy.configure`).
+
+    Attributes
+    ----------
+    range_m
+        Detection range ``d`` (eq. 11).
+    cell_m
+        Observer cell ``h``.
+    dt_s
+        Observer sample period.
+    intruder_speed_mps
+        ``vbar`` (eq. 13).
+    speed_max_mps
+        The robots' top speed.
+    waist_cells
+        Thickness (cells) the overlaps of neighbouring disks must have.
+    position_error_m
+        Bound on each robot's position error.
+    scale_min
+        Smallest length scale factor of the world's metric frame.
+    open_boundary
+        Whether intruders may enter through the world's mouth.
+    """
+
+    range_m: float
+    cell_m: float
+    dt_s: float
+    intruder_speed_mps: float
+    speed_max_mps: float
+    waist_cells: float = 5.0
+    position_error_m: float = 0.0
+    scale_min: float = 1.0
+    open_boundary: bool = False
+
+
 class Strategy(abc.ABC):
     """A fleet strategy: reference points for every robot at any time.
 
@@ -70,6 +107,12 @@ class Strategy(abc.ABC):
     #: Whether :meth:`references` uses the secure zone; when false the mission runner
     #: passes ``None`` and may run the observer after the fleet (cheaper).
     needs_secure_zone: ClassVar[bool] = False
+
+    def configure(self, context: MissionContext) -> None:
+        """Take what the mission knows (sensor, raster, sampling) before :meth:`reset`.
+
+        The default ignores it (a strategy whose parameters say everything).
+        """
 
     @abc.abstractmethod
     def reset(self, world: World, robots: int, *, t0: float = 0.0) -> Array:

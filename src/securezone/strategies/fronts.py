@@ -1,0 +1,953 @@
+r"""Geodesic fronts: chains of robots on the level sets of a distance through the sea.
+
+The paper's conclusion asks for a strategy "based on the shape of the secure zone and
+also on the shape of the boundary of O" that works where the barrier of section 4.3
+does not (islands, archipelagos). This one sweeps any sea O:
+
+Distance through the sea
+    ``D(x)``, the length of the shortest path inside O from the start set (the world's
+    mouth line, and seeds) to ``x``, computed by Dijkstra on a 16-neighbour graph of the
+    raster's sea cells (cells wholly inside O; a knight move costs ``sqrt(5) h``; the
+    metric error of the 16-neighbour stencil is below 3 %). Islands are holes of the
+    graph, so ``D`` goes around them.
+Fronts
+    At time ``t`` the swept region is ``{D <= r0 + v t}`` (``v``: ``advance_speed``,
+    ``r0``: the disk the robots cover where they are deployed) and the fronts are the
+    level set ``{D = r0 + v t}``: curves whose ends lie on coasts, one per connected
+    component. At an island a front splits into branches that rejoin behind it; in a
+    closed sea (the paper's setting, eq. 2 with no entry through the boundary of O)
+    the region behind a closed chain stays free of intruders, so the fronts only have
+    to stay closed, not to outrun ``vbar``.
+Chains (section 2.3: constant spacing along a moving curve)
+    The robots of a front sit at equal arc length along it, ends included (the end
+    robots are half a spacing from the coast), so the chain's largest gap is
+    ``(L + 2 e) / m`` for a front of length ``L`` with ``m`` robots, where ``e`` (1.5
+    cells) is how far the raster's contour may stop short of the coast. A chain is
+    closed on the raster when two neighbours ``c`` apart overlap on a waist of at least
+    ``w`` (``waist_cells``): ``c <= 2 sqrt(d_eff^2 - w^2/4)`` with
+    ``d_eff = d - sqrt(2) h`` (the observer is sure of a cell only when its farthest
+    corner is in the disk); between two samples a front and an intruder close in by
+    ``(v + vbar) dt``, which must be less than the waist minus two cells.
+Splits, merges and reassignment
+    Fronts are tracked from knot to knot (every ``knot_dt``): the components of the new
+    level set are matched to the old ones by proximity; the robots of a group of old
+    components are shared among their new components in proportion to what each will
+    need (the largest number of robots its descendants need before they merge with
+    another lineage, computed backwards over the whole plan), at least one each, and
+    placed on their arc-length slots by the assignment that moves the robots the least
+    (:func:`scipy.optimize.linear_sum_assignment` on squared distances). Robots are
+    conserved: a group hands all its robots to its children. A robot whose front has
+    vanished (the pocket behind it is swept) holds its position.
+Several fronts (pincer)
+    Seeds are extra start points: each grows a front from a small circle. ``seeds:
+    auto`` picks them greedily at the open-water point farthest (through the sea)
+    from the start set so far (a pincer against the mouth's front, then more) and
+    keeps the number of seeds that ends the sweep soonest with the robots available.
+    Robots are given to the fronts at the start in proportion to their needs.
+Where the robots are
+    Every reference point is on a contour between centres of cells wholly inside O,
+    so it is in the sea; the spline between knots and the tracking error of eq. (1)
+    keep the robots within a few hundred metres of it.
+
+The planner (:meth:`FrontsStrategy.reset`) refuses a plan whose chains would open
+(:class:`~securezone.errors.InputError` naming the fix: more robots, or a shorter
+sample period).
+"""
+
+from __future__ import annotations
+
+import math
+from collections.abc import Mapping
+from dataclasses import asdict, dataclass, field
+from typing import Any
+
+import numpy as np
+import shapely
+from scipy.interpolate import PchipInterpolator
+from scipy.optimize import linear_sum_assignment
+from scipy.sparse import coo_matrix
+from scipy.sparse.csgraph import dijkstra
+from scipy.spatial import cKDTree
+
+from ..control.tracking import Reference
+from ..errors import InputError
+from ..grid import Grid, rasterize
+from ..world import World
+from .base import MissionContext, SecureZoneView, Strategy
+
+__all__ = [
+    "FrontsParams",
+    "FrontsPlan",
+    "FrontsStrategy",
+    "arc_slots",
+    "chain_arithmetic",
+    "level_components",
+    "sea_distance",
+]
+
+Array = np.ndarray
+
+#: The 16-neighbour stencil (half of it; the graph is symmetric): steps and the cells a
+#: step passes through besides its ends (all must be sea: no cutting corners of land).
+_STEPS: tuple[tuple[int, int, tuple[tuple[int, int], ...]], ...] = (
+    (0, 1, ()),
+    (1, 0, ()),
+    (1, 1, ((0, 1), (1, 0))),
+    (1, -1, ((0, -1), (1, 0))),
+    (1, 2, ((0, 1), (1, 1))),
+    (2, 1, ((1, 0), (1, 1))),
+    (2, -1, ((1, 0), (1, -1))),
+    (1, -2, ((0, -1), (1, -1))),
+)
+
+
+@dataclass(frozen=True)
+class FrontsParams:
+    """Parameters of the geodesic-fronts sweep.
+
+    Attributes
+    ----------
+    reference_speed
+        Largest speed of a reference point (m/s); the mission sets it to 0.85 times the
+        robots' top speed when not given.
+    advance_speed
+        Normal speed of the fronts ``v`` (m/s); ``None``: ``advance_fraction`` times
+        ``reference_speed``, capped by the sampling condition ``(v + vbar) dt < waist``.
+    advance_fraction
+        See ``advance_speed``: the rest of ``reference_speed`` is left to the robots'
+        sliding along their fronts (where a front grows, shrinks or splits).
+    spacing
+        Largest gap allowed between neighbours of a chain (m); ``None``: from the
+        mission's arithmetic (:func:`chain_arithmetic`).
+    from_mouth
+        Start a front on the world's mouth line (when it has one).
+    seeds
+        ``"auto"``, or a list of ``[x, y]`` start points in the world's input frame.
+    far_coast
+        A second start set for a pincer: the mainland coast whose distance from the
+        other start sets is at least this fraction of the largest distance (a front
+        leaves that coast and meets the mouth's front); ``"auto"``: the planner tries
+        0.5 to 0.8 besides point seeds; ``None``: no coast start.
+    seed_speed_fraction
+        The seeds' fronts advance at this fraction of ``advance_speed`` (a circle
+        growing from a seed lengthens as it goes: a slower one needs fewer robots and
+        meets the mouth's front farther in); ``"auto"``: the planner tries 1 and 0.6
+        and keeps the fastest plan the robots can hold.
+    max_seeds
+        Largest number of automatic seeds tried.
+    deploy_radius
+        ``r0``: the fronts start at ``D = r0`` (m; ``None``: half the sure radius), the
+        robots' disks covering what lies behind.
+    plan_cell
+        Cell of the planning raster (m); ``None``: the mission's cell.
+    knot_dt
+        Time between plan knots (s).
+    fill_islets_cells
+        Islands of at most this many cells are filled in the planning raster (a front
+        would split around each; a robot over one is less than a cell from the sea).
+    end_cells
+        How far (planning cells) a contour may stop short of the coast (it ends between
+        the centres of the last cells that touch O): the end robots are placed so that
+        their disks reach that far.
+    pocket_fraction
+        A front that vanishes within this fraction of ``d_eff`` of advance (a small
+        pocket: a cove, a short inlet) gets no robot of its own; the chain passing its
+        entrance sees it.
+    """
+
+    reference_speed: float | None = None
+    advance_speed: float | None = None
+    advance_fraction: float = 0.9
+    spacing: float | None = None
+    from_mouth: bool = True
+    seeds: str | tuple[tuple[float, float], ...] = "auto"
+    max_seeds: int = 2
+    far_coast: float | None = None
+    seed_speed_fraction: str | float = "auto"
+    deploy_radius: float | None = None
+    plan_cell: float | None = None
+    knot_dt: float = 300.0
+    fill_islets_cells: int = 4
+    end_cells: float = 1.0
+    pocket_fraction: float = 0.5
+
+    def __post_init__(self) -> None:
+        checks = {
+            "reference_speed": self.reference_speed is None or self.reference_speed > 0,
+            "advance_speed": self.advance_speed is None or self.advance_speed > 0,
+            "advance_fraction": 0 < self.advance_fraction <= 1,
+            "spacing": self.spacing is None or self.spacing > 0,
+            "max_seeds": 0 <= self.max_seeds <= 12,
+            "deploy_radius": self.deploy_radius is None or self.deploy_radius >= 0,
+            "plan_cell": self.plan_cell is None or self.plan_cell > 0,
+            "knot_dt": self.knot_dt > 0,
+            "fill_islets_cells": self.fill_islets_cells >= 0,
+            "end_cells": self.end_cells >= 0,
+            "pocket_fraction": self.pocket_fraction >= 0,
+        }
+        for key, ok in checks.items():
+            if not ok:
+                raise InputError(f"fronts parameter {key} = {getattr(self, key)!r} is out of range")
+        if self.far_coast is not None and not 0 < self.far_coast < 1:
+            raise InputError(f"fronts parameter far_coast = {self.far_coast!r}: give a fraction "
+                             "between 0 and 1, or null")
+        f = self.seed_speed_fraction
+        if (isinstance(f, str) and f != "auto") or (not isinstance(f, str) and not 0 < f <= 1):
+            raise InputError(f"fronts parameter seed_speed_fraction = {f!r}: give 'auto' or a "
+                             "fraction in (0, 1]")
+        if isinstance(self.seeds, str) and self.seeds != "auto":
+            raise InputError(f"fronts parameter seeds = {self.seeds!r}: give 'auto' or a list of [x, y]")
+
+    @classmethod
+    def from_mapping(cls, params: Mapping[str, Any]) -> FrontsParams:
+        """Parameters from a scenario's ``strategy:`` mapping (unknown keys refused)."""
+        known = set(cls.__dataclass_fields__)
+        bad = sorted(set(params) - known)
+        if bad:
+            raise InputError(f"unknown parameter {bad[0]!r} for strategy 'fronts' "
+                             f"(known: {', '.join(sorted(known))})")
+        kw: dict[str, Any] = {}
+        for key, value in params.items():
+            if key == "seeds" and not isinstance(value, str):
+                try:
+                    kw[key] = tuple((float(p[0]), float(p[1])) for p in value)
+                    if any(len(p) != 2 for p in value):
+                        raise ValueError
+                except (TypeError, ValueError, IndexError):
+                    raise InputError("seeds must be 'auto' or a list of [x, y] points") from None
+            elif key == "seed_speed_fraction" and isinstance(value, str):
+                kw[key] = value
+            elif key == "from_mouth":
+                if not isinstance(value, bool):
+                    raise InputError(f"from_mouth must be true or false, got {value!r}")
+                kw[key] = value
+            elif key in ("max_seeds", "fill_islets_cells"):
+                if isinstance(value, bool) or not isinstance(value, int):
+                    raise InputError(f"{key} must be a whole number, got {value!r}")
+                kw[key] = value
+            elif value is None:
+                kw[key] = None
+            else:
+                if isinstance(value, bool) or not isinstance(value, int | float):
+                    raise InputError(f"{key} must be a number, got {value!r}")
+                kw[key] = float(value)
+        return cls(**kw)
+
+
+def chain_arithmetic(ctx: MissionContext) -> dict[str, float]:
+    """What a closed chain needs on the mission's raster.
+
+    Returns
+    -------
+    dict
+        ``d_eff = (d - E) scale_min - sqrt(2) h`` (m), the radius the inner observer is
+        sure to clear; ``waist = waist_cells h`` (m); ``max_spacing = 2 sqrt(d_eff^2 -
+        waist^2 / 4)`` (m); ``max_advance_speed = (waist - 2 h) / dt - vbar`` (m/s);
+        ``max_dt_s``, the longest sample period for a front at ``reference_speed``.
+    """
+    h = ctx.cell_m
+    d_eff = (ctx.range_m - ctx.position_error_m) * ctx.scale_min - math.sqrt(2.0) * h
+    waist = ctx.waist_cells * h
+    if d_eff <= 0.5 * waist:
+        raise InputError(
+            f"with cells of {h:g} m a detection range of {ctx.range_m:g} m leaves a sure radius of "
+            f"{d_eff:.0f} m, too small for a {ctx.waist_cells:g}-cell waist: use smaller cells "
+            "(cell_m) or fewer waist_cells"
+        )
+    return {
+        "d_eff": d_eff,
+        "waist": waist,
+        "max_spacing": 2.0 * math.sqrt(d_eff**2 - 0.25 * waist**2),
+        "max_advance_speed": (waist - 2.0 * h) / ctx.dt_s - ctx.intruder_speed_mps,
+    }
+
+
+# ------------------------------------------------------------------ geometry on the raster
+def _fill_islets(sea: Array, max_cells: int) -> Array:
+    """``sea`` with land components of at most ``max_cells`` cells that touch no border filled."""
+    if max_cells <= 0:
+        return sea
+    from scipy.ndimage import label
+
+    lab, k = label(~sea)
+    if k == 0:
+        return sea
+    size = np.bincount(lab.ravel())
+    border = np.unique(np.concatenate([lab[0], lab[-1], lab[:, 0], lab[:, -1]]))
+    small = size <= max_cells
+    small[0] = False
+    small[border] = False
+    return sea | small[lab]
+
+
+def _mainland_coast(sea: Array) -> Array:
+    """Sea cells next to a large land mass (at least 5 % of the land cells) or the border."""
+    from scipy.ndimage import binary_dilation, label
+
+    lab, k = label(~sea)
+    size = np.bincount(lab.ravel())
+    size[0] = 0
+    border = np.unique(np.concatenate([lab[0], lab[-1], lab[:, 0], lab[:, -1]]))
+    big = size >= 0.05 * size.sum()
+    big[border] = True
+    big[0] = False
+    return sea & binary_dilation(big[lab])
+
+
+def sea_distance(sea: Array, h: float, sources: Array, offsets: Array | None = None) -> Array:
+    """Shortest-path length through the sea cells from the nearest source cell (m).
+
+    Parameters
+    ----------
+    sea
+        ``(ny, nx)`` boolean mask of the cells a path may use.
+    h
+        Cell side (m).
+    sources
+        ``(ny, nx)`` boolean mask of the start cells (distance ``offsets`` there).
+    offsets
+        ``(ny, nx)`` start distances on the source cells (default 0).
+
+    Returns
+    -------
+    numpy.ndarray
+        ``(ny, nx)`` distances, ``inf`` on land and where the sea is not reachable.
+    """
+    ny, nx = sea.shape
+    idx = -np.ones((ny, nx), np.int64)
+    nn = int(sea.sum())
+    idx[sea] = np.arange(nn)
+    rows, cols, wts = [], [], []
+    pad = np.zeros((ny + 4, nx + 4), bool)
+    pad[2:-2, 2:-2] = sea
+    for di, dj, via in _STEPS:
+        ok = sea.copy()
+        for vi, vj in ((di, dj), *via):
+            ok &= pad[2 + vi: 2 + vi + ny, 2 + vj: 2 + vj + nx]
+        i, j = np.nonzero(ok)
+        rows.append(idx[i, j])
+        cols.append(idx[i + di, j + dj])
+        wts.append(np.full(len(i), h * math.hypot(di, dj)))
+    r = np.concatenate(rows)
+    c = np.concatenate(cols)
+    w = np.concatenate(wts)
+    # a virtual node nn joined to every source by its offset
+    src = idx[sources & sea]
+    off = np.zeros(len(src)) if offsets is None else offsets[sources & sea]
+    r = np.concatenate([r, np.full(len(src), nn)])
+    c = np.concatenate([c, src])
+    w = np.concatenate([w, off + 1e-9])
+    G = coo_matrix((np.concatenate([w, w]), (np.concatenate([r, c]), np.concatenate([c, r]))),
+                   shape=(nn + 1, nn + 1)).tocsr()
+    dist = dijkstra(G, directed=False, indices=nn)
+    out = np.full((ny, nx), np.inf)
+    out[sea] = dist[:nn]
+    return out
+
+
+def level_components(grid: Grid, D: Array, level: float, min_length: float = 0.0
+                     ) -> list[tuple[Array, bool]]:
+    """The level set ``{D = level}`` as polylines between cell centres where ``D`` is finite.
+
+    Returns
+    -------
+    list of (points, closed)
+        ``(K, 2)`` metric points of each component, and whether it is a closed loop
+        (first point repeated at the end). Components shorter than ``min_length`` are
+        left out.
+    """
+    import contourpy
+
+    xc, yc = grid.centers()
+    z = np.where(np.isfinite(D), D, np.nan)
+    gen = contourpy.contour_generator(x=xc, y=yc, z=z, line_type=contourpy.LineType.Separate)
+    out = []
+    for line in gen.lines(level):
+        if len(line) < 2:
+            continue
+        L = float(np.linalg.norm(np.diff(line, axis=0), axis=1).sum())
+        if L < min_length:
+            continue
+        closed = bool(np.allclose(line[0], line[-1]))
+        out.append((np.asarray(line, float), closed))
+    return out
+
+
+def _length(pts: Array) -> float:
+    return float(np.linalg.norm(np.diff(pts, axis=0), axis=1).sum())
+
+
+def arc_slots(pts: Array, closed: bool, m: int, end_ext: float = 0.0) -> Array:
+    """``m`` points at equal arc length along a polyline (section 2.3's constant spacing).
+
+    On an open curve of length ``L`` extended by ``end_ext`` at both ends the spacing is
+    ``(L + 2 end_ext) / m`` and the end points are half a spacing from the extended ends
+    (clipped to the curve); on a closed curve the spacing is ``L / m``.
+    """
+    if m <= 0:
+        return np.zeros((0, 2))
+    seg = np.linalg.norm(np.diff(pts, axis=0), axis=1)
+    cum = np.concatenate([[0.0], np.cumsum(seg)])
+    L = cum[-1]
+    if closed:
+        s = (np.arange(m) + 0.5) * L / m
+    else:
+        c = (L + 2.0 * end_ext) / m
+        s = np.clip(-end_ext + (np.arange(m) + 0.5) * c, 0.0, L)
+    return np.column_stack([np.interp(s, cum, pts[:, 0]), np.interp(s, cum, pts[:, 1])])
+
+
+def _gap(L: float, closed: bool, m: int, end_ext: float) -> float:
+    """Largest gap of a chain of ``m`` robots on a front of length ``L``."""
+    if m <= 0:
+        return math.inf
+    return (L if closed else L + 2.0 * end_ext) / m
+
+
+# ------------------------------------------------------------------ the plan
+@dataclass
+class FrontsPlan:
+    """A computed sweep.
+
+    Attributes
+    ----------
+    knots
+        ``(K,)`` times (s).
+    points
+        ``(K, n, 2)`` reference points of every robot at the knots.
+    active
+        ``(K, n)`` whether each robot is on a front at the knot.
+    spline
+        Shape-preserving piecewise cubic (PCHIP) of ``points`` in time.
+    sweep_time
+        When the last front vanishes, after ``t0`` (s).
+    fronts
+        ``(K,)`` number of fronts (components) at each knot.
+    max_gap
+        ``(K,)`` largest gap of any chain at each knot (m).
+    tau
+        ``(K,)`` nominal arrival time (the level of the arrival-time field) at each knot;
+        the real time runs slower where the fronts wait for their robots.
+    info
+        Numbers for ``summary.json``.
+    """
+
+    knots: Array
+    points: Array
+    active: Array
+    spline: PchipInterpolator
+    sweep_time: float
+    fronts: Array
+    max_gap: Array
+    info: dict[str, Any] = field(default_factory=dict)
+    tau: Array | None = None
+
+
+@dataclass
+class _Comp:
+    pts: Array
+    closed: bool
+    length: float
+    need: int
+    parents: list[int] = field(default_factory=list)
+    children: list[int] = field(default_factory=list)
+    peak: float = 0.0
+
+
+class FrontsStrategy(Strategy):
+    """The geodesic-fronts sweep (see the module docstring).
+
+    Parameters
+    ----------
+    params
+        :class:`FrontsParams`.
+    """
+
+    name = "fronts"
+
+    def __init__(self, params: FrontsParams | None = None):
+        self.params = params or FrontsParams()
+        self.context: MissionContext | None = None
+        self.plan: FrontsPlan | None = None
+        self.world: World | None = None
+        self._arith: dict[str, float] | None = None
+        self._seeds_m: Array = np.zeros((0, 2))
+        self._info: dict[str, Any] = {}
+
+    @classmethod
+    def from_params(cls, params: Mapping[str, Any]) -> FrontsStrategy:
+        """The strategy from a scenario's ``strategy:`` mapping."""
+        return cls(FrontsParams.from_mapping(params))
+
+    def configure(self, context: MissionContext) -> None:
+        """Take the mission's sensor, raster, sampling and robots (for the arithmetic)."""
+        self.context = context
+
+    # ------------------------------------------------------------------ planning
+    def _settings(self) -> tuple[float, float, float, float, float]:
+        """``(cell, spacing, advance speed, deploy radius, reference speed)``."""
+        p = self.params
+        ctx = self.context
+        if ctx is None:
+            raise InputError("the fronts strategy needs the mission's context: call configure() first")
+        ar = chain_arithmetic(ctx)
+        self._arith = ar
+        cell = p.plan_cell or ctx.cell_m
+        spacing = p.spacing or ar["max_spacing"]
+        vref = p.reference_speed or 0.85 * ctx.speed_max_mps
+        if vref >= ctx.speed_max_mps:
+            raise InputError(
+                f"strategy.reference_speed ({vref:g} m/s) must be below the robots' speed_max_mps "
+                f"({ctx.speed_max_mps:g}): the controller needs a margin"
+            )
+        if ar["max_advance_speed"] <= 0:
+            dt_max = (ar["waist"] - 2 * ctx.cell_m) / max(ctx.intruder_speed_mps + 0.1, 1e-9)
+            raise InputError(
+                f"dt_s = {ctx.dt_s:g} s is too long: in one sample an intruder at "
+                f"{ctx.intruder_speed_mps:g} m/s crosses the chain's {ar['waist']:.0f} m waist; "
+                f"sample at least every {dt_max:.0f} s"
+            )
+        v = p.advance_speed or p.advance_fraction * vref
+        if v >= ar["max_advance_speed"]:
+            if p.advance_speed is not None:
+                dt_max = (ar["waist"] - 2 * ctx.cell_m) / (v + ctx.intruder_speed_mps)
+                raise InputError(
+                    f"strategy.advance_speed {v:g} m/s: between two samples the front and an intruder "
+                    f"close in by ({v:g} + {ctx.intruder_speed_mps:g}) x {ctx.dt_s:g} s, more than the "
+                    f"waist; sample at least every {dt_max:.0f} s or advance slower"
+                )
+            v = 0.95 * ar["max_advance_speed"]
+        r0 = p.deploy_radius if p.deploy_radius is not None else 0.5 * ar["d_eff"]
+        self._vref = vref
+        self._v = v
+        return cell, spacing, v, r0, vref
+
+    def reset(self, world: World, robots: int, *, t0: float = 0.0) -> Array:
+        """Plan the sweep of ``world`` with ``robots`` robots; the initial states.
+
+        Raises
+        ------
+        InputError
+            When the chains would open: fewer robots than the fronts need (the message
+            gives the number and the arithmetic), or a sample period too long.
+        """
+        cell, spacing, v, r0, vref = self._settings()
+        if self.context.open_boundary and self.params.from_mouth and world.mouth is not None:
+            raise InputError("open_boundary lets intruders in behind a front that leaves the mouth: "
+                             "set strategy.from_mouth: false (fronts from seeds toward the mouth)")
+        self.world = world
+        grid = Grid.covering(world.bounds, cell)
+        wr = rasterize(grid, world.geometry)
+        # every cell that touches O: the observer may hold intruders in any of them, so an
+        # inlet the plan did not reach would leak; a cell centre is within 0.71 cell of O
+        sea = _fill_islets(wr.outer, self.params.fill_islets_cells)
+        mouth_src = np.zeros_like(sea)
+        if self.params.from_mouth and world.mouth is not None:
+            xc, yc = grid.centers()
+            X, Y = np.meshgrid(xc, yc)
+            dm = shapely.distance(world.mouth, shapely.points(X.ravel(), Y.ravel())).reshape(sea.shape)
+            mouth_src = sea & (dm <= 1.5 * cell)
+        seeds = self._explicit_seeds(world, grid, sea)
+        if not mouth_src.any() and seeds is None:
+            seeds = np.zeros((0, 2))  # the planner picks them all
+        end_ext = self.params.end_cells * cell
+        fc = self.params.far_coast
+        ff = self.params.seed_speed_fraction
+        fs = [1.0, 0.6] if ff == "auto" else [float(ff)]
+        tries: list[tuple[Array, float, float | None]] = []
+        if seeds is not None:
+            tries += [(seeds, f, fc) for f in (fs if len(seeds) else [1.0])]
+        else:
+            cand = self._auto_seeds(grid, sea, mouth_src, r0, self.params.max_seeds, spacing)
+            first = 0 if mouth_src.any() else 1
+            for k in range(first, len(cand) + 1):
+                tries += [(cand[:k], f, fc) for f in (fs if (k and mouth_src.any()) else [1.0])]
+        ok: list = []
+        fails = []
+        for sd, f, q in tries:
+            T = self._arrival(grid, sea, mouth_src, sd, r0, v, f, q)
+            comps, knots = self._trace(grid, T, spacing, end_ext, coarse=len(tries) > 1)
+            need = self._needs(comps)
+            Tend = float(knots[-1])
+            fails.append((need, Tend, len(sd), f, q))
+            if need <= robots:
+                ok.append((Tend, len(fails) - 1, (sd, Tend, f, q)))
+        # the coarse trace only ranks the plans: the fastest whose full trace fits wins
+        best = None
+        for _, _, cand_ in sorted(ok, key=lambda z: (z[0], z[1])):
+            T = self._arrival(grid, sea, mouth_src, cand_[0], r0, v, cand_[2], cand_[3])
+            if len(tries) == 1 or self._needs(self._trace(grid, T, spacing, end_ext)[0]) <= robots:
+                best = cand_
+                break
+        if best is None:
+            need = min(x[0] for x in fails)
+            raise InputError(
+                f"the fronts need at least {need} robots to stay closed (longest chains / "
+                f"{spacing / 1e3:.2f} km spacing = 2 sqrt(d_eff² - waist²/4) with d_eff = "
+                f"{self._arith['d_eff'] / 1e3:.2f} km), got {robots}: use at least {need} robots, "
+                "a longer range or smaller cells"
+            )
+        seeds, _, f_best, q_best = best
+        T = self._arrival(grid, sea, mouth_src, seeds, r0, v, f_best, q_best)
+        self._grid, self._T, self._sea = grid, T, sea
+        self._seeds_m = seeds
+        self.plan = self._build(grid, T, spacing, end_ext, robots, vref, float(t0))
+        self.plan.info.update({
+            "fronts_robots_needed": int(self._needs_cache),
+            "seeds_m": [[float(a), float(b)] for a, b in seeds],
+            "seed_speed_fraction_used": f_best,
+            "far_coast_used": q_best,
+            "start_choices": [{"seeds": k, "seed_speed_fraction": f, "far_coast": q,
+                               "robots_needed": int(nd), "sweep_time_s": Te}
+                              for nd, Te, k, f, q in fails],
+            "advance_speed_mps": v,
+            "spacing_max_m": spacing,
+            "deploy_radius_m": r0,
+            "plan_cell_m": cell,
+            "from_mouth": bool(mouth_src.any()),
+            **{f"arithmetic_{k}": float(x) for k, x in self._arith.items()},
+        })
+        ref = self.references(t0, np.zeros((robots, 4)))
+        sp = np.linalg.norm(ref.dw, axis=1)
+        theta = np.arctan2(ref.dw[:, 1], ref.dw[:, 0])
+        return np.column_stack([ref.w, theta, np.maximum(sp, 0.05)])
+
+    def _explicit_seeds(self, world: World, grid: Grid, sea: Array) -> Array | None:
+        p = self.params
+        if isinstance(p.seeds, str):
+            return None
+        if not p.seeds:
+            return np.zeros((0, 2))
+        sx, sy = world.frame.to_metric(np.array([q[0] for q in p.seeds], float),
+                                       np.array([q[1] for q in p.seeds], float))
+        pts = np.column_stack([sx, sy])
+        for k, q in enumerate(pts):
+            i, j = grid.cell_of(q[0], q[1])
+            if not (0 <= i < grid.ny and 0 <= j < grid.nx and sea[i, j]):
+                raise InputError(f"strategy.seeds[{k}] {list(p.seeds[k])} is not in the sea "
+                                 f"(on the {grid.h:g} m planning raster)")
+        return pts
+
+    def _arrival(self, grid, sea, mouth_src, seeds, r0, v, f, far_coast) -> Array:
+        """Time the fronts reach each cell: ``min_s (D_s - r0) / v_s`` over the start sets."""
+        src = mouth_src.copy()
+        if far_coast is not None and src.any():
+            D = sea_distance(sea, grid.h, src)
+            src = src | (_mainland_coast(sea) & np.isfinite(D)
+                         & (D >= far_coast * float(np.max(D[np.isfinite(D)]))))
+        T = np.full(sea.shape, np.inf)
+        if src.any():
+            T = (sea_distance(sea, grid.h, src) - r0) / v
+        if len(seeds):
+            ss = np.zeros_like(sea)
+            for q in seeds:
+                i, j = grid.cell_of(q[0], q[1])
+                ss[int(i), int(j)] = True
+            T = np.minimum(T, (sea_distance(sea, grid.h, ss) - r0) / (f * v))
+        return T
+
+    def _auto_seeds(self, grid, sea, mouth_src, r0, kmax, spacing) -> Array:
+        """Greedy farthest-point seeds in open water (k-centre through the sea)."""
+        from scipy.ndimage import distance_transform_edt
+
+        if kmax == 0 and mouth_src.any():
+            return np.zeros((0, 2))
+        open_water = distance_transform_edt(sea) * grid.h >= min(0.5 * spacing, 4 * grid.h)
+        if not open_water.any():
+            open_water = sea
+        xc, yc = grid.centers()
+        seeds: list[Array] = []
+        src = mouth_src.copy()
+        if not src.any():
+            # a closed sea: the first seed is the open-water cell farthest from every coast
+            edt = distance_transform_edt(sea)
+            i, j = np.unravel_index(int(np.argmax(edt)), sea.shape)
+            seeds.append(np.array([xc[j], yc[i]]))
+            src[i, j] = True
+        while len(seeds) < max(kmax, 1):
+            D = sea_distance(sea, grid.h, src)
+            Dm = np.where(open_water & np.isfinite(D), D, -1.0)
+            i, j = np.unravel_index(int(np.argmax(Dm)), sea.shape)
+            if Dm[i, j] <= 2 * r0 + spacing:
+                break
+            seeds.append(np.array([xc[j], yc[i]]))
+            src[i, j] = True
+        return np.array(seeds).reshape(-1, 2)
+
+    def _trace(self, grid, Tf, spacing, end_ext, coarse=False):
+        """Components of the level sets ``{Tf = t}`` over the sweep, with parents and needs."""
+        T = max(float(np.max(Tf[np.isfinite(Tf)])), self.params.knot_dt)
+        dtk = self.params.knot_dt * (6 if coarse else 1)
+        K = int(math.ceil(T / dtk)) + 1
+        knots = np.linspace(0.0, T, K)
+        comps: list[list[_Comp]] = []
+        minlen = 0.5 * grid.h
+        for t in knots:
+            cs = []
+            for pts, closed in level_components(grid, Tf, t, minlen):
+                L = _length(pts)
+                need = max(1, int(math.ceil(_gap(L, closed, 1, end_ext) / spacing)))
+                cs.append(_Comp(pts=pts, closed=closed, length=L, need=need))
+            comps.append(cs)
+        # parents: old components within reach of each new one
+        reach = self._vref * dtk * 1.5 + 3 * grid.h
+        for k in range(1, K):
+            old = comps[k - 1]
+            if not old:
+                continue
+            opts = np.vstack([c.pts for c in old])
+            lab = np.concatenate([np.full(len(c.pts), i) for i, c in enumerate(old)])
+            tree = cKDTree(opts)
+            for jn, c in enumerate(comps[k]):
+                d, ii = tree.query(c.pts, distance_upper_bound=reach)
+                par = sorted({int(lab[q]) for q, dd in zip(ii, d, strict=True) if np.isfinite(dd)})
+                if not par:  # nothing within reach: the nearest old front
+                    d, ii = tree.query(c.pts)
+                    par = [int(lab[ii[int(np.argmin(d))]])]
+                c.parents = par
+                for q in par:
+                    old[q].children.append(jn)
+        # small pockets: a front whose lineage vanishes (no merge) within `pocket_depth`
+        # of advance sweeps a pocket that the robots passing its entrance see; it gets none
+        small = self.params.pocket_fraction * self._arith["d_eff"] / max(self._v, 1e-9)
+        life: list[list[float]] = [[0.0] * len(cs) for cs in comps]
+        for k in range(K - 1, -1, -1):
+            for i, c in enumerate(comps[k]):
+                if k + 1 == K or not c.children:
+                    life[k][i] = 0.0 if k + 1 < K else math.inf
+                    continue
+                if any(len(comps[k + 1][j].parents) > 1 for j in c.children):
+                    life[k][i] = math.inf
+                else:
+                    life[k][i] = dtk + max(life[k + 1][j] for j in c.children)
+        for k in range(K):
+            for i, c in enumerate(comps[k]):
+                if life[k][i] <= small and k > 0:
+                    c.need = 0
+        # peak needs, backwards: what a component's descendants need; a merged front's
+        # need is shared among its parents in proportion to theirs (the robots it gets
+        # come from all of them)
+        for k in range(K - 1, -1, -1):
+            for c in comps[k]:
+                down = 0.0
+                if k + 1 < K:
+                    for j in c.children:
+                        ch = comps[k + 1][j]
+                        tot = sum(comps[k][q].need for q in ch.parents)
+                        down += ch.peak * c.need / tot if tot else 0.0
+                c.peak = max(float(c.need), down)
+        return comps, knots
+
+    def _needs(self, comps) -> int:
+        """Robots the plan needs: the initial fronts' peak needs, plus what merges free."""
+        need = int(math.ceil(sum(c.peak for c in comps[0]) - 1e-9)) if comps else 0
+        self._needs_cache = need
+        return need
+
+    def _build(self, grid, Tf, spacing, end_ext, n, vref, t0) -> FrontsPlan:
+        comps, knots = self._trace(grid, Tf, spacing, end_ext)
+        self._needs(comps)
+        K = len(knots)
+        dtk = float(knots[1] - knots[0]) if K > 1 else self.params.knot_dt
+        pts = np.zeros((K, n, 2))
+        active = np.zeros((K, n), bool)
+        owner = -np.ones(n, np.int64)  # component index at the current knot, -1: idle
+        # start: robots shared among the initial fronts by their peak needs
+        c0 = comps[0]
+        if not c0:
+            raise InputError("the fronts strategy found no front in the sea (is the world empty?)")
+        counts = _share(n, [c.peak for c in c0])
+        pos = np.zeros((n, 2))
+        r = 0
+        for jc, c in enumerate(c0):
+            m = counts[jc]
+            pos[r: r + m] = arc_slots(c.pts, c.closed, m, end_ext)
+            owner[r: r + m] = jc
+            r += m
+        pts[0] = pos
+        active[0] = owner >= 0
+        gaps = np.zeros(K)
+        gaps[0] = max((_gap(c.length, c.closed, counts[j], end_ext) for j, c in enumerate(c0)), default=0)
+        nfronts = np.array([len(cs) for cs in comps])
+        split_events = 0
+        step = np.zeros(K)
+        for k in range(1, K):
+            old, new = comps[k - 1], comps[k]
+            new_owner = -np.ones(n, np.int64)
+            target = pos.copy()
+            # groups: connected old/new components
+            parent_of = {}
+            for jn, c in enumerate(new):
+                for q in c.parents:
+                    parent_of.setdefault(q, []).append(jn)
+            groups = _groups(len(old), [c.parents for c in new])
+            kgap = 0.0
+            for olds, news in groups:
+                rob = np.flatnonzero(np.isin(owner, olds))
+                if not news or len(rob) == 0:
+                    continue  # vanished fronts: their robots hold; fronts without robots leak
+                if len(news) > len(olds):
+                    split_events += 1
+                m = _share(len(rob), [new[j].peak for j in news])
+                slots, lab = [], []
+                for j, mj in zip(news, m, strict=True):
+                    slots.append(arc_slots(new[j].pts, new[j].closed, mj, end_ext))
+                    lab.append(np.full(mj, j))
+                    kgap = max(kgap, _gap(new[j].length, new[j].closed, mj, end_ext))
+                S = np.vstack(slots)
+                lab = np.concatenate(lab)
+                cost = ((pos[rob, None, :] - S[None, :, :]) ** 2).sum(axis=2)
+                ri, si = linear_sum_assignment(cost)
+                target[rob[ri]] = S[si]
+                new_owner[rob[ri]] = lab[si]
+            # the time law: the step takes its nominal time, or longer when a reference
+            # point would move faster than reference_speed (an end sliding along a coast
+            # at a grazing angle, a chain re-spacing after a split): the fronts wait
+            step[k] = max(dtk, float(np.linalg.norm(target - pos, axis=1).max()) / vref)
+            pos = target
+            owner = new_owner
+            pts[k] = pos
+            active[k] = owner >= 0
+            gaps[k] = kgap
+        tau = knots
+        knots = np.cumsum(step)  # real time of each knot
+        sweep_time = float(knots[-1])
+        # hold for a while after the sweep
+        tk = np.concatenate([knots, knots[-1] + dtk * np.arange(1, 4)])
+        allp = np.concatenate([pts, np.repeat(pts[-1:], 3, axis=0)])
+        # shape-preserving cubic (no overshoot between knots: a natural spline through
+        # knots of uneven spacing swings hundreds of metres past them, onto land)
+        spline = PchipInterpolator(t0 + tk, allp.reshape(len(tk), -1), axis=0)
+        swept = np.isfinite(Tf) & self._sea
+        info = {
+            "sweep_time_s": sweep_time,
+            "fronts_max": int(nfronts.max()),
+            "splits": int(split_events),
+            "chain_gap_max_m": float(gaps.max()),
+            "sea_reached_fraction": float(swept.sum() / max(1, int(self._sea.sum()))),
+            "arrival_time_max_s": float(np.max(Tf[swept])),
+            "knots": int(K),
+            "nominal_sweep_time_s": float(tau[-1]),
+            "wait_fraction": float(1.0 - tau[-1] / max(sweep_time, 1e-9)),
+        }
+        return FrontsPlan(knots=t0 + knots, points=pts, active=active, spline=spline,
+                          sweep_time=sweep_time, fronts=nfronts, max_gap=gaps, info=info, tau=tau)
+
+    # ------------------------------------------------------------------ running
+    @property
+    def duration(self) -> float | None:
+        """The sweep (s), until the last front vanishes."""
+        return None if self.plan is None else self.plan.sweep_time
+
+    def references(
+        self, t: float, fleet_state: Array, secure_zone: SecureZoneView | None = None
+    ) -> Reference:
+        """Reference points at ``t`` (a function of ``t`` only: the plan's spline)."""
+        plan = self._need()
+        n = plan.points.shape[1]
+        t_end = float(plan.spline.x[-1])
+        tt = min(max(float(t), float(plan.spline.x[0])), t_end)
+        w = plan.spline(tt).reshape(n, 2)
+        if t >= t_end or t < plan.spline.x[0]:
+            z = np.zeros((n, 2))
+            return Reference(w, z, z)
+        return Reference(w, plan.spline(tt, nu=1).reshape(n, 2), plan.spline(tt, nu=2).reshape(n, 2))
+
+    def _need(self) -> FrontsPlan:
+        if self.plan is None:
+            raise RuntimeError("call reset() first")
+        return self.plan
+
+    def info(self) -> dict[str, Any]:
+        d: dict[str, Any] = {"name": self.name}
+        d.update({k: v for k, v in asdict(self.params).items() if k != "seeds"})
+        d["seeds_given"] = self.params.seeds if isinstance(self.params.seeds, str) else [
+            list(q) for q in self.params.seeds]
+        if self.plan is not None:
+            d.update(self.plan.info)
+        return {k: (None if isinstance(v, float) and not math.isfinite(v) else v) for k, v in d.items()}
+
+    def front_points(self, t: float) -> list[Array]:
+        """The fronts at ``t`` (metric polylines), for drawing and tests."""
+        if self.plan is None:
+            return []
+        return [p for p, _ in level_components(self._grid, self._T, self.level_at(t))]
+
+    def level_at(self, t: float) -> float:
+        """The nominal arrival time the fronts have reached at time ``t``."""
+        p = self._need()
+        return float(np.interp(t, p.knots, p.tau))
+
+    def swept_mask(self, t: float) -> Array:
+        """Planning-raster cells behind the fronts at ``t`` (arrival time at most ``t``)."""
+        return self._T <= self.level_at(t)
+
+    def curve(self, t: float) -> Array | None:
+        """The fronts at ``t`` joined by NaN rows (one polyline to draw), or ``None``."""
+        if self.plan is None or t > float(self.plan.knots[-1]):
+            return None
+        parts = self.front_points(t)
+        if not parts:
+            return None
+        out = []
+        for p in parts:
+            out.extend([p, np.full((1, 2), np.nan)])
+        return np.vstack(out[:-1])
+
+
+def _share(n: int, weights: list[float]) -> list[int]:
+    """``n`` robots shared in proportion to ``weights``, at least one each while they last."""
+    k = len(weights)
+    if k == 0:
+        return []
+    pos = [i for i, w in enumerate(weights) if w > 0]
+    if pos and len(pos) < k:  # fronts that need no robot get none
+        sub = _share(n, [weights[i] for i in pos])
+        out = [0] * k
+        for i, m in zip(pos, sub, strict=True):
+            out[i] = m
+        return out
+    if n <= k:
+        order = np.argsort(-np.asarray(weights))
+        out = [0] * k
+        for i in order[:n]:
+            out[int(i)] = 1
+        return out
+    w = np.maximum(np.asarray(weights, float), 1e-9)
+    base = np.ones(k, np.int64)
+    rest = n - k
+    # largest remainder on (share - 1), the share being proportional to the weights
+    share = n * w / w.sum() - 1.0
+    share = np.maximum(share, 0.0)
+    if share.sum() > 0:
+        share = share * rest / share.sum()
+    fl = np.floor(share).astype(np.int64)
+    left = rest - int(fl.sum())
+    order = np.argsort(-(share - fl))
+    fl[order[:left]] += 1
+    return [int(x) for x in base + fl]
+
+
+def _groups(n_old: int, parents: list[list[int]]) -> list[tuple[list[int], list[int]]]:
+    """Connected groups of old and new components (union-find over parent links)."""
+    up = list(range(n_old))
+
+    def find(a):
+        while up[a] != a:
+            up[a] = up[up[a]]
+            a = up[a]
+        return a
+
+    for par in parents:
+        for q in par[1:]:
+            ra, rb = find(par[0]), find(q)
+            if ra != rb:
+                up[ra] = rb
+    olds: dict[int, list[int]] = {}
+    for i in range(n_old):
+        olds.setdefault(find(i), []).append(i)
+    news: dict[int, list[int]] = {}
+    for j, par in enumerate(parents):
+        if par:
+            news.setdefault(find(par[0]), []).append(j)
+    return [(olds[r], news.get(r, [])) for r in olds]
