@@ -28,6 +28,7 @@ from securezone.mission import (
 SUMMARY_KEYS = {
     "world_area_km2", "robots", "range_m", "robot_speed_mps", "intruder_speed_mps", "cell_m", "times_s",
     "secure_area_km2", "secure_area_outer_km2", "secure_area_smoothed_km2", "sweep_efficiency", "elapsed_s",
+    "time_to_95_percent_s", "robot_hours", "robots_on_land_fraction", "sweep_limit_s", "time_to_capture_s",
 }
 
 
@@ -105,7 +106,7 @@ def test_toml_and_yaml_give_the_same_scenario(tmp_path):
 
 def test_builtin_scenarios_are_valid_and_within_the_brief():
     found = builtin_scenarios()
-    assert {"biscay", "biscay-quick"} <= set(found)
+    assert {"biscay", "biscay-quick", "biscay-barrier"} <= set(found)
     for path in found.values():
         load_scenario(path)
     sc = resolve_scenario(None)
@@ -157,7 +158,7 @@ def quick(tmp_path_factory):
 def test_quick_mission_writes_every_output(quick):
     sc, out, res, elapsed = quick
     for name in ("summary.json", "map.png", "area.png", "frames.png", "secure_zone.geojson", "tracks.csv",
-                 "run.json", "run.npz", "scenario.json"):
+                 "world.geojson", "run.json", "run.npz", "scenario.json"):
         assert (out / name).stat().st_size > 0, name
     anim = [p for p in out.iterdir() if p.suffix in (".gif", ".mp4")]
     assert len(anim) == 1
@@ -198,6 +199,28 @@ def test_quick_mission_geojson_is_lonlat_rfc7946(quick):
     s = json.loads((out / "summary.json").read_text())
     got = shapely.area(m.intersection(res.world.geometry)) / 1e6
     assert got == pytest.approx(s["secure_area_km2"][-1], rel=0.01)
+
+
+def test_quick_mission_keeps_its_world_in_lonlat(quick):
+    from shapely.geometry import shape
+
+    sc, out, res, _ = quick
+    fc = json.loads((out / "world.geojson").read_text())
+    kinds = [f["geometry"]["type"] for f in fc["features"]]
+    sea = shape(fc["features"][0]["geometry"])
+    lon0, lat0, lon1, lat1 = sea.bounds
+    assert -10 < lon0 < lon1 < 0 and 43 < lat0 < lat1 < 48.5
+    for poly in getattr(sea, "geoms", [sea]):
+        assert poly.exterior.is_ccw
+    # the same sea as the run's, back in the metric frame (area within 0.1%)
+    m = res.world.frame.geometry_to_metric(sea)
+    assert m.area == pytest.approx(res.world.geometry.area, rel=1e-3)
+    assert "LineString" in kinds  # the mouth line
+    s = json.loads((out / "summary.json").read_text())
+    # the sweep limit: area / (2 n d V), and the robot-hours of the mission
+    assert s["sweep_limit_s"] == pytest.approx(s["world_area_km2"] * 1e6 / (2 * 32 * 20000 * 4.0))
+    assert s["robot_hours"] == pytest.approx(32 * s["times_s"][-1] / 3600)
+    assert 0 <= s["robots_on_land_fraction"] <= s["robots_outside_sea_fraction"] <= 1
 
 
 def test_quick_mission_tracks_and_run_record(quick):

@@ -22,17 +22,26 @@ description: >-
 
 world: biscay
 open_boundary: false
+# at most 100 robots (the brief); the planner says how many the fronts need
 robots: 100
+# passive acoustic detection of a quiet submarine by a small drone: a few km
 range_m: 6000
 position_error_m: 0
 
+# the built-in world: the sea east of the Cape Ortegal - Penmarc'h geodesic (IHO limits),
+# GSHHS high, islands as holes, 176,300 km² (see docs/world.md); the mouth is closed, as
+# in the paper (a front that leaves an open mouth cannot hold what it cleared)
 robot:
+  # small long-endurance AUVs cruise at 1-2 m/s (2-4 knots); 2 m/s is the brief's limit
   speed_max_mps: 2.0
+  # the feedback linearization of eq. (1) divides by the speed (det A = -x4): never stop
   speed_min_mps: 0.05
-  turn_rate_max_radps: 0.1
+  turn_rate_max_radps: 0.1        # about 6 degrees per second
   accel_max_mps2: 0.05
+  # eq. (1) with both poles at -0.1 1/s
   gains: {kp: 0.01, kd: 0.2}
 
+# a diesel-electric submarine creeping on batteries to stay quiet: about 3 knots
 intruder_speed_mps: 1.5
 
 dt_s: 600              # observer samples every 10 minutes
