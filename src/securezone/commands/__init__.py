@@ -9,6 +9,7 @@ import typer
 #: Command modules, in the order they appear in ``--help``.
 MODULES = [
     "run",
+    "plan",
     "observe",
     "escape",
     "audit",

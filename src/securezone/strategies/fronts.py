@@ -153,6 +153,10 @@ class FrontsParams:
         A front that vanishes within this fraction of ``d_eff`` of advance (a small
         pocket: a cove, a short inlet) gets no robot of its own; the chain passing its
         entrance sees it.
+    max_wait
+        The fronts slow down where a reference point would move faster than
+        ``reference_speed`` (an end sliding along a coast at a grazing angle), down to
+        ``1 / max_wait`` of their speed; a point with farther to go lags and catches up.
     """
 
     reference_speed: float | None = None
@@ -170,6 +174,7 @@ class FrontsParams:
     fill_islets_cells: int = 4
     end_cells: float = 1.0
     pocket_fraction: float = 0.5
+    max_wait: float = 3.0
 
     def __post_init__(self) -> None:
         checks = {
@@ -184,6 +189,7 @@ class FrontsParams:
             "fill_islets_cells": self.fill_islets_cells >= 0,
             "end_cells": self.end_cells >= 0,
             "pocket_fraction": self.pocket_fraction >= 0,
+            "max_wait": self.max_wait >= 1,
         }
         for key, ok in checks.items():
             if not ok:
@@ -803,8 +809,13 @@ class FrontsStrategy(Strategy):
             # the time law: the step takes its nominal time, or longer when a reference
             # point would move faster than reference_speed (an end sliding along a coast
             # at a grazing angle, a chain re-spacing after a split): the fronts wait
-            step[k] = max(dtk, float(np.linalg.norm(target - pos, axis=1).max()) / vref)
-            pos = target
+            # (at most max_wait times the nominal step: a robot with farther to go, an end
+            # crossing the entrance of an inlet, lags and catches up)
+            mv = target - pos
+            dist = np.linalg.norm(mv, axis=1)
+            step[k] = min(max(dtk, float(dist.max()) / vref), self.params.max_wait * dtk)
+            f = np.minimum(1.0, vref * step[k] / np.maximum(dist, 1e-9))
+            pos = pos + mv * f[:, None]
             owner = new_owner
             pts[k] = pos
             active[k] = owner >= 0

@@ -1,0 +1,81 @@
+"""The planner: before a mission, can the fleet hold closed fronts? (``securezone plan``).
+
+It builds the scenario's world, raster and strategy as :func:`securezone.mission.run_mission`
+does, plans the sweep (:meth:`Strategy.reset`) and reports the arithmetic of a closed
+chain (:func:`securezone.strategies.fronts.chain_arithmetic`): the sure radius
+``d_eff = d - sqrt(2) h``, the largest spacing ``2 sqrt(d_eff^2 - w^2/4)`` for a waist
+``w``, the sampling condition ``(v + vbar) dt < w - 2 h``, and the robots the fronts
+need (their longest chains over the spacing, plus one for every inlet a front leaves
+behind while it is swept). A plan the fleet cannot hold is refused with an
+:class:`~securezone.errors.InputError` that names the fix.
+"""
+
+from __future__ import annotations
+
+import math
+from typing import Any
+
+from .errors import InputError
+from .mission import Scenario
+
+__all__ = ["plan_scenario", "plan_text"]
+
+
+def plan_scenario(sc: Scenario) -> dict[str, Any]:
+    """Plan ``sc`` without simulating it; the strategy's numbers and the arithmetic.
+
+    Raises
+    ------
+    InputError
+        When the plan cannot hold (too few robots, samples too far apart, ...).
+    """
+    from .grid import Grid
+    from .strategies import MissionContext, make_strategy
+    from .world import load_world
+
+    world = load_world(sc.world_spec())
+    grid = Grid.covering(world.bounds, sc.cell_m)
+    strategy = make_strategy(sc.strategy.name, sc.strategy.params())
+    strategy.configure(MissionContext(
+        range_m=sc.range_m, cell_m=grid.h, dt_s=sc.dt_s, intruder_speed_mps=sc.intruder_speed_mps,
+        speed_max_mps=sc.robot.speed_max_mps, waist_cells=sc.waist_cells,
+        position_error_m=sc.position_error_m, scale_min=world.frame.scale_min,
+        open_boundary=sc.open_boundary))
+    if sc.strategy.name == "barrier":
+        raise InputError("securezone plan checks the fronts strategy; the barrier checks its "
+                         "arithmetic when the mission starts (securezone run)")
+    strategy.reset(world, sc.robots, t0=0.0)
+    info = strategy.info()
+    info["robots"] = sc.robots
+    info["world_area_km2"] = world.area / 1e6
+    info["sweep_limit_s"] = world.area / (2.0 * sc.robots * sc.range_m * sc.robot.speed_max_mps)
+    return info
+
+
+def plan_text(sc: Scenario, info: dict[str, Any]) -> str:
+    """The plan's arithmetic in a few lines."""
+    d_eff = info["arithmetic_d_eff"]
+    w = info["arithmetic_waist"]
+    c = info["spacing_max_m"]
+    v = info["advance_speed_mps"]
+    need = info["fronts_robots_needed"]
+    lines = [
+        f"{sc.name}: {info['robots']} robots, d = {sc.range_m / 1e3:g} km, cells {sc.cell_m:g} m, "
+        f"dt = {sc.dt_s:g} s, vbar = {sc.intruder_speed_mps:g} m/s",
+        f"  sure radius d_eff = d - sqrt(2) h = {d_eff / 1e3:.2f} km; waist w = {w / 1e3:.2f} km; "
+        f"spacing c <= 2 sqrt(d_eff² - w²/4) = {c / 1e3:.2f} km",
+        f"  sampling: (v + vbar) dt = ({v:.2f} + {sc.intruder_speed_mps:g}) x {sc.dt_s:g} = "
+        f"{(v + sc.intruder_speed_mps) * sc.dt_s / 1e3:.2f} km < w - 2 h = "
+        f"{(w - 2 * sc.cell_m) / 1e3:.2f} km",
+        f"  fronts: up to {info['fronts_max']} at once, {info['splits']} splits; largest gap "
+        f"{(info['chain_gap_max_m'] or math.nan) / 1e3:.2f} km",
+        f"  robots needed: {need} (longest chains / c, one per inlet left behind); fleet "
+        f"{info['robots']}: {'OK' if need <= info['robots'] else 'NOT ENOUGH'}",
+        f"  sweep: {info['sweep_time_s'] / 86400:.2f} days (nominal {info['nominal_sweep_time_s'] / 86400:.2f},"
+        f" waiting {100 * info['wait_fraction']:.0f}% for robots at the coasts); sweep limit "
+        f"area / (2 n d V) = {info['sweep_limit_s'] / 86400:.2f} days",
+    ]
+    for ch in info.get("start_choices", []):
+        lines.append(f"    start with {ch['seeds']} seed(s) at {ch['seed_speed_fraction']:g} v: "
+                     f"{ch['robots_needed']} robots, {ch['sweep_time_s'] / 86400:.2f} days (nominal)")
+    return "\n".join(lines)
