@@ -168,7 +168,8 @@ def test_references_are_pure():
     # reference points move at the reference speed (1.7 m/s); the shape-preserving spline
     # may go faster within a step where the fronts pause, never past the robots' 2 m/s by
     # more than a fifth (the controller then lags a little)
-    sp = [np.linalg.norm(st.references(float(t), x).dw, axis=1).max() for t in np.linspace(0, st.duration, 300)]
+    ts = np.linspace(0, st.duration, 300)
+    sp = [np.linalg.norm(st.references(float(t), x).dw, axis=1).max() for t in ts]
     assert np.median(sp) <= 0.85 * 2.0 + 1e-6
     assert max(sp) <= 1.2 * 2.0
 
@@ -223,3 +224,20 @@ def test_make_strategy_parses_fronts_parameters():
         make_strategy("fronts", {"nope": 1})
     with pytest.raises(InputError):
         make_strategy("fronts", {"seeds": "somewhere"})
+
+
+def test_plan_command_prints_the_arithmetic_and_refuses_too_few(tmp_path, capsys):
+    from securezone.cli import main
+
+    sea, mouth = _basin(0)
+    world = _world_file(tmp_path, "basin", sea, mouth)
+    text = (f"world: {world}\nrobots: 30\nrange_m: 2000\ncell_m: 200\ndt_s: 120\ncontrol_dt_s: 30\n"
+            "intruder_speed_mps: 1.0\nstrategy:\n  name: fronts\n  seeds: []\n")
+    (tmp_path / "ok.yaml").write_text(text)
+    assert main(["plan", str(tmp_path / "ok.yaml")]) == 0
+    out = capsys.readouterr().out
+    assert "d_eff" in out and "robots needed" in out and "OK" in out
+    (tmp_path / "few.yaml").write_text(text.replace("robots: 30", "robots: 2"))
+    assert main(["plan", str(tmp_path / "few.yaml")]) == 2
+    err = capsys.readouterr().err
+    assert "use at least" in err and len(err.strip().splitlines()) == 1

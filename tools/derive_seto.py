@@ -27,10 +27,12 @@ from __future__ import annotations
 import argparse
 import importlib.metadata
 import json
+import math
 import sys
 from pathlib import Path
 
 import shapely
+import shapely.affinity
 from shapely.geometry import LineString, Point, mapping
 
 from securezone.gshhs import geodesic_area_km2, sea_polygon, simplify_lonlat
@@ -52,8 +54,7 @@ def _cut(name: str, kind: str, p) -> shapely.Geometry:
         lon, lat, r = p
         # degrees: 1° of latitude is 111 km; the disk is widened in longitude
         return shapely.affinity.scale(Point(lon, lat).buffer(r / 111.0, quad_segs=32),
-                                      xfact=1 / max(0.5, __import__("math").cos(lat * 3.14159 / 180)),
-                                      yfact=1.0)
+                                      xfact=1 / max(0.5, math.cos(math.radians(lat))), yfact=1.0)
     return LineString([(p[0], p[1]), (p[2], p[3])]).buffer(0.004, cap_style="flat")
 
 
@@ -64,7 +65,6 @@ def main(argv: list[str] | None = None) -> int:
     ap.add_argument("--resolution", default="i")
     ap.add_argument("--simplify-m", type=float, default=200.0)
     a = ap.parse_args(argv)
-    import shapely.affinity  # noqa: F401
 
     sea = sea_polygon(BOX, resolution=a.resolution, simplify_m=a.simplify_m)
     cuts = shapely.union_all([_cut(*s) for s in STRAITS])
@@ -95,8 +95,8 @@ def main(argv: list[str] | None = None) -> int:
         "area_km2": round(area, 1),
         "islands": holes,
     }
-    feats = [{"type": "Feature", "properties": props, "geometry": mapping(shapely.geometry.polygon.orient(seto)
-                                                                          if seto.geom_type == "Polygon" else seto)}]
+    geom = shapely.geometry.polygon.orient(seto) if seto.geom_type == "Polygon" else seto
+    feats = [{"type": "Feature", "properties": props, "geometry": mapping(geom)}]
     for name, kind, p in STRAITS:
         c = (p[0], p[1], p[0] + 0.01, p[1]) if kind == "disk" else p
         feats.append({"type": "Feature", "properties": {"strait": name},

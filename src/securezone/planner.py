@@ -71,8 +71,9 @@ def plan_text(sc: Scenario, info: dict[str, Any]) -> str:
         f"{(info['chain_gap_max_m'] or math.nan) / 1e3:.2f} km",
         f"  robots needed: {need} (longest chains / c, one per inlet left behind); fleet "
         f"{info['robots']}: {'OK' if need <= info['robots'] else 'NOT ENOUGH'}",
-        f"  sweep: {info['sweep_time_s'] / 86400:.2f} days (nominal {info['nominal_sweep_time_s'] / 86400:.2f},"
-        f" waiting {100 * info['wait_fraction']:.0f}% for robots at the coasts); sweep limit "
+        f"  sweep: {info['sweep_time_s'] / 86400:.2f} days (nominal "
+        f"{info['nominal_sweep_time_s'] / 86400:.2f}, waiting {100 * info['wait_fraction']:.0f}% of "
+        "the time for robots re-spacing); sweep limit "
         f"area / (2 n d V) = {info['sweep_limit_s'] / 86400:.2f} days",
     ]
     for ch in info.get("start_choices", []):

@@ -197,6 +197,7 @@ class World:
 #: records its source, licence and area in its properties; see docs/world.md.
 BUILTIN_WORLDS: dict[str, str] = {
     "biscay": "biscay.geojson",
+    "seto": "seto.geojson",
 }
 
 

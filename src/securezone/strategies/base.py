@@ -113,6 +113,7 @@ class Strategy(abc.ABC):
 
         The default ignores it (a strategy whose parameters say everything).
         """
+        return None
 
     @abc.abstractmethod
     def reset(self, world: World, robots: int, *, t0: float = 0.0) -> Array:

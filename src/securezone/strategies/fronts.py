@@ -221,7 +221,7 @@ class FrontsParams:
                         raise ValueError
                 except (TypeError, ValueError, IndexError):
                     raise InputError("seeds must be 'auto' or a list of [x, y] points") from None
-            elif key == "seed_speed_fraction" and isinstance(value, str):
+            elif key in ("seeds", "seed_speed_fraction") and isinstance(value, str):
                 kw[key] = value
             elif key == "from_mouth":
                 if not isinstance(value, bool):
@@ -554,8 +554,9 @@ class FrontsStrategy(Strategy):
             dm = shapely.distance(world.mouth, shapely.points(X.ravel(), Y.ravel())).reshape(sea.shape)
             mouth_src = sea & (dm <= 1.5 * cell)
         seeds = self._explicit_seeds(world, grid, sea)
-        if not mouth_src.any() and seeds is None:
-            seeds = np.zeros((0, 2))  # the planner picks them all
+        if seeds is not None and not len(seeds) and not mouth_src.any():
+            raise InputError(f"world {world.name!r} has no mouth line and the fronts have no seeds: "
+                             "give strategy.seeds (points in the sea) or seeds: auto")
         end_ext = self.params.end_cells * cell
         fc = self.params.far_coast
         ff = self.params.seed_speed_fraction
