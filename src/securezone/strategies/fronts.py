@@ -154,9 +154,9 @@ class FrontsParams:
         pocket: a cove, a short inlet) gets no robot of its own; the chain passing its
         entrance sees it.
     max_wait
-        The fronts slow down where a reference point would move faster than
-        ``reference_speed`` (an end sliding along a coast at a grazing angle), down to
-        ``1 / max_wait`` of their speed; a point with farther to go lags and catches up.
+        The fronts slow down where a reference point would fall behind its slot by more
+        than its chain's slack (an end sliding along a coast at a grazing angle), down
+        to ``1 / max_wait`` of their speed; beyond that the point lags and catches up.
     """
 
     reference_speed: float | None = None
@@ -174,7 +174,7 @@ class FrontsParams:
     fill_islets_cells: int = 4
     end_cells: float = 1.0
     pocket_fraction: float = 0.5
-    max_wait: float = 3.0
+    max_wait: float = 12.0
 
     def __post_init__(self) -> None:
         checks = {
@@ -789,6 +789,7 @@ class FrontsStrategy(Strategy):
                     parent_of.setdefault(q, []).append(jn)
             groups = _groups(len(old), [c.parents for c in new])
             kgap = 0.0
+            comp_gap: dict[int, float] = {}
             for olds, news in groups:
                 rob = np.flatnonzero(np.isin(owner, olds))
                 if not news or len(rob) == 0:
@@ -800,21 +801,28 @@ class FrontsStrategy(Strategy):
                 for j, mj in zip(news, m, strict=True):
                     slots.append(arc_slots(new[j].pts, new[j].closed, mj, end_ext))
                     lab.append(np.full(mj, j))
-                    kgap = max(kgap, _gap(new[j].length, new[j].closed, mj, end_ext))
+                    gj = _gap(new[j].length, new[j].closed, mj, end_ext)
+                    comp_gap[j] = gj
+                    kgap = max(kgap, gj)
                 S = np.vstack(slots)
                 lab = np.concatenate(lab)
                 cost = ((pos[rob, None, :] - S[None, :, :]) ** 2).sum(axis=2)
                 ri, si = linear_sum_assignment(cost)
                 target[rob[ri]] = S[si]
                 new_owner[rob[ri]] = lab[si]
-            # the time law: the step takes its nominal time, or longer when a reference
-            # point would move faster than reference_speed (an end sliding along a coast
-            # at a grazing angle, a chain re-spacing after a split): the fronts wait
-            # (at most max_wait times the nominal step: a robot with farther to go, an end
-            # crossing the entrance of an inlet, lags and catches up)
+            # the time law: a step takes its nominal time, or longer when a reference
+            # point would otherwise fall behind its slot by more than its chain's slack
+            # (half of what its spacing lacks to the largest allowed: the chain stays
+            # closed while it catches up); an end sliding along a coast at a grazing
+            # angle or a chain re-spacing after a split makes the fronts wait, at most
+            # max_wait times the nominal step
             mv = target - pos
             dist = np.linalg.norm(mv, axis=1)
-            step[k] = min(max(dtk, float(dist.max()) / vref), self.params.max_wait * dtk)
+            slack = np.full(n, np.inf)
+            for j, gj in comp_gap.items():
+                slack[new_owner == j] = max(0.0, 0.5 * (spacing - gj))
+            late = float(np.max(np.where(np.isfinite(slack), dist - slack, dist - 1e18), initial=0.0))
+            step[k] = min(max(dtk, late / vref), self.params.max_wait * dtk)
             f = np.minimum(1.0, vref * step[k] / np.maximum(dist, 1e-9))
             pos = pos + mv * f[:, None]
             owner = new_owner
