@@ -157,6 +157,9 @@ class FrontsParams:
         The fronts slow down where a reference point would fall behind its slot by more
         than its chain's slack (an end sliding along a coast at a grazing angle), down
         to ``1 / max_wait`` of their speed; beyond that the point lags and catches up.
+    lag_cells
+        The slack is at most this many planning cells (a lagging point goes straight
+        to its slot and may cut a corner of land).
     """
 
     reference_speed: float | None = None
@@ -175,6 +178,7 @@ class FrontsParams:
     end_cells: float = 1.0
     pocket_fraction: float = 0.5
     max_wait: float = 12.0
+    lag_cells: float = 2.0
 
     def __post_init__(self) -> None:
         checks = {
@@ -190,6 +194,7 @@ class FrontsParams:
             "end_cells": self.end_cells >= 0,
             "pocket_fraction": self.pocket_fraction >= 0,
             "max_wait": self.max_wait >= 1,
+            "lag_cells": self.lag_cells >= 0,
         }
         for key, ok in checks.items():
             if not ok:
@@ -820,7 +825,7 @@ class FrontsStrategy(Strategy):
             dist = np.linalg.norm(mv, axis=1)
             slack = np.full(n, np.inf)
             for j, gj in comp_gap.items():
-                slack[new_owner == j] = max(0.0, 0.5 * (spacing - gj))
+                slack[new_owner == j] = min(max(0.0, 0.5 * (spacing - gj)), self.params.lag_cells * grid.h)
             late = float(np.max(np.where(np.isfinite(slack), dist - slack, dist - 1e18), initial=0.0))
             step[k] = min(max(dtk, late / vref), self.params.max_wait * dtk)
             f = np.minimum(1.0, vref * step[k] / np.maximum(dist, 1e-9))
