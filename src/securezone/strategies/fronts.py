@@ -160,6 +160,8 @@ class FrontsParams:
     lag_cells
         The slack is at most this many planning cells (a lagging point goes straight
         to its slot and may cut a corner of land).
+    loiter_radius, loiter_speed
+        Circle (m) and speed (m/s) of a robot that holds (its front has vanished).
     """
 
     reference_speed: float | None = None
@@ -179,6 +181,8 @@ class FrontsParams:
     pocket_fraction: float = 0.5
     max_wait: float = 12.0
     lag_cells: float = 2.0
+    loiter_radius: float = 200.0
+    loiter_speed: float = 0.3
 
     def __post_init__(self) -> None:
         checks = {
@@ -195,6 +199,8 @@ class FrontsParams:
             "pocket_fraction": self.pocket_fraction >= 0,
             "max_wait": self.max_wait >= 1,
             "lag_cells": self.lag_cells >= 0,
+            "loiter_radius": self.loiter_radius > 0,
+            "loiter_speed": self.loiter_speed > 0,
         }
         for key, ok in checks.items():
             if not ok:
@@ -874,9 +880,24 @@ class FrontsStrategy(Strategy):
         tt = min(max(float(t), float(plan.spline.x[0])), t_end)
         w = plan.spline(tt).reshape(n, 2)
         if t >= t_end or t < plan.spline.x[0]:
-            z = np.zeros((n, 2))
-            return Reference(w, z, z)
-        return Reference(w, plan.spline(tt, nu=1).reshape(n, 2), plan.spline(tt, nu=2).reshape(n, 2))
+            dw = np.zeros((n, 2))
+            ddw = np.zeros((n, 2))
+            idle = np.ones(n, bool) if t >= t_end else np.zeros(n, bool)
+        else:
+            dw = plan.spline(tt, nu=1).reshape(n, 2)
+            ddw = plan.spline(tt, nu=2).reshape(n, 2)
+            k = int(np.clip(np.searchsorted(plan.knots, tt, side="right") - 1, 0, len(plan.knots) - 1))
+            idle = ~plan.active[k] & ~plan.active[min(k + 1, len(plan.knots) - 1)]
+        if idle.any():
+            # a robot that holds circles slowly about its point: a unicycle cannot stop
+            # (det A = -v in eq. 1), and one left at its lowest speed drifts off
+            r, om = self.params.loiter_radius, self.params.loiter_speed / self.params.loiter_radius
+            ph = om * float(t) + 2.0 * np.pi * np.arange(n)[idle] / max(n, 1)
+            c, sn = np.cos(ph)[:, None], np.sin(ph)[:, None]
+            w[idle] = w[idle] + r * np.hstack([c, sn])
+            dw[idle] = r * om * np.hstack([-sn, c])
+            ddw[idle] = -r * om * om * np.hstack([c, sn])
+        return Reference(w, dw, ddw)
 
     def _need(self) -> FrontsPlan:
         if self.plan is None:
