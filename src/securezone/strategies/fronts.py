@@ -179,7 +179,7 @@ class FrontsParams:
     fill_islets_cells: int = 4
     end_cells: float = 1.0
     pocket_fraction: float = 0.5
-    max_wait: float = 12.0
+    max_wait: float = 1000.0
     lag_cells: float = 2.0
     loiter_radius: float = 200.0
     loiter_speed: float = 0.3
