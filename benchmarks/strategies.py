@@ -10,7 +10,7 @@ minutes on 2 cores); ``--only NAME`` runs one row. Not part of the test suite.
 
 Usage::
 
-    python benchmarks/strategies.py [--only biscay|biscay-barrier|seto|seto-barrier]
+    python benchmarks/strategies.py [--only biscay|biscay-fronts|seto|seto-barrier]
 """
 
 from __future__ import annotations
@@ -23,8 +23,8 @@ from securezone.mission import resolve_scenario, run_mission
 
 #: (row, scenario, overrides)
 ROWS = [
-    ("biscay-barrier", "biscay-barrier", {}),
     ("biscay", "biscay", {}),
+    ("biscay-fronts", "biscay-fronts", {}),
     # the barrier on the archipelago: a straight start line across the western end
     # (Kanmon - Cape Sada), sweeping east; its chain crosses the islands
     ("seto-barrier", "seto", {"strategy": {"name": "barrier", "start": [[130.99, 33.95], [132.0, 33.33]],

@@ -106,7 +106,7 @@ def test_toml_and_yaml_give_the_same_scenario(tmp_path):
 
 def test_builtin_scenarios_are_valid_and_within_the_brief():
     found = builtin_scenarios()
-    assert {"biscay", "biscay-quick", "biscay-barrier"} <= set(found)
+    assert {"biscay", "biscay-quick", "biscay-fronts", "seto"} <= set(found)
     for path in found.values():
         load_scenario(path)
     sc = resolve_scenario(None)
