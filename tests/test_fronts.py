@@ -246,3 +246,26 @@ def test_plan_command_prints_the_arithmetic_and_refuses_too_few(tmp_path, capsys
     assert main(["plan", str(tmp_path / "few.yaml")]) == 2
     err = capsys.readouterr().err
     assert "use at least" in err and len(err.strip().splitlines()) == 1
+
+
+def test_seto_world_is_a_closed_archipelago():
+    from securezone.world import builtin_world
+
+    w = builtin_world("seto")
+    assert w.mouth is None and w.geometry.is_valid
+    # 18,093 km² within the cuts (tools/derive_seto.py), against an independent
+    # ellipsoidal area of the shipped lon/lat polygon
+    import importlib.resources
+
+    from pyproj import Geod
+    from shapely.geometry import shape
+
+    res = importlib.resources.files("securezone") / "data" / "seto.geojson"
+    fc = json.loads(res.read_text())
+    sea = shape(fc["features"][0]["geometry"])
+    area = abs(Geod(ellps="WGS84").geometry_area_perimeter(sea)[0]) / 1e6
+    assert area == pytest.approx(w.area / 1e6, rel=2e-3)
+    assert 15_000 < area < 25_000
+    holes = sum(len(p.interiors) for p in getattr(w.geometry, "geoms", [w.geometry]))
+    assert holes >= 100  # islands are holes
+    assert "LGPL" in fc["features"][0]["properties"]["licence"]
