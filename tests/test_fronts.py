@@ -115,7 +115,6 @@ def test_front_stays_closed_around_islands(tmp_path, islands):
     assert res.strategy.plan.info["fronts_max"] >= 2  # the front did split
 
 
-@pytest.mark.slow
 def test_front_stays_closed_around_twenty_islands(tmp_path):
     rng = np.random.default_rng(20)
     box = shapely.box(0, 0, W, H)
