@@ -63,7 +63,7 @@ from typing import Any
 
 import numpy as np
 import shapely
-from scipy.interpolate import PchipInterpolator
+from scipy.interpolate import CubicSpline, PchipInterpolator
 from scipy.optimize import linear_sum_assignment
 from scipy.sparse import coo_matrix
 from scipy.sparse.csgraph import dijkstra
@@ -162,6 +162,10 @@ class FrontsParams:
         to its slot and may cut a corner of land).
     loiter_radius, loiter_speed
         Circle (m) and speed (m/s) of a robot that holds (its front has vanished).
+    spline
+        ``"pchip"`` (shape-preserving: no overshoot onto land, but the velocity drops to
+        zero at every pause) or ``"cubic"`` (clamped cubic: smooth velocities, may
+        overshoot between unevenly spaced knots).
     """
 
     reference_speed: float | None = None
@@ -182,6 +186,7 @@ class FrontsParams:
     max_wait: float = 1000.0
     lag_cells: float = 2.0
     loiter_radius: float = 200.0
+    spline: str = "pchip"
     loiter_speed: float = 0.3
 
     def __post_init__(self) -> None:
@@ -232,6 +237,10 @@ class FrontsParams:
                         raise ValueError
                 except (TypeError, ValueError, IndexError):
                     raise InputError("seeds must be 'auto' or a list of [x, y] points") from None
+            elif key == "spline":
+                if value not in ("pchip", "cubic"):
+                    raise InputError(f"spline must be 'pchip' or 'cubic', got {value!r}")
+                kw[key] = value
             elif key in ("seeds", "seed_speed_fraction") and isinstance(value, str):
                 kw[key] = value
             elif key == "from_mouth":
@@ -452,7 +461,7 @@ class FrontsPlan:
     knots: Array
     points: Array
     active: Array
-    spline: PchipInterpolator
+    spline: PchipInterpolator | CubicSpline
     sweep_time: float
     fronts: Array
     max_gap: Array
@@ -848,7 +857,10 @@ class FrontsStrategy(Strategy):
         allp = np.concatenate([pts, np.repeat(pts[-1:], 3, axis=0)])
         # shape-preserving cubic (no overshoot between knots: a natural spline through
         # knots of uneven spacing swings hundreds of metres past them, onto land)
-        spline = PchipInterpolator(t0 + tk, allp.reshape(len(tk), -1), axis=0)
+        if self.params.spline == "cubic":
+            spline = CubicSpline(t0 + tk, allp.reshape(len(tk), -1), axis=0, bc_type="clamped")
+        else:
+            spline = PchipInterpolator(t0 + tk, allp.reshape(len(tk), -1), axis=0)
         swept = np.isfinite(Tf) & self._sea
         info = {
             "sweep_time_s": sweep_time,
