@@ -341,6 +341,7 @@ def polygonal_part(geom: BaseGeometry) -> BaseGeometry:
 #: records its source, licence and area in its properties; see docs/world.md.
 BUILTIN_WORLDS: dict[str, str] = {
     "biscay": "biscay.geojson",
+    "seto": "seto.geojson",
 }
 
 

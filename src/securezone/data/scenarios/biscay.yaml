@@ -1,4 +1,5 @@
 # The Bay of Biscay mission (paper section 4, figure 6): the default of `securezone run`.
+# (The geodesic-fronts alternative is `securezone run biscay-fronts`, see docs/strategies.md.)
 #
 # A fleet of 100 small underwater drones enters the bay on the Cape Ortegal - Penmarc'h
 # line and sweeps it with a barrier (a flat ellipse of reference points, section 4.3)
