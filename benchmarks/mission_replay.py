@@ -1,0 +1,238 @@
+"""Replay a mission's tracks through the guaranteed observer and the paper's OpenCV loop.
+
+Reads the ``tracks.csv`` of a ``securezone run --out DIR`` (lon/lat, projected with the
+scenario's world frame), rebuilds the scenario's world on a grid of ``--cell-m`` cells,
+and times, in one process and on the same grid:
+
+(a) the guaranteed observer's two passes as the smoother runs them
+    (:func:`securezone.pipeline.run_pass` forward and backward, possible sets stored);
+(b) the paper's bare OpenCV loop (:func:`securezone.observer.baseline.baseline_loop`,
+    1 thread) run twice (forward and on reversed time).
+
+It prints the ratio (a) / (b), then a per-kernel breakdown of a step of (a): each
+numba kernel of :mod:`securezone.observer.kernels` and the Python helpers of
+:mod:`securezone.observer.bound` are wrapped in timers (the wrappers add ~1 us a call).
+
+Examples
+--------
+    securezone run biscay --out /tmp/r1k --no-occlusion
+    python benchmarks/mission_replay.py /tmp/r1k/tracks.csv --cell-m 1000 --no-occlusion
+    python benchmarks/mission_replay.py /tmp/r1k/tracks.csv --cell-m 250 --steps 200
+
+``--steps N`` replays the first N samples only (the 250 m full replay takes many minutes
+on a 2-core machine); ``--repeat`` repeats (a) and (b) and reports medians.
+"""
+
+from __future__ import annotations
+
+import argparse
+import os
+import statistics
+import time
+from collections import defaultdict
+from pathlib import Path
+
+import cv2
+import numpy as np
+
+from securezone import pipeline
+from securezone.grid import Grid, rasterize
+from securezone.io import read_tracks
+from securezone.mission import resolve_scenario
+from securezone.observer import ObserverSettings
+from securezone.observer import bound as B
+from securezone.observer import kernels as K
+from securezone.observer.baseline import baseline_loop
+from securezone.world import load_world
+
+# what each timed name belongs to in the docs' table
+GROUPS = {
+    "retighten_near": "eager pass around robots (retighten_near)",
+    "seen_raise": "disk raise (seen_raise)",
+    "los_raise": "line-of-sight raise (los_raise)",
+    "apply_sources": "open-boundary sources",
+    "retighten": "lazy pass (retighten)",
+    "outer_cut": "outer bound: cut (outer_cut)",
+    "outer_sources": "outer bound: cut (outer_sources)",
+    "_relax": "outer bound: relaxation (_relax incl. outer_relax)",
+    "_tile_gap": "tile gap (_tile_gap)",
+    "tile_stats_inner": "bookkeeping (tile_stats_inner/outer)",
+    "tile_stats_outer": "bookkeeping (tile_stats_inner/outer)",
+    "secure_masks": "masks + packing (secure_masks, packbits)",
+    "packbits": "masks + packing (secure_masks, packbits)",
+    "rebase": "re-basing (rebase)",
+}
+
+
+def load_case(tracks: Path, scenario: str, cell_m: float, occlusion: bool):
+    """World raster, observer settings, sample times and positions of a run's tracks."""
+    from securezone.observer.visibility import occlusion_of
+
+    sc = resolve_scenario(scenario)
+    world = load_world(sc.world_spec())
+    grid = Grid.covering(world.bounds, cell_m)
+    wr = rasterize(grid, world.geometry)
+    frame = world.frame
+    settings = ObserverSettings(
+        range=sc.range_m, intruder_speed=sc.intruder_speed_mps, position_error=sc.position_error_m,
+        scale_min=frame.scale_min, scale_max=frame.scale_max,
+        open_boundary=world.mouth if sc.open_boundary else None,
+        open_boundary_margin=world.margin_m,
+        occlusion=occlusion_of(world, sc.range_m, grid.h, occlusion),
+    )
+    tr = read_tracks(tracks)
+    x, y = (frame.to_metric(tr.x, tr.y) if tr.geographic else (tr.x, tr.y))
+    x, y = np.asarray(x), np.asarray(y)
+    times = np.unique(tr.t)
+    order = np.lexsort((tr.robot, tr.t))
+    k = np.searchsorted(times, tr.t[order])
+    starts = np.searchsorted(k, np.arange(len(times) + 1))
+    xy = np.column_stack([x[order], y[order]])
+    positions = [xy[starts[i] : starts[i + 1]] for i in range(len(times))]
+    return wr, settings, times, positions
+
+
+def guaranteed(wr, settings, times, positions) -> tuple[float, float, np.ndarray]:
+    """Seconds of the forward and backward passes (possible sets stored, as the smoother)."""
+    f = pipeline.run_pass(wr, settings, times, positions, store_possible=True)
+    b = pipeline.run_pass(wr, settings, times, positions, reverse=True, store_possible=True)
+    return f.elapsed_s, b.elapsed_s, f.secure_area
+
+
+def opencv_twice(wr, settings, times, positions) -> float:
+    """Seconds of the paper's OpenCV loop, forward then on reversed time."""
+    g = wr.grid
+    mask = (wr.fraction >= 0.5).astype(np.uint8)
+    d = settings.range - settings.position_error
+    t0 = time.perf_counter()
+    baseline_loop(mask, positions, times, d, settings.intruder_speed, g.h, g.x0, g.y0)
+    rt = -np.asarray(times)[::-1]
+    baseline_loop(mask, positions[::-1], rt, d, settings.intruder_speed, g.h, g.x0, g.y0)
+    return time.perf_counter() - t0
+
+
+class Timers:
+    """Wrap kernels and helpers with timers (restored by :meth:`restore`)."""
+
+    def __init__(self):
+        self.total: dict[str, float] = defaultdict(float)
+        self.calls: dict[str, int] = defaultdict(int)
+        self._saved: list[tuple[object, str, object]] = []
+
+    def wrap(self, mod, name: str) -> None:
+        fn = getattr(mod, name)
+        tot, calls = self.total, self.calls
+
+        def timed(*a, **kw):
+            t0 = time.perf_counter()
+            try:
+                return fn(*a, **kw)
+            finally:
+                tot[name] += time.perf_counter() - t0
+                calls[name] += 1
+
+        self._saved.append((mod, name, fn))
+        setattr(mod, name, timed)
+
+    def restore(self) -> None:
+        for mod, name, fn in reversed(self._saved):
+            setattr(mod, name, fn)
+        self._saved.clear()
+
+
+def profile(wr, settings, times, positions) -> tuple[dict[str, float], float, int]:
+    """Per-group seconds over one forward pass (+ its packing), the pass's seconds, steps."""
+    tm = Timers()
+    for name in ("retighten_near", "seen_raise", "apply_sources", "retighten", "outer_cut",
+                 "outer_sources", "tile_stats_inner", "tile_stats_outer", "rebase"):
+        tm.wrap(K, name)
+    for name in ("_tile_gap", "_relax"):
+        tm.wrap(B, name)
+    tm.wrap(pipeline, "secure_masks")
+    try:
+        from securezone.observer import visibility as V
+
+        tm.wrap(V, "los_raise")
+    except (ImportError, AttributeError):
+        pass
+
+    class _NP:  # pipeline's np with a timed packbits
+        def __getattr__(self, a):
+            return getattr(np, a)
+
+        @staticmethod
+        def packbits(*a, **kw):
+            t0 = time.perf_counter()
+            try:
+                return np.packbits(*a, **kw)
+            finally:
+                tm.total["packbits"] += time.perf_counter() - t0
+                tm.calls["packbits"] += 1
+
+    saved_np = pipeline.np
+    pipeline.np = _NP()
+    try:
+        t0 = time.perf_counter()
+        pipeline.run_pass(wr, settings, times, positions, store_possible=True)
+        wall = time.perf_counter() - t0
+    finally:
+        pipeline.np = saved_np
+        tm.restore()
+    groups: dict[str, float] = defaultdict(float)
+    for name, s in tm.total.items():
+        groups[GROUPS.get(name, name)] += s
+    return dict(groups), wall, len(times)
+
+
+def main(argv=None) -> None:
+    ap = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
+    ap.add_argument("tracks", type=Path, help="tracks.csv of a securezone run")
+    ap.add_argument("--scenario", default="biscay")
+    ap.add_argument("--cell-m", type=float, default=1000.0)
+    ap.add_argument("--steps", type=int, default=0, help="replay the first N samples (0: all)")
+    ap.add_argument("--repeat", type=int, default=3)
+    ap.add_argument("--occlusion", action=argparse.BooleanOptionalAction, default=False,
+                    help="line-of-sight footprints (default: plain disks)")
+    ap.add_argument("--no-profile", dest="profile", action="store_false")
+    a = ap.parse_args(argv)
+    cv2.setNumThreads(1)
+    wr, settings, times, positions = load_case(a.tracks, a.scenario, a.cell_m, a.occlusion)
+    if a.steps:
+        times, positions = times[: a.steps], positions[: a.steps]
+    g = wr.grid
+    print(f"grid {g.ny} x {g.nx} ({g.ny * g.nx / 1e6:.2f} M cells, h = {g.h:g} m), "
+          f"{len(times)} samples, {len(positions[0])} robots, occlusion {a.occlusion}, "
+          f"numba threads {os.environ.get('NUMBA_NUM_THREADS', 'default')}, "
+          f"load {os.getloadavg()[0]:.1f}")
+    guaranteed(wr, settings, times[:3], positions[:3])  # compile / warm the caches
+    fw, bw, cv = [], [], []
+    area = None
+    for _ in range(a.repeat):
+        f, b, area = guaranteed(wr, settings, times, positions)
+        fw.append(f)
+        bw.append(b)
+        cv.append(opencv_twice(wr, settings, times, positions))
+    obs = [f + b for f, b in zip(fw, bw, strict=True)]
+    mo, mc = statistics.median(obs), statistics.median(cv)
+    n = len(times)
+    print(f"guaranteed observer, 2 passes: {mo:.2f} s (forward {statistics.median(fw):.2f}, "
+          f"backward {statistics.median(bw):.2f}; {1e3 * mo / (2 * n):.2f} ms a step); "
+          f"runs {', '.join(f'{v:.2f}' for v in obs)}")
+    print(f"OpenCV loop, run twice:        {mc:.2f} s ({1e3 * mc / (2 * n):.2f} ms a step); "
+          f"runs {', '.join(f'{v:.2f}' for v in cv)}")
+    print(f"ratio guaranteed / OpenCV: {mo / mc:.1f}x  (final forward secure area "
+          f"{area[-1] / 1e6:.0f} km2)")
+    if a.profile:
+        groups, wall, steps = profile(wr, settings, times, positions)
+        print(f"\nper-kernel breakdown of one forward pass ({wall:.2f} s, {steps} steps, "
+              f"load {os.getloadavg()[0]:.1f}):")
+        print("| part | ms a step | share |\n|---|---|---|")
+        for name, s in sorted(groups.items(), key=lambda kv: -kv[1]):
+            print(f"| {name} | {1e3 * s / steps:.2f} | {100 * s / wall:.0f}% |")
+        rest = wall - sum(groups.values())
+        print(f"| other (Python glue, tile masks, positions) | {1e3 * rest / steps:.2f} | "
+              f"{100 * rest / wall:.0f}% |")
+
+
+if __name__ == "__main__":
+    main()
