@@ -652,7 +652,27 @@ def _search(E, R, i, j, T, tg, di, dj, g, near, bmin, bdi, bdj, blb, complete, h
     best = tg
     if best <= T:
         best = near * h
-        for o in range(di.shape[0]):
+        # Start the cell-by-cell scan at the gap of the nearest 8 x 8 block that may
+        # hold X (bmin is never above the truth): every offset before it is a cell
+        # with E > R, which the scan would only read and pass over. No such block
+        # within reach of the offsets: skip the scan, the block search below gives the
+        # same minimum at one bmin read per block.
+        m = int(near) + 1  # the offsets reach |di|, |dj| <= near + 1 (gap_offsets)
+        lbx = np.inf
+        for bi in range(max(i - m, 0) // BLOCK, min(i + m, ny - 1) // BLOCK + 1):
+            ri = max(bi * BLOCK - i, i - (bi * BLOCK + BLOCK - 1), 0)
+            gi = max(ri - 1, 0)
+            for bj in range(max(j - m, 0) // BLOCK, min(j + m, nx - 1) // BLOCK + 1):
+                if bmin[bi, bj] <= R:
+                    rj = max(bj * BLOCK - j, j - (bj * BLOCK + BLOCK - 1), 0)
+                    gj = max(rj - 1, 0)
+                    gb = math.sqrt(gi * gi + gj * gj)
+                    if gb < lbx:
+                        lbx = gb
+        o0 = di.shape[0]
+        if lbx < np.inf:
+            o0 = np.searchsorted(g, lbx * (1.0 - 1e-12))  # first offset at that gap
+        for o in range(o0, di.shape[0]):
             if g[o] * h >= best:
                 break
             ii = i + di[o]
