@@ -625,6 +625,15 @@ def _block_search(E, R, i, j, T, tg, bmin, bdi, bdj, blb, complete, h, coast):
                 continue
             if bmin[bi, bj] > R:
                 continue
+            # the gap from cell (i, j) to the block's nearest cell (blb is block to
+            # block, up to 7 cells short a side): a block no nearer than ``best``
+            # holds no cell that the per-cell test below would let through
+            ri = max(bi * BLOCK - i, i - (bi * BLOCK + BLOCK - 1), 0)
+            rj = max(bj * BLOCK - j, j - (bj * BLOCK + BLOCK - 1), 0)
+            gbi = max(ri - 1, 0)
+            gbj = max(rj - 1, 0)
+            if h * math.sqrt(gbi * gbi + gbj * gbj) >= best:
+                continue
             for ii in range(bi * BLOCK, min((bi + 1) * BLOCK, ny)):
                 gi = max(abs(ii - i) - 1, 0)
                 for jj in range(bj * BLOCK, min((bj + 1) * BLOCK, nx)):
