@@ -190,7 +190,8 @@ class ObserverModel:
         ntj = -(-grid.nx // TILE)
         ti, tj = np.mgrid[0:nti, 0:ntj]
         di, dj, gg, near = K.gap_offsets(NEAR_CELLS)
-        mb = -(-settings.search_cells // K.BLOCK)
+        # whole multiples of 8 cells, as with the first 8-cell blocks (same results)
+        mb = -(-settings.search_cells // 8) * (8 // K.BLOCK)
         bdi, bdj, blb, bcomplete = K.block_offsets(mb)
         mi = mj = np.zeros(0, np.int64)
         pts = np.zeros((0, 2))

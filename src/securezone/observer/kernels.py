@@ -27,7 +27,7 @@ import numpy as np
 from ..grid import COAST_SUB
 
 TILE = 64
-BLOCK = 8  # cells per side of the blocks that the re-tightening search skips whole
+BLOCK = 4  # cells per side of the blocks that the re-tightening search skips whole
 INF32 = np.float32(np.inf)
 
 
