@@ -661,8 +661,8 @@ def _search(E, R, i, j, T, tg, di, dj, g, near, bmin, bdi, bdj, blb, complete, h
     best = tg
     if best <= T:
         best = near * h
-        # Start the cell-by-cell scan at the gap of the nearest 8 x 8 block that may
-        # hold X (bmin is never above the truth): every offset before it is a cell
+        # Start the cell-by-cell scan at the gap of the nearest block that may hold X
+        # (bmin is never above the truth): every offset before it is a cell
         # with E > R, which the scan would only read and pass over. No such block
         # within reach of the offsets: skip the scan, the block search below gives the
         # same minimum at one bmin read per block.
