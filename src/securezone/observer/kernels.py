@@ -27,7 +27,7 @@ import numpy as np
 from ..grid import COAST_SUB
 
 TILE = 64
-BLOCK = 8  # cells per side of the blocks that the re-tightening search skips whole
+BLOCK = 4  # cells per side of the blocks that the re-tightening search skips whole
 INF32 = np.float32(np.inf)
 
 
@@ -625,6 +625,15 @@ def _block_search(E, R, i, j, T, tg, bmin, bdi, bdj, blb, complete, h, coast):
                 continue
             if bmin[bi, bj] > R:
                 continue
+            # the gap from cell (i, j) to the block's nearest cell (blb is block to
+            # block, up to 7 cells short a side): a block no nearer than ``best``
+            # holds no cell that the per-cell test below would let through
+            ri = max(bi * BLOCK - i, i - (bi * BLOCK + BLOCK - 1), 0)
+            rj = max(bj * BLOCK - j, j - (bj * BLOCK + BLOCK - 1), 0)
+            gbi = max(ri - 1, 0)
+            gbj = max(rj - 1, 0)
+            if h * math.sqrt(gbi * gbi + gbj * gbj) >= best:
+                continue
             for ii in range(bi * BLOCK, min((bi + 1) * BLOCK, ny)):
                 gi = max(abs(ii - i) - 1, 0)
                 for jj in range(bj * BLOCK, min((bj + 1) * BLOCK, nx)):
@@ -652,7 +661,27 @@ def _search(E, R, i, j, T, tg, di, dj, g, near, bmin, bdi, bdj, blb, complete, h
     best = tg
     if best <= T:
         best = near * h
-        for o in range(di.shape[0]):
+        # Start the cell-by-cell scan at the gap of the nearest block that may hold X
+        # (bmin is never above the truth): every offset before it is a cell
+        # with E > R, which the scan would only read and pass over. No such block
+        # within reach of the offsets: skip the scan, the block search below gives the
+        # same minimum at one bmin read per block.
+        m = int(near) + 1  # the offsets reach |di|, |dj| <= near + 1 (gap_offsets)
+        lbx = np.inf
+        for bi in range(max(i - m, 0) // BLOCK, min(i + m, ny - 1) // BLOCK + 1):
+            ri = max(bi * BLOCK - i, i - (bi * BLOCK + BLOCK - 1), 0)
+            gi = max(ri - 1, 0)
+            for bj in range(max(j - m, 0) // BLOCK, min(j + m, nx - 1) // BLOCK + 1):
+                if bmin[bi, bj] <= R:
+                    rj = max(bj * BLOCK - j, j - (bj * BLOCK + BLOCK - 1), 0)
+                    gj = max(rj - 1, 0)
+                    gb = math.sqrt(gi * gi + gj * gj)
+                    if gb < lbx:
+                        lbx = gb
+        o0 = di.shape[0]
+        if lbx < np.inf:
+            o0 = np.searchsorted(g, lbx * (1.0 - 1e-12))  # first offset at that gap
+        for o in range(o0, di.shape[0]):
             if g[o] * h >= best:
                 break
             ii = i + di[o]
