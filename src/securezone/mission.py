@@ -47,6 +47,7 @@ import yaml
 from pydantic import BaseModel, ConfigDict, Field, ValidationError, ValidationInfo, field_validator
 
 from .errors import InputError
+from .failures import Failure
 
 __all__ = [
     "RobotSpec",
@@ -179,6 +180,8 @@ class Scenario(_Strict):
         Run the backward pass too (section 4.2).
     strategy
         ``name`` and parameters.
+    failures
+        Robots that stop, go silent or drift (:class:`securezone.failures.Failure`).
     """
 
     name: str = "mission"
@@ -201,6 +204,8 @@ class Scenario(_Strict):
     smoother: bool = True
     strategy: StrategySpec = StrategySpec()
     outputs: OutputSpec = OutputSpec()
+    #: injected faults (:mod:`securezone.failures`): stop, silent, drift
+    failures: list[Failure] = []
     #: folder of the scenario file (for relative world paths); not a file key
     base_dir: str | None = Field(None, exclude=True)
 
@@ -352,6 +357,11 @@ def _validate(data: Any, path: str, line_of: Callable[[tuple], int | None], base
             msg = "missing"
         more = f" (and {len(errs) - 1} more error{'s' if len(errs) > 2 else ''})" if len(errs) > 1 else ""
         raise InputError(f"{_format_loc(loc)}: {msg}{more}", path, line) from None
+    for i, f in enumerate(sc.failures):
+        if f.robot >= sc.robots:
+            loc = ("failures", i, "robot")
+            raise InputError(f"{_format_loc(loc)}: robot {f.robot} does not exist (robots = {sc.robots}: "
+                             f"give 0 to {sc.robots - 1})", path, line_of(loc) or line_of(("failures", i)))
     # the strategy checks its own parameters: report them with their line too
     from .strategies import StrategyParamError, make_strategy
 
@@ -480,6 +490,8 @@ class MissionResult:
     strategy: Any = None
     forward: Any = None  # pipeline.PassResult
     backward: Any = None
+    #: (K, n) booleans: the positions that reached the observer (securezone.failures)
+    reported: Any = None
 
     def masks(self, k: int) -> tuple[Array, Array | None]:
         """Causal secure cells and anticausal-only cells at sample ``k``."""
@@ -621,6 +633,10 @@ def run_mission(
     # --- the fleet (strategy -> references -> eq. (1) -> positions at the sample times)
     positions = np.empty((nsamp + 1, n, 2))
     positions[0] = x[:, :2]
+    # what reaches the observer and the run record (failures: securezone.failures)
+    from .failures import reported_mask, stopped_mask
+
+    reported = reported_mask(sc.failures, times, n)
     track_err = 0.0
     online = None
     view = None
@@ -628,7 +644,7 @@ def run_mission(
         from .observer.bound import Observer
 
         online = Observer(wr, settings)
-        online.start(0.0, x[:, :2])
+        online.start(0.0, x[reported[0], :2])
     t0_fleet = time.perf_counter()
     try:
         for k in range(nsamp):
@@ -640,10 +656,14 @@ def run_mission(
                 ref = strategy.references(float(t), x, view)
                 if j == 0:
                     track_err = max(track_err, float(np.max(np.linalg.norm(ref.w - x[:, :2], axis=1))))
+                held = stopped_mask(sc.failures, float(t), n) if sc.failures else None
+                x_prev = x.copy()
                 x = step_tracking(x, float(t), sc.control_dt_s, ref, dyn, gains, sub)
+                if held is not None and held.any():  # a stopped robot holds its position
+                    x[held] = x_prev[held]
             positions[k + 1] = x[:, :2]
             if online is not None:
-                online.update(float(times[k + 1]), x[:, :2])
+                online.update(float(times[k + 1]), x[reported[k + 1], :2])
             if bar is not None:
                 bar.set_postfix_str(f"fleet t={times[k + 1] / 3600:.1f} h", refresh=False)
                 bar.update(1)
@@ -670,7 +690,7 @@ def run_mission(
             keep = sorted(set(keep) | set(frame_indices(nsamp + 1, grid.ny * grid.nx, max_bytes=1e8 / passes)
                                           .tolist()))
         t0_obs = time.perf_counter()
-        pos_list = [positions[k] for k in range(nsamp + 1)]
+        pos_list = [positions[k][reported[k]] for k in range(nsamp + 1)]
         if sc.smoother:
             res = run_smoother(wr, settings, times, pos_list, keep=keep,
                                progress=lambda stage, k, t, f: cb(stage)(k, t, f))
@@ -762,8 +782,14 @@ def run_mission(
     )
     summary.update({k: v for k, v in shared.items() if k not in summary})  # one schema with observe
     summary["command"] = "run"
+    from .failures import area_lost, describe
+
+    summary["failures"] = describe(sc.failures, t_last)
+    summary["area_lost_km2"] = area_lost(times, area, sc.failures) / 1e6
+    summary["recovered"] = bool(area[-1] / world_area >= 0.95)
     result = MissionResult(scenario=sc, summary=summary, times=times, positions=positions, out=out,
-                           world=world, raster=wr, strategy=strategy, forward=fwd, backward=bwd)
+                           world=world, raster=wr, strategy=strategy, forward=fwd, backward=bwd,
+                           reported=reported)
     if outputs:
         _write_outputs(result, world, wr, grid, strategy, fwd, bwd)
     summary["elapsed_s"] = time.perf_counter() - t_start
@@ -788,8 +814,12 @@ def _write_outputs(result: MissionResult, world, wr, grid, strategy, fwd, bwd) -
     K, n = positions.shape[:2]
     # tracks (lon/lat for a geographic world)
     lon, lat = frame.to_input(positions[..., 0].ravel(), positions[..., 1].ravel())
-    tt = np.repeat(times, n)
-    robot = np.tile(np.array([f"r{i:03d}" for i in range(n)]), K)
+    # only what was reported (failures drop positions): tracks.csv, run record, GIS fixes
+    rep = np.ones(K * n, bool) if result.reported is None else np.asarray(result.reported).ravel()
+    tt = np.repeat(times, n)[rep]
+    robot = np.tile(np.array([f"r{i:03d}" for i in range(n)]), K)[rep]
+    px_rep, py_rep = positions[..., 0].ravel()[rep], positions[..., 1].ravel()[rep]
+    lon, lat = np.asarray(lon)[rep], np.asarray(lat)[rep]
     write_tracks(out / "tracks.csv", tt, robot, np.asarray(lon), np.asarray(lat), geographic=frame.geographic)
     # the secure zone at the last time (causal, inner), in the input frame
     geom = mask_to_geometry(grid, fwd.inner)
@@ -807,7 +837,7 @@ def _write_outputs(result: MissionResult, world, wr, grid, strategy, fwd, bwd) -
     order = np.lexsort((robot, tt))
     save_run(out, world=world, grid=grid, range=sc.range_m, intruder_speed=sc.intruder_speed_mps,
              position_error=sc.position_error_m, times=times, pos_t=tt[order],
-             pos_x=positions[..., 0].ravel()[order], pos_y=positions[..., 1].ravel()[order],
+             pos_x=px_rep[order], pos_y=py_rep[order],
              pos_robot=robot[order], possible=fwd.possible,
              possible_backward=None if bwd is None else bwd.possible,
              extra={"command": "run", "scenario": sc.name, "open_boundary": sc.open_boundary,
@@ -844,7 +874,7 @@ def _write_outputs(result: MissionResult, world, wr, grid, strategy, fwd, bwd) -
                                        "intruder_speed_mps", "cell_m", "dt_s", "open_boundary")}
     summ["gis_outputs"] = write_zone_outputs(
         out, world=world, world_raster=wr, frames=frames, fix_t=tt, fix_robot=robot,
-        fix_x=positions[..., 0].ravel(), fix_y=positions[..., 1].ravel(), detection_range_m=sc.range_m,
+        fix_x=px_rep, fix_y=py_rep, detection_range_m=sc.range_m,
         summary=summ, params=params, title=_title(sc, summ), positions_at=lambda k: positions[k],
         crs_wkt=frame.crs.to_wkt() if frame.crs is not None else None,
     )
