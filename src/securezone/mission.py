@@ -657,10 +657,10 @@ def run_mission(
                 if j == 0:
                     track_err = max(track_err, float(np.max(np.linalg.norm(ref.w - x[:, :2], axis=1))))
                 held = stopped_mask(sc.failures, float(t), n) if sc.failures else None
-                x_prev = x.copy()
+                x_held = x[held].copy() if held is not None and held.any() else None
                 x = step_tracking(x, float(t), sc.control_dt_s, ref, dyn, gains, sub)
-                if held is not None and held.any():  # a stopped robot holds its position
-                    x[held] = x_prev[held]
+                if x_held is not None:  # a stopped robot holds its position
+                    x[held] = x_held
             positions[k + 1] = x[:, :2]
             if online is not None:
                 online.update(float(times[k + 1]), x[reported[k + 1], :2])
