@@ -38,8 +38,7 @@ import numpy as np
 from securezone import pipeline
 from securezone.grid import Grid, rasterize
 from securezone.io import read_tracks
-from securezone.mission import resolve_scenario
-from securezone.observer import ObserverSettings
+from securezone.mission import observer_settings, resolve_scenario
 from securezone.observer import bound as B
 from securezone.observer import kernels as K
 from securezone.observer.baseline import baseline_loop
@@ -66,20 +65,13 @@ GROUPS = {
 
 def load_case(tracks: Path, scenario: str, cell_m: float, occlusion: bool):
     """World raster, observer settings, sample times and positions of a run's tracks."""
-    from securezone.observer.visibility import occlusion_of
 
     sc = resolve_scenario(scenario)
     world = load_world(sc.world_spec())
     grid = Grid.covering(world.bounds, cell_m)
     wr = rasterize(grid, world.geometry)
     frame = world.frame
-    settings = ObserverSettings(
-        range=sc.range_m, intruder_speed=sc.intruder_speed_mps, position_error=sc.position_error_m,
-        scale_min=frame.scale_min, scale_max=frame.scale_max,
-        open_boundary=world.mouth if sc.open_boundary else None,
-        open_boundary_margin=world.margin_m,
-        occlusion=occlusion_of(world, sc.range_m, grid.h, occlusion),
-    )
+    settings = observer_settings(sc, world, grid, occlusion=occlusion)
     tr = read_tracks(tracks)
     x, y = (frame.to_metric(tr.x, tr.y) if tr.geographic else (tr.x, tr.y))
     x, y = np.asarray(x), np.asarray(y)

@@ -528,6 +528,23 @@ def _near_land_fraction(settings, positions) -> float | None:
     return float(near.mean()) if len(near) else 0.0
 
 
+def observer_settings(sc: Scenario, world, grid, *, occlusion: bool | None = None):
+    """The observer settings (eq. 2) of scenario ``sc`` on ``world`` and ``grid``: range,
+    intruder speed, position error, the frame's scale factors, the open boundary and its
+    margin, and line of sight (``occlusion`` overrides the scenario's key)."""
+    from .observer import ObserverSettings
+    from .observer.visibility import occlusion_of
+
+    frame = world.frame
+    return ObserverSettings(
+        range=sc.range_m, intruder_speed=sc.intruder_speed_mps, position_error=sc.position_error_m,
+        scale_min=frame.scale_min, scale_max=frame.scale_max,
+        open_boundary=world.mouth if sc.open_boundary else None,
+        open_boundary_margin=world.margin_m,
+        occlusion=occlusion_of(world, sc.range_m, grid.h, sc.occlusion if occlusion is None else occlusion),
+    )
+
+
 def run_mission(
     scenario: Scenario,
     out: str | Path,
@@ -556,8 +573,6 @@ def run_mission(
     from .control.tracking import TrackingGains
     from .dynamics import Unicycle, UnicycleParams
     from .grid import Grid, rasterize
-    from .observer import ObserverSettings
-    from .observer.visibility import occlusion_of
     from .pipeline import run_pass, run_smoother
     from .simulate import step_tracking
     from .strategies import MissionContext, SecureZoneView, make_strategy
@@ -576,13 +591,7 @@ def run_mission(
     grid = Grid.covering(world.bounds, sc.cell_m)
     wr = rasterize(grid, world.geometry)
     frame = world.frame
-    settings = ObserverSettings(
-        range=sc.range_m, intruder_speed=sc.intruder_speed_mps, position_error=sc.position_error_m,
-        scale_min=frame.scale_min, scale_max=frame.scale_max,
-        open_boundary=world.mouth if sc.open_boundary else None,
-        open_boundary_margin=world.margin_m,
-        occlusion=occlusion_of(world, sc.range_m, grid.h, sc.occlusion),
-    )
+    settings = observer_settings(sc, world, grid)
     # --- the strategy, with what the mission's arithmetic says
     params = sc.strategy.params()
     arith = None
