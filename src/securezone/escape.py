@@ -67,7 +67,6 @@ from shapely.geometry.base import BaseGeometry
 
 from .errors import InputError
 from .grid import Grid, WorldRaster, rasterize
-from .sampling import sample_index
 
 __all__ = [
     "Classified",
@@ -84,7 +83,6 @@ __all__ = [
     "near_secure",
     "observer_settings",
     "positions_by_time",
-    "sample_index",
     "sample_targets",
     "secure_mask",
     "witness_fraction",

@@ -141,7 +141,6 @@ def escape_map(run_dir: Path, *, samples: int = 600, seed: int = 0, at: float | 
         PossibleSets,
         classify_targets,
         find_witnesses,
-        sample_index,
         sample_targets,
     )
     from ..io import atomic_path, write_json
