@@ -16,13 +16,13 @@ import time
 
 import numpy as np
 
-from securezone.control.formation import circle_control, circle_setpoints
-from securezone.dynamics import Unicycle, closed_loop, rk4_step
-from securezone.simulate import step_tracking
+from securezone.fleet.control.formation import circle_control, circle_setpoints
+from securezone.fleet.dynamics import Unicycle, closed_loop, rk4_step
+from securezone.fleet.simulate import step_tracking
 
 
 def vectorized(x0: np.ndarray, steps: int, dt: float, a: float) -> tuple[float, np.ndarray]:
-    """The fleet step a mission uses: :func:`securezone.simulate.step_tracking`."""
+    """The fleet step a mission uses: :func:`securezone.fleet.simulate.step_tracking`."""
     m = x0.shape[0]
     ref = lambda t: circle_setpoints(t, m, a)  # noqa: E731
     x = x0.copy()

@@ -23,7 +23,7 @@ import shapely
 
 from securezone import interval as iv
 from securezone.commands.static import observer_static
-from securezone.grid import Grid
+from securezone.world.grid import Grid
 
 SIDE = 10_000.0  # metres
 RANGE = 500.0
@@ -134,7 +134,7 @@ def main() -> None:
         rng,
     )
     if not args.no_biscay:
-        from securezone.world import builtin_world
+        from securezone.world.sea import builtin_world
 
         biscay = builtin_world("biscay").geometry
         # the plain baseline tests points against all 3,298 vertices: coarsest eps only

@@ -5,7 +5,7 @@ scenario's world frame), rebuilds the scenario's world on a grid of ``--cell-m``
 and times, in one process and on the same grid:
 
 (a) the guaranteed observer's two passes as the smoother runs them
-    (:func:`securezone.pipeline.run_pass` forward and backward, possible sets stored);
+    (:func:`securezone.observer.pipeline.run_pass` forward and backward, possible sets stored);
 (b) the paper's bare OpenCV loop (:func:`securezone.observer.baseline.baseline_loop`,
     1 thread) run twice (forward and on reversed time).
 
@@ -35,14 +35,14 @@ from pathlib import Path
 import cv2
 import numpy as np
 
-from securezone import pipeline
-from securezone.grid import Grid, rasterize
 from securezone.io import read_tracks
-from securezone.mission import observer_settings, resolve_scenario
+from securezone.mission.runner import observer_settings, resolve_scenario
 from securezone.observer import bound as B
 from securezone.observer import kernels as K
+from securezone.observer import pipeline
 from securezone.observer.baseline import baseline_loop
-from securezone.world import load_world
+from securezone.world.grid import Grid, rasterize
+from securezone.world.sea import load_world
 
 # what each timed name belongs to in the docs' table
 GROUPS = {

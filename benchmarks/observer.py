@@ -21,11 +21,11 @@ import cv2
 import numpy as np
 import shapely
 
-from securezone.grid import Grid, rasterize
 from securezone.io import write_tracks
 from securezone.observer import ObserverSettings
 from securezone.observer.baseline import baseline_loop
 from securezone.observer.bound import ObserverModel, init, step
+from securezone.world.grid import Grid, rasterize
 
 H = 10.0
 ROBOTS = 20

@@ -22,11 +22,11 @@ import time
 import numpy as np
 import shapely
 
-from securezone.grid import Grid, rasterize
 from securezone.observer import ObserverSettings
 from securezone.observer import visibility as vis
+from securezone.observer.pipeline import run_pass, run_smoother
 from securezone.observer.visibility import occlusion_for
-from securezone.pipeline import run_pass, run_smoother
+from securezone.world.grid import Grid, rasterize
 
 
 def first_time(times, frac, level=0.95):
@@ -88,13 +88,13 @@ def _h(t):
 
 
 def biscay(run_dir):
-    from securezone.mission import resolve_scenario, run_mission
-    from securezone.world import load_world
+    from securezone.mission.runner import resolve_scenario, run_mission
+    from securezone.world.sea import load_world
 
     sc = resolve_scenario("biscay")
     world = load_world(sc.world_spec())
     if run_dir:
-        from securezone.runstore import load_run
+        from securezone.proof.run import load_run
 
         r = load_run(run_dir)
         times = r.times

@@ -22,10 +22,10 @@ import los_oracle as lo  # noqa: E402
 import oracle as orc  # noqa: E402
 import shapely  # noqa: E402
 
-from securezone.grid import Grid, rasterize  # noqa: E402
 from securezone.observer import Observer, ObserverSettings  # noqa: E402
 from securezone.observer.visibility import occlusion_for  # noqa: E402
-from securezone.runstore import load_run  # noqa: E402
+from securezone.proof.run import load_run  # noqa: E402
+from securezone.world.grid import Grid, rasterize  # noqa: E402
 
 r = load_run(sys.argv[1])
 W = r.world.geometry

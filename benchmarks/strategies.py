@@ -19,7 +19,7 @@ import argparse
 import time
 
 from securezone.errors import InputError
-from securezone.mission import resolve_scenario, run_mission
+from securezone.mission.runner import resolve_scenario, run_mission
 
 #: (row, scenario, overrides)
 ROWS = [

@@ -108,11 +108,11 @@ def smoothed_case_run(case: dict, folder: Path, *, open_boundary: bool = False) 
     With ``open_boundary`` the world's left edge is a mouth through which intruders
     may enter at every sample (the observer is told so, and run.json says so).
     """
-    from securezone.grid import Grid, rasterize
     from securezone.observer import ObserverSettings
-    from securezone.pipeline import run_smoother
-    from securezone.runstore import save_run
-    from securezone.world import World
+    from securezone.observer.pipeline import run_smoother
+    from securezone.proof.run import save_run
+    from securezone.world.grid import Grid, rasterize
+    from securezone.world.sea import World
 
     geom = case["world"]
     mouth = None

@@ -15,11 +15,11 @@ import pytest
 from typer.testing import CliRunner
 
 import escape_cases as ec
-from securezone.audit import audit
 from securezone.cli import app
 from securezone.commands.audit import audit_command
-from securezone.escape import check_witness, positions_by_time
-from securezone.runstore import load_run
+from securezone.proof.audit import audit
+from securezone.proof.escape import check_witness, positions_by_time
+from securezone.proof.run import load_run
 
 
 @pytest.fixture(scope="module")

@@ -7,7 +7,7 @@ import math
 import numpy as np
 import pytest
 
-from securezone.dynamics import (
+from securezone.fleet.dynamics import (
     Unicycle,
     UnicycleParams,
     UnitUnicycle,

@@ -23,7 +23,7 @@ from typer.testing import CliRunner
 
 import escape_cases as ec
 from securezone.cli import app
-from securezone.escape import (
+from securezone.proof.escape import (
     EscapeProblem,
     PossibleSets,
     check_path,
@@ -33,7 +33,7 @@ from securezone.escape import (
     sample_targets,
     witness_fraction,
 )
-from securezone.runstore import load_run
+from securezone.proof.run import load_run
 
 CASES = {
     "line": lambda: ec.line_case(),
@@ -187,7 +187,7 @@ def test_witness_entering_through_the_mouth():
     """With an open boundary an intruder may appear at the mouth at any sample."""
     world = shapely.box(0, 0, 400, 100)
     mouth = shapely.LineString([(0, 0), (0, 100)])
-    from securezone.grid import Grid, rasterize
+    from securezone.world.grid import Grid, rasterize
 
     grid = Grid.covering(world.bounds, 10.0)
     K = 30

@@ -9,12 +9,12 @@ from pathlib import Path
 import numpy as np
 import pytest
 import shapely
+from securezone.mission.runner import Scenario, load_scenario, run_mission
 
 from securezone.commands.audit import audit_command
 from securezone.errors import InputError
-from securezone.failures import Failure, area_lost, reported_mask
-from securezone.mission import Scenario, load_scenario, run_mission
-from securezone.runstore import load_run
+from securezone.fleet.failures import Failure, area_lost, reported_mask
+from securezone.proof.run import load_run
 
 
 def _err(tmp_path: Path, text: str) -> str:

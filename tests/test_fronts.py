@@ -13,13 +13,13 @@ import math
 import numpy as np
 import pytest
 import shapely
+from securezone.mission.runner import Scenario, run_mission
 
 from securezone.errors import InputError
-from securezone.mission import Scenario, run_mission
-from securezone.pipeline import unpack
-from securezone.strategies import FrontsParams, FrontsStrategy, MissionContext, make_strategy
-from securezone.strategies.fronts import _share, arc_slots, sea_distance
-from securezone.world import World
+from securezone.fleet.strategies import FrontsParams, FrontsStrategy, MissionContext, make_strategy
+from securezone.fleet.strategies.fronts import _share, arc_slots, sea_distance
+from securezone.observer.pipeline import unpack
+from securezone.world.sea import World
 
 W, H = 24000.0, 12000.0  # a 24 x 12 km basin, open (mouth) on its west side
 
@@ -248,7 +248,7 @@ def test_plan_command_prints_the_arithmetic_and_refuses_too_few(tmp_path, capsys
 
 
 def test_seto_world_is_a_closed_archipelago():
-    from securezone.world import builtin_world
+    from securezone.world.sea import builtin_world
 
     w = builtin_world("seto")
     assert w.mouth is None and w.geometry.is_valid

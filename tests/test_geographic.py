@@ -26,11 +26,11 @@ sys.path.insert(0, str(Path(__file__).parent / "observer"))
 import oracle as orc  # noqa: E402
 
 from securezone.cli import main  # noqa: E402
-from securezone.grid import Grid, rasterize  # noqa: E402
 from securezone.io import write_tracks  # noqa: E402
 from securezone.observer import Observer, ObserverSettings  # noqa: E402
-from securezone.runstore import load_run  # noqa: E402
-from securezone.world import World  # noqa: E402
+from securezone.proof.run import load_run  # noqa: E402
+from securezone.world.grid import Grid, rasterize  # noqa: E402
+from securezone.world.sea import World  # noqa: E402
 
 FINE_DEG = 1e-3  # the oracle's densification of lon/lat edges
 

@@ -5,7 +5,7 @@ import pytest
 import shapely
 
 from securezone.errors import InputError
-from securezone.grid import Grid, boundary_cells, mask_to_geometry, rasterize
+from securezone.world.grid import Grid, boundary_cells, mask_to_geometry, rasterize
 
 
 def _random_polygon(rng, n=40, hole=True):

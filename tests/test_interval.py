@@ -27,7 +27,7 @@ from securezone.commands.static import (  # noqa: E402
     static_case,
 )
 from securezone.errors import InputError  # noqa: E402
-from securezone.grid import Grid  # noqa: E402
+from securezone.world.grid import Grid  # noqa: E402
 
 pytestmark = pytest.mark.interval
 
@@ -213,8 +213,8 @@ def test_separator_footprint_protocol_and_pickle():
 
 
 def _observer(world_geom, h, d):
-    from securezone.grid import rasterize
     from securezone.observer.bound import Observer, ObserverSettings
+    from securezone.world.grid import rasterize
 
     grid = Grid.covering(world_geom.bounds, h)
     return Observer(

@@ -12,7 +12,7 @@ def test_core_runs_without_codac():
         """
         import sys
         sys.modules["codac"] = None  # any `import codac` now raises ImportError
-        import securezone, securezone.cli, securezone.grid, securezone.world
+        import securezone, securezone.cli, securezone.world.grid, securezone.world.sea
         import securezone.interval as iv
         from securezone.errors import InputError
         assert not iv.have_codac()

@@ -11,10 +11,7 @@ from pathlib import Path
 import numpy as np
 import pytest
 from PIL import Image
-
-from securezone.cli import main
-from securezone.errors import InputError
-from securezone.mission import (
+from securezone.mission.runner import (
     OutputSpec,
     Scenario,
     barrier_arithmetic,
@@ -24,6 +21,9 @@ from securezone.mission import (
     resolve_scenario,
     run_mission,
 )
+
+from securezone.cli import main
+from securezone.errors import InputError
 
 SUMMARY_KEYS = {
     "world_area_km2", "robots", "range_m", "robot_speed_mps", "intruder_speed_mps", "cell_m", "times_s",
@@ -225,7 +225,7 @@ def test_quick_mission_keeps_its_world_in_lonlat(quick):
 
 
 def test_quick_mission_tracks_and_run_record(quick):
-    from securezone.runstore import load_run
+    from securezone.proof.run import load_run
 
     sc, out, res, _ = quick
     with open(out / "tracks.csv", newline="") as f:
@@ -250,7 +250,7 @@ def test_tracks_round_trip_through_observe(quick, tmp_path):
     assert rc == 0
     sa = json.loads((out / "summary.json").read_text())
     sb = json.loads((o / "summary.json").read_text())
-    from securezone.exports import summary_common
+    from securezone.io.exports import summary_common
 
     shared = set(summary_common(times=[0.0], secure_area_m2=[0.0], secure_area_outer_m2=[0.0],
                                 world_area_m2=1.0,
@@ -286,7 +286,7 @@ def test_open_boundary_lets_intruders_in_through_the_mouth(quick, tmp_path):
     assert opened[-1] < closed[-1] - 1000  # the water behind the barrier is lost again
     # the mouth cells are never secure
     causal, _ = r2.masks(len(r2.times) - 1)
-    from securezone.grid import boundary_cells
+    from securezone.world.grid import boundary_cells
 
     mouth = boundary_cells(r2.raster.grid, r2.world.mouth.buffer(1.0)) & r2.raster.outer
     assert not (causal & mouth).any()
@@ -300,8 +300,8 @@ def test_open_boundary_lets_intruders_in_through_the_mouth(quick, tmp_path):
 
 
 def test_a_strategy_that_needs_the_secure_zone_gets_it(tmp_path):
-    from securezone.control.tracking import Reference
-    from securezone.strategies import STRATEGIES, Strategy
+    from securezone.fleet.control.tracking import Reference
+    from securezone.fleet.strategies import STRATEGIES, Strategy
 
     seen = []
 

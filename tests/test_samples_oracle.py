@@ -2,7 +2,7 @@
 
 The judge is the exact shapely recursion of eq. (2) (``tests/observer/oracle.py``) run
 on every fix at its own time, advanced to each observer sample time; the observer runs
-on the merged samples of :func:`securezone.samples.merge_samples`. A control run that
+on the merged samples of :func:`securezone.io.samples.merge_samples`. A control run that
 delays fixes without shrinking the disks must be caught, so the test can fail.
 """
 
@@ -16,10 +16,10 @@ import pytest
 import shapely
 
 from securezone.errors import InputError
-from securezone.grid import Grid, rasterize
+from securezone.io.samples import merge_samples
 from securezone.observer import ObserverSettings
-from securezone.pipeline import run_pass, unpack
-from securezone.samples import merge_samples
+from securezone.observer.pipeline import run_pass, unpack
+from securezone.world.grid import Grid, rasterize
 
 sys.path.insert(0, str(Path(__file__).parent / "observer"))
 import oracle as orc  # noqa: E402

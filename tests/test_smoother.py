@@ -18,9 +18,9 @@ import numpy as np
 import pytest
 import shapely
 
-from securezone.grid import Grid, rasterize
 from securezone.observer import ObserverSettings
-from securezone.pipeline import run_smoother, unpack
+from securezone.observer.pipeline import run_smoother, unpack
+from securezone.world.grid import Grid, rasterize
 
 QUAD = 32
 

@@ -7,15 +7,15 @@ import pytest
 import shapely
 
 from securezone.errors import InputError
-from securezone.strategies import (
+from securezone.fleet.strategies import (
     BarrierParams,
     BarrierStrategy,
     Strategy,
     ellipse_perimeter_points,
     make_strategy,
 )
-from securezone.strategies.barrier import sea_path
-from securezone.world import World, builtin_world
+from securezone.fleet.strategies.barrier import sea_path
+from securezone.world.sea import World, builtin_world
 
 
 def _arc_positions(a, b, xi, eta, samples=200_000):

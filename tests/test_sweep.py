@@ -16,11 +16,8 @@ from pathlib import Path
 
 import numpy as np
 import pytest
-
-from securezone.cli import main
-from securezone.errors import InputError
-from securezone.mission import builtin_scenarios
-from securezone.sweep import (
+from securezone.mission.runner import builtin_scenarios
+from securezone.mission.sweep import (
     FIGURES,
     Study,
     case_figures,
@@ -32,6 +29,9 @@ from securezone.sweep import (
     run_sweep,
     smallest_meeting,
 )
+
+from securezone.cli import main
+from securezone.errors import InputError
 
 pa = pytest.importorskip("pyarrow")
 distributed = pytest.importorskip("distributed")

@@ -17,10 +17,10 @@ import shapely
 from pyproj import Geod
 from shapely.geometry import shape
 
-from securezone import gshhs
 from securezone.cli import main
 from securezone.errors import InputError
-from securezone.world import BUILTIN_WORLDS, World, builtin_world, load_world
+from securezone.world import coastlines as gshhs
+from securezone.world.sea import BUILTIN_WORLDS, World, builtin_world, load_world
 
 GEOD = Geod(ellps="WGS84")
 ORTEGAL = (-(7 + 52 / 60), 43 + 46 / 60)

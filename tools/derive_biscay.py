@@ -12,14 +12,14 @@ geodesic from Cape Ortegal (43°46'N 7°52'W) to Penmarc'h Point (47°48'N 4°22
 closed at 48°N, islands as holes. Steps:
 
 1. the box 10°W–0°, 43°N–48°N minus the GSHHS land polygons (levels 1, 5, 6)
-   (:func:`securezone.gshhs.sea_polygon`);
+   (:func:`securezone.world.coastlines.sea_polygon`);
 2. Douglas-Peucker simplification of that sea with topology preserved, in a
    local Lambert azimuthal equal-area frame (default tolerance 100 m; GSHHS
    high is itself generalized at about 200 m, so this drops few vertices);
 3. the cut by the geodesic (a vertex every 5 km, so that the mouth follows the
    geodesic in any projection; extended to the box's edges), keeping the side
    of the box's centre and the water that touches the mouth
-   (:func:`securezone.gshhs.close_sea`), then snapping to 1e-6 degree;
+   (:func:`securezone.world.coastlines.close_sea`), then snapping to 1e-6 degree;
 4. checks: valid, area within 0.1 % of the unsimplified sea and within 1 % of
    176,300 km², file at most 100 KB;
 5. the mouth: the stretch of the polygon's boundary that lies on the geodesic,
@@ -43,8 +43,8 @@ import numpy as np
 import shapely
 from pyproj import Transformer
 
-from securezone import gshhs
 from securezone.io import feature_collection, write_text
+from securezone.world import coastlines as gshhs
 
 ROOT = Path(__file__).resolve().parents[1]
 DATA = ROOT / "src" / "securezone" / "data"

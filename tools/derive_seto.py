@@ -9,7 +9,7 @@ never needs the data)::
 Steps:
 
 1. the sea of the box 130.8–135.6 °E, 32.9–34.95 °N: the box minus the GSHHS
-   intermediate land (:func:`securezone.gshhs.sea_polygon`), coast simplified at 200 m;
+   intermediate land (:func:`securezone.world.coastlines.sea_polygon`), coast simplified at 200 m;
 2. closed at its openings to the ocean by cuts: Kanmon (a 3 km disk on the narrows),
    Hōyo (Cape Sada – Cape Seki), Naruto (a 6 km disk), Kitan (Awaji – Kii with the
    Tomogashima islets). The Akashi strait joins Harima-nada to Osaka Bay, which stays
@@ -35,7 +35,7 @@ import shapely
 import shapely.affinity
 from shapely.geometry import LineString, Point, mapping
 
-from securezone.gshhs import geodesic_area_km2, sea_polygon, simplify_lonlat
+from securezone.world.coastlines import geodesic_area_km2, sea_polygon, simplify_lonlat
 
 BOX = (130.8, 32.9, 135.6, 34.95)
 INSIDE = (133.3, 34.1)

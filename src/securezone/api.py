@@ -6,7 +6,7 @@
 >>> run.save_gpkg("secure_zone.gpkg")                        # doctest: +SKIP
 
 ``observe`` is the computation of ``securezone observe`` (eq. 2 over the merged fixes,
-:mod:`securezone.samples`); the ``save_*`` methods write the same files.
+:mod:`securezone.io.samples`); the ``save_*`` methods write the same files.
 """
 
 from __future__ import annotations
@@ -47,7 +47,7 @@ class ObserveRun:
         return self.result.secure_area / 1e6
 
     def frames(self):
-        from .exports import frames_from_pass
+        from .io.exports import frames_from_pass
 
         return frames_from_pass(self.result, self.raster, self.frame_index, self.tracks.epoch0)
 
@@ -93,17 +93,17 @@ def observe(tracks: Tracks, *, range_m: float, intruder_speed: float, world: str
         Bound on each fix's position error (m).
     sample_period
         ``None``: every fix at its own time; else the safe-side merge of
-        :func:`securezone.samples.merge_samples`.
+        :func:`securezone.io.samples.merge_samples`.
     occlusion
         Land (and the world's boundary) blocks detection, as in ``securezone observe``;
         ``False``: the paper's plain disks.
     """
-    from .grid import Grid, rasterize
+    from .io.samples import merge_samples
     from .observer import ObserverSettings
+    from .observer.pipeline import run_pass
     from .observer.visibility import occlusion_of
-    from .pipeline import run_pass
-    from .samples import merge_samples
-    from .world import World, load_world
+    from .world.grid import Grid, rasterize
+    from .world.sea import World, load_world
 
     if (world is None) == (bbox is None):
         raise InputError("give either world or bbox")
@@ -126,7 +126,7 @@ def observe(tracks: Tracks, *, range_m: float, intruder_speed: float, world: str
                                 position_error=position_error + s.range_loss_m,
                                 scale_min=w.frame.scale_min, scale_max=w.frame.scale_max,
                                 occlusion=occlusion_of(w, range_m, grid.h, occlusion))
-    from .exports import frame_indices
+    from .io.exports import frame_indices
 
     idx = frame_indices(len(s.times), grid.ny * grid.nx)
     res = run_pass(wr, settings, s.times, s.positions, store_possible=True, keep=idx.tolist())

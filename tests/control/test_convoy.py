@@ -5,7 +5,7 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
-from securezone.control.convoy import (
+from securezone.fleet.control.convoy import (
     ConvoyParams,
     convoy_control,
     convoy_history_init,
@@ -13,8 +13,8 @@ from securezone.control.convoy import (
     convoy_targets,
     leader_reference,
 )
-from securezone.control.tracking import TrackingGains
-from securezone.simulate import simulate_convoy
+from securezone.fleet.control.tracking import TrackingGains
+from securezone.fleet.simulate import simulate_convoy
 
 LX, LY, OMEGA, D = 20.0, 5.0, 0.1, 5.0
 

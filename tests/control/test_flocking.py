@@ -5,13 +5,13 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
-from securezone.control.flocking import (
+from securezone.fleet.control.flocking import (
     FlockingParams,
     circular_variance,
     flocking_control,
     flocking_direction,
 )
-from securezone.simulate import simulate_flocking
+from securezone.fleet.simulate import simulate_flocking
 
 
 def paper_potential(P, i, alpha, beta):

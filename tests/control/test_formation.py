@@ -5,13 +5,13 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
-from securezone.control.formation import (
+from securezone.fleet.control.formation import (
     circle_setpoints,
     moving_ellipse_setpoints,
     rotation,
     transform_setpoints,
 )
-from securezone.simulate import simulate_circle, simulate_ellipse
+from securezone.fleet.simulate import simulate_circle, simulate_ellipse
 
 A = 0.1
 

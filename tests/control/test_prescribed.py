@@ -5,12 +5,12 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
-from securezone.control.prescribed import (
+from securezone.fleet.control.prescribed import (
     FunctionTrajectory,
     SplineTrajectory,
     prescribed_control,
 )
-from securezone.simulate import random_fleet, simulate_tracking
+from securezone.fleet.simulate import random_fleet, simulate_tracking
 
 
 def eight(t, n=3):

@@ -5,14 +5,14 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
-from securezone.control.tracking import (
+from securezone.fleet.control.tracking import (
     Reference,
     TrackingGains,
     feedback_linearization,
     track,
 )
-from securezone.dynamics import Unicycle, UnicycleParams
-from securezone.simulate import simulate_tracking, step_tracking
+from securezone.fleet.dynamics import Unicycle, UnicycleParams
+from securezone.fleet.simulate import simulate_tracking, step_tracking
 
 
 def _output_accel(x, u):

@@ -16,9 +16,9 @@ import oracle as orc
 import shapely
 from scenarios import Scenario
 
-from securezone.grid import Grid, rasterize
 from securezone.observer import Observer, ObserverSettings
 from securezone.observer.baseline import BaselineObserver
+from securezone.world.grid import Grid, rasterize
 
 
 @dataclass(frozen=True)

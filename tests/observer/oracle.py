@@ -1,6 +1,6 @@
 """An independent oracle for the observer of eq. (2): the same recursion in vector geometry.
 
-Nothing here comes from :mod:`securezone.observer` (nor from :mod:`securezone.grid`):
+Nothing here comes from :mod:`securezone.observer` (nor from :mod:`securezone.world.grid`):
 the recursion runs on shapely polygons, and cell masks are turned into polygons by
 code of this module, so that a bug in the code under test cannot hide in its judge.
 
@@ -166,7 +166,7 @@ def run(
     return out
 
 
-# --- cells back to polygons, independently of securezone.grid -------------------------
+# --- cells back to polygons, independently of securezone.world.grid -------------------------
 def cells_to_geometry(mask: np.ndarray, x0: float, y0: float, h: float) -> BaseGeometry:
     """Union of the closed cell squares ``[x0 + j h, x0 + (j+1) h] x [y0 + i h, ...]``.
 

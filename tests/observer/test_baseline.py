@@ -9,7 +9,6 @@ import numpy as np
 import pytest
 import shapely
 
-from securezone.grid import Grid, rasterize
 from securezone.observer.baseline import (
     BaselineObserver,
     baseline_loop,
@@ -17,6 +16,7 @@ from securezone.observer.baseline import (
     ellipse_kernel,
     kernel_radius,
 )
+from securezone.world.grid import Grid, rasterize
 
 
 @dataclass(frozen=True)

@@ -12,9 +12,9 @@ import pytest
 import shapely
 
 from securezone.errors import InputError
-from securezone.grid import Grid, mask_to_geometry, rasterize
 from securezone.observer import Observer, ObserverSettings, init, step
 from securezone.observer.bound import ObserverModel
+from securezone.world.grid import Grid, mask_to_geometry, rasterize
 
 H = 10.0
 WORLD = shapely.box(0, 0, 800, 800)

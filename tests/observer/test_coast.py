@@ -15,8 +15,8 @@ import pytest
 import scenarios as sc
 import shapely
 
-from securezone.grid import Grid, mask_to_geometry, rasterize
 from securezone.observer import Observer, ObserverSettings
+from securezone.world.grid import Grid, mask_to_geometry, rasterize
 
 TOL = 1e-3
 BAND = 2.0

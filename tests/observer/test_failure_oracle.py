@@ -1,7 +1,7 @@
 """Failures (issue 14) against the independent shapely oracle (``oracle.py``).
 
 Two lines of robots sweep a closed 12 x 4 km box eastwards, the second 3 km behind the
-first. The observer gets only what :func:`securezone.failures.reported_mask` lets
+first. The observer gets only what :func:`securezone.fleet.failures.reported_mask` lets
 through; the oracle sees exactly the reported disks (a drifting robot: disks of
 ``d - error_m``, what is certain of a robot known to within ``error_m``).
 """
@@ -13,10 +13,10 @@ import oracle as orc
 import pytest
 import shapely
 
-from securezone.failures import Failure, reported_mask
-from securezone.grid import Grid, rasterize
+from securezone.fleet.failures import Failure, reported_mask
 from securezone.observer import ObserverSettings
-from securezone.pipeline import run_pass, unpack
+from securezone.observer.pipeline import run_pass, unpack
+from securezone.world.grid import Grid, rasterize
 
 WX, WY = 12000.0, 4000.0
 D, VBAR, DT, V, H = 1000.0, 1.0, 60.0, 5.0, 100.0

@@ -11,8 +11,8 @@ import numpy as np
 import pytest
 import shapely
 
-from securezone.grid import CoastCells
 from securezone.observer import kernels as K
+from securezone.world.grid import CoastCells
 
 H = 2.0
 N = 24

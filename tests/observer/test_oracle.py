@@ -113,8 +113,8 @@ def test_reported_areas_match_the_masks(name, c):
 
 @pytest.mark.parametrize("name", ["static", "line", "ring", "chain", "irregular"])
 def test_rasterization_is_exact_on_the_scenarios(name):
-    """The observer's world raster (``securezone.grid.rasterize``) checked cell by cell."""
-    from securezone.grid import Grid, rasterize
+    """The observer's world raster (``securezone.world.grid.rasterize``) checked cell by cell."""
+    from securezone.world.grid import Grid, rasterize
 
     s = sc.make(name, 1.0)
     grid = Grid.covering(s.world.bounds, s.h)
@@ -237,8 +237,8 @@ def test_circumscribed_arcs_contain_the_circles():
 
 
 def test_cells_to_geometry_matches_grid_module():
-    """The oracle's own cell polygons equal ``securezone.grid.mask_to_geometry``."""
-    from securezone.grid import Grid, mask_to_geometry
+    """The oracle's own cell polygons equal ``securezone.world.grid.mask_to_geometry``."""
+    from securezone.world.grid import Grid, mask_to_geometry
 
     rng = np.random.default_rng(3)
     grid = Grid(x0=-3.7, y0=12.1, h=0.7, ny=37, nx=53)

@@ -29,9 +29,9 @@ import pytest
 import shapely
 from scipy import ndimage
 
-from securezone.grid import Grid, rasterize
 from securezone.observer import Observer, ObserverSettings
 from securezone.observer.visibility import _edt, occlusion_for, seen_cells
+from securezone.world.grid import Grid, rasterize
 
 H = 50.0  # cell (m)
 D = 600.0  # detection range (m): 12 cells
@@ -266,9 +266,9 @@ def test_observe_uses_line_of_sight_by_default(tmp_path):
     import json
 
     from securezone.cli import main
-    from securezone.escape import observer_settings
     from securezone.io import write_tracks
-    from securezone.runstore import load_run
+    from securezone.proof.escape import observer_settings
+    from securezone.proof.run import load_run
 
     w = lo.world("peninsula")
     wpath = tmp_path / "peninsula.geojson"
@@ -293,8 +293,9 @@ def test_observe_uses_line_of_sight_by_default(tmp_path):
 
 
 def test_scenario_key_occlusion(tmp_path):
+    from securezone.mission.runner import Scenario, load_scenario
+
     from securezone.errors import InputError
-    from securezone.mission import Scenario, load_scenario
 
     assert Scenario().occlusion is True
     (tmp_path / "a.yaml").write_text("name: t\nworld: biscay\nocclusion: false\n")

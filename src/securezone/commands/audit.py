@@ -1,6 +1,6 @@
 """``securezone audit``: attack a run's secure zone with many evasive intruders.
 
-See :mod:`securezone.audit`. Writes ``audit.json`` and ``audit.png`` into the run
+See :mod:`securezone.proof.audit`. Writes ``audit.json`` and ``audit.png`` into the run
 folder; exit status 1 when an undetected intruder was inside the reported secure zone
 (the guarantee failed).
 """
@@ -97,11 +97,11 @@ def save_audit_png(path: Path, res, prob, sets, *, shown: int = 80, seed: int = 
 
 def audit_command(run_dir: Path, *, intruders: int = 10_000, seed: int = 0,
                   true_range: float | None = None, png: bool = True, progress: bool | None = None) -> dict:
-    """Run :func:`securezone.audit.audit` on a run folder; write audit.json and audit.png."""
-    from ..audit import audit
-    from ..escape import EscapeProblem, PossibleSets
+    """Run :func:`securezone.proof.audit.audit` on a run folder; write audit.json and audit.png."""
     from ..io import write_json
-    from ..runstore import load_run
+    from ..proof.audit import audit
+    from ..proof.escape import EscapeProblem, PossibleSets
+    from ..proof.run import load_run
 
     run = load_run(run_dir)
     if true_range is not None and not (np.isfinite(true_range) and true_range > 0):

@@ -1,7 +1,7 @@
 """``securezone escape``: an undetected intruder's way to a point, or why there is none.
 
 The escape problem of the paper's conclusion: on the intruder's side, show a
-trajectory that reaches a point undetected (a *witness*, :mod:`securezone.escape`),
+trajectory that reaches a point undetected (a *witness*, :mod:`securezone.proof.escape`),
 which proves the point is not secure; where the raster says "possible" but no exact
 path exists, the point lies in the uncertainty band.
 """
@@ -17,7 +17,7 @@ import typer
 
 from ..errors import InputError
 from ..io import check_output_file
-from ..sampling import sample_index
+from ..io.sampling import sample_index
 from ._args import parse_point
 
 __all__ = ["register", "escape_to", "escape_map", "parse_point"]
@@ -73,14 +73,9 @@ def escape_to(run_dir: Path, to: tuple[float, float], at: float | None = None, *
         Detection range the path must avoid (default: the run's range); for instance
         ``range + position_error`` for paths that hold whatever the robots' errors.
     """
-    from ..escape import (
-        EscapeProblem,
-        PossibleSets,
-        classify_targets,
-        find_witnesses,
-    )
     from ..io import write_json
-    from ..runstore import load_run
+    from ..proof.escape import EscapeProblem, PossibleSets, classify_targets, find_witnesses
+    from ..proof.run import load_run
 
     t0 = time.perf_counter()
     run = load_run(run_dir)
@@ -136,15 +131,15 @@ def escape_map(run_dir: Path, *, samples: int = 600, seed: int = 0, at: float | 
     from matplotlib.lines import Line2D
     from matplotlib.patches import Patch
 
-    from ..escape import (
+    from ..io import atomic_path, write_json
+    from ..proof.escape import (
         EscapeProblem,
         PossibleSets,
         classify_targets,
         find_witnesses,
         sample_targets,
     )
-    from ..io import atomic_path, write_json
-    from ..runstore import load_run
+    from ..proof.run import load_run
     from ..viz.maps import SECURE, X_BLUE, add_scale_bar, classify, draw_classes
 
     if samples < 1:

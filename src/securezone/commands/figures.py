@@ -34,7 +34,7 @@ FIGURES = {
 
 
 def _fig1(path: Path) -> None:
-    from ..simulate import simulate_flocking
+    from ..fleet.simulate import simulate_flocking
     from ..viz.fleet import save_snapshots
 
     sim = simulate_flocking(m=20, duration=100.0, dt=0.1, seed=1)
@@ -42,7 +42,7 @@ def _fig1(path: Path) -> None:
 
 
 def _fig2(path: Path) -> None:
-    from ..simulate import simulate_ellipse
+    from ..fleet.simulate import simulate_ellipse
     from ..viz.fleet import save_snapshots
 
     sim = simulate_ellipse(m=20, duration=2 * math.pi / 0.1, dt=0.1, seed=0)
@@ -51,7 +51,7 @@ def _fig2(path: Path) -> None:
 
 
 def _fig3(path: Path) -> None:
-    from ..simulate import simulate_convoy
+    from ..fleet.simulate import simulate_convoy
     from ..viz.fleet import save_snapshots
 
     sim = simulate_convoy(followers=6, duration=100.0, dt=0.1, seed=0)
@@ -63,11 +63,11 @@ def _fig4(path: Path) -> None:
     import matplotlib.pyplot as plt
     from matplotlib.patches import Patch
 
-    from ..grid import Grid, rasterize
     from ..io import atomic_path
     from ..viz import mission as vm
     from ..viz.maps import add_scale_bar
-    from ..world import builtin_world
+    from ..world.grid import Grid, rasterize
+    from ..world.sea import builtin_world
 
     w = builtin_world("biscay")
     g = Grid.covering(w.bounds, 1000.0)
@@ -101,11 +101,11 @@ def _fig5(path: Path) -> None:
     import matplotlib.pyplot as plt
     from matplotlib.patches import Circle, Patch
 
-    from ..grid import Grid, rasterize
     from ..io import atomic_path
     from ..observer import Observer, ObserverSettings
     from ..viz.maps import BAND, ROBOT, SECURE, X_BLUE, classify, draw_classes
-    from ..world import World
+    from ..world.grid import Grid, rasterize
+    from ..world.sea import World
 
     world = World.from_bbox(0.0, 0.0, 120.0, 80.0, name="box")
     g = Grid.covering(world.bounds, 0.5)
@@ -154,7 +154,7 @@ def _fig5(path: Path) -> None:
 def _fig6(path: Path) -> None:
     import tempfile
 
-    from ..mission import resolve_scenario, run_mission
+    from ..mission.runner import resolve_scenario, run_mission
     from ..viz import mission as vm
 
     sc = resolve_scenario("biscay-quick")

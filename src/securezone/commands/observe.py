@@ -11,7 +11,7 @@ import numpy as np
 import typer
 
 from ..errors import InputError
-from ..sampling import sample_index
+from ..io.sampling import sample_index
 from ._args import parse_bbox, parse_floats
 
 __all__ = ["register", "observe_tracks", "parse_bbox"]
@@ -61,22 +61,22 @@ def observe_tracks(
     ``tracks_path`` is one log or several (one fleet); ``log_format``, ``columns``,
     ``topic`` and ``origin`` say how to read them (:mod:`securezone.io.logs`);
     ``sample_period`` merges irregular fixes onto regular sample times on the safe
-    side (:mod:`securezone.samples`); ``crs`` names the CRS of metric tracks for the
+    side (:mod:`securezone.io.samples`); ``crs`` names the CRS of metric tracks for the
     GIS layers; ``gis`` writes the GeoPackage, GeoTIFF, KML and report.
 
     Returns the summary written to ``out/summary.json``.
     """
     import shapely
 
-    from ..grid import Grid, mask_to_geometry, rasterize
     from ..io import check_output_folder, write_json, write_secure_zone
     from ..io.logs import ReadOptions, parse_columns, read_logs
+    from ..io.samples import merge_samples
     from ..observer import ObserverSettings
+    from ..observer.pipeline import run_pass
     from ..observer.visibility import occlusion_of
-    from ..pipeline import run_pass
-    from ..runstore import save_run
-    from ..samples import merge_samples
-    from ..world import World, load_world
+    from ..proof.run import save_run
+    from ..world.grid import Grid, mask_to_geometry, rasterize
+    from ..world.sea import World, load_world
 
     t_start = time.perf_counter()
     if not (math.isfinite(range_m) and range_m > 0):
@@ -178,7 +178,7 @@ def observe_tracks(
     positions = merged.positions
     if frame.geographic:
         crs_wkt = frame.crs.to_wkt()
-    from ..exports import frame_indices
+    from ..io.exports import frame_indices
 
     frames_idx = frame_indices(len(times), grid.ny * grid.nx) if gis else np.array([], int)
     cb, close = _progress(len(times), "observe", progress)
@@ -253,7 +253,7 @@ def observe_tracks(
             title=f"secure zone at t = {times[-1]:g} s: {res.secure_area[-1] / 1e6:.4g} km² "
             f"(outer {res.secure_area_outer[-1] / 1e6:.4g} km²)",
         )
-    from ..exports import frames_from_pass, summary_common, write_zone_outputs
+    from ..io.exports import frames_from_pass, summary_common, write_zone_outputs
 
     summary = summary_common(
         times=times, secure_area_m2=res.secure_area, secure_area_outer_m2=res.secure_area_outer,

@@ -18,8 +18,8 @@ def register(app: typer.Typer) -> None:
         Refuses (exit 2) a plan the fleet cannot hold, naming the fix: more robots, or a
         shorter sample period.
         """
-        from ..mission import resolve_scenario
-        from ..planner import plan_scenario, plan_text
+        from ..fleet.planner import plan_scenario, plan_text
+        from ..mission.runner import resolve_scenario
 
         sc = resolve_scenario(scenario)
         typer.echo(plan_text(sc, plan_scenario(sc)))

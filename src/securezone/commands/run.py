@@ -37,7 +37,7 @@ def register(app: typer.Typer) -> None:
         secure_zone.geojson, tracks.csv, scenario.json and run.json/run.npz.
         """
         from ..io import check_output_folder
-        from ..mission import resolve_scenario, run_mission
+        from ..mission.runner import resolve_scenario, run_mission
 
         sc = resolve_scenario(scenario)
         check_output_folder(out)

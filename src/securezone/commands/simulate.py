@@ -21,7 +21,7 @@ def write_trajectories(sim, path: str | Path) -> None:
     Headings are wrapped to ``(-π, π]``. Circle and ellipse: robot ``i`` tracks setpoint
     ``i``; convoy: robot 0 is the leader, robot ``i`` the ``i``-th follower.
     """
-    from ..dynamics import wrap_angle
+    from ..fleet.dynamics import wrap_angle
     from ..io import atomic_path
 
     T, n = sim.states.shape[:2]
@@ -63,7 +63,7 @@ def simulate_command(
     InputError
         On a bad argument (unknown scenario, non-positive sizes, too many samples).
     """
-    from ..simulate import SCENARIOS, run_scenario
+    from ..fleet.simulate import SCENARIOS, run_scenario
 
     if scenario not in SCENARIOS:
         raise InputError(f"unknown scenario {scenario!r}: choose one of {', '.join(SCENARIOS)}")

@@ -30,7 +30,7 @@ import typer
 from shapely.geometry.base import BaseGeometry
 
 from ..errors import InputError
-from ..grid import Grid, WorldRaster, mask_to_geometry, rasterize
+from ..world.grid import Grid, WorldRaster, mask_to_geometry, rasterize
 from ._args import parse_bbox
 
 #: Relative tolerance of the containment checks (floating-point noise in GEOS).
@@ -352,7 +352,7 @@ def _draw(
 
 # --- the command ----------------------------------------------------------------------------
 def _positions_at(tracks, t: float, world) -> np.ndarray:
-    from ..sampling import sample_index
+    from ..io.sampling import sample_index
 
     times = tracks.times
     k = sample_index(times, t, tracks.path)
@@ -399,7 +399,7 @@ def run_static(
     """The ``securezone static`` command as a function (see the module docstring)."""
     from .. import interval
     from ..io import check_output_folder, read_tracks, write_json
-    from ..world import World
+    from ..world.sea import World
 
     check_output_folder(out)
 

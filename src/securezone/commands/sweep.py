@@ -46,7 +46,7 @@ def register(app: typer.Typer) -> None:
         the others.
         """
         from ..errors import InputError
-        from ..sweep import format_answer, load_study, plan_cases, run_sweep
+        from ..mission.sweep import format_answer, load_study, plan_cases, run_sweep
 
         if workers < 0:
             raise InputError(f"--workers {workers}: give a number of processes >= 0")

@@ -13,9 +13,9 @@ from typing import Annotated
 
 import typer
 
-from .. import gshhs
 from ..errors import InputError
 from ..io import check_output_file, write_geojson
+from ..world import coastlines as gshhs
 
 
 def _four_numbers(text: str, option: str, form: str) -> tuple[float, float, float, float]:

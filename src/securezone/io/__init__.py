@@ -131,7 +131,7 @@ def write_geojson(
     """Write features as a GeoJSON FeatureCollection (RFC 7946 ring orientation).
 
     ``decimals`` rounds every coordinate (7 for lon/lat: about 1 cm); a secure zone must
-    already have been shrunk for that rounding (:meth:`securezone.world.World.export`).
+    already have been shrunk for that rounding (:meth:`securezone.world.sea.World.export`).
     """
     if decimals is not None:
         features = [
@@ -143,11 +143,11 @@ def write_geojson(
 def write_secure_zone(path: str | Path, world, features: list[tuple[BaseGeometry, dict]]) -> None:
     """Write secure zones (metric geometries) as GeoJSON in the world's input CRS.
 
-    Each geometry goes through :meth:`securezone.world.World.export`: clipped to O and,
+    Each geometry goes through :meth:`securezone.world.sea.World.export`: clipped to O and,
     in lon/lat, shrunk so that the file read per RFC 7946 claims nothing that was not
     proved; lon/lat coordinates get 7 decimals.
     """
-    from ..world import LONLAT_DECIMALS
+    from ..world.sea import LONLAT_DECIMALS
 
     decimals = LONLAT_DECIMALS if world.frame.geographic else None
     write_geojson(path, [(world.export(g), props) for g, props in features], decimals=decimals)

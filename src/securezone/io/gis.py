@@ -122,12 +122,12 @@ def zone_geometry(grid, mask: np.ndarray, world) -> BaseGeometry:
 
     Clipping only removes area: land is never written as secure sea.
     """
-    from ..grid import mask_to_geometry
+    from ..world.grid import mask_to_geometry
 
     g = mask_to_geometry(grid, np.asarray(mask, bool))
     if g.is_empty:
         return g
-    from ..world import polygonal_part
+    from ..world.sea import polygonal_part
 
     # an intersection may add lines and points where cells touch the coast: drop them
     return polygonal_part(shapely.intersection(g, world.sea_inside))

@@ -33,7 +33,7 @@ from typing import Literal, Protocol
 import cv2
 import numpy as np
 
-from securezone.grid import Grid, WorldRaster
+from securezone.world.grid import Grid, WorldRaster
 
 __all__ = ["BaselineObserver", "baseline_loop", "ellipse_kernel", "kernel_radius"]
 
@@ -189,7 +189,7 @@ class BaselineObserver:
     Parameters
     ----------
     world_raster
-        The world on its grid (:func:`securezone.grid.rasterize`).
+        The world on its grid (:func:`securezone.world.grid.rasterize`).
     settings
         An :class:`~securezone.observer.ObserverSettings` (reads ``range``,
         ``intruder_speed`` and, if present, ``position_error``, which shrinks the disks

@@ -50,7 +50,7 @@ import numpy as np
 from scipy import ndimage
 
 from ..errors import InputError
-from ..grid import CoastCells, Grid, WorldRaster, boundary_cells, lazy_zeros
+from ..world.grid import CoastCells, Grid, WorldRaster, boundary_cells, lazy_zeros
 from . import kernels as K
 from .kernels import TILE
 
@@ -172,7 +172,7 @@ class ObserverModel:
 
     @property
     def coast(self) -> tuple:
-        """The coastal-cell tables the kernels take (:class:`securezone.grid.CoastCells`)."""
+        """The coastal-cell tables the kernels take (:class:`securezone.world.grid.CoastCells`)."""
         return self.coast_cells.tables
 
     def search_tables(self, bmin: np.ndarray) -> tuple:
@@ -753,7 +753,7 @@ class Observer:
     Parameters
     ----------
     world
-        The world rasterized on the grid (:func:`securezone.grid.rasterize`).
+        The world rasterized on the grid (:func:`securezone.world.grid.rasterize`).
     settings
         :class:`ObserverSettings`.
 

@@ -24,7 +24,7 @@ import math
 import numba as nb
 import numpy as np
 
-from ..grid import COAST_SUB
+from ..world.grid import COAST_SUB
 
 TILE = 64
 BLOCK = 4  # cells per side of the blocks that the re-tightening search skips whole
@@ -266,7 +266,7 @@ def seen_raise(
 
     ``cap_src_*`` list cells holding points that are in X whatever is seen (an
     open boundary): the raise is capped by the gap to them. A coastal cell is judged
-    on its part in O (``coast``, see :class:`securezone.grid.CoastCells`).
+    on its part in O (``coast``, see :class:`securezone.world.grid.CoastCells`).
     """
     cid = coast[0]
     ny, nx = E.shape

@@ -220,7 +220,7 @@ def occlusion_for(world: BaseGeometry, range_m: float, cell_m: float,
 
 
 def occlusion_of(world, range_m: float, cell_m: float, enabled: bool = True) -> Occlusion | None:
-    """:func:`occlusion_for` a :class:`securezone.world.World`, with land on the safe side.
+    """:func:`occlusion_for` a :class:`securezone.world.sea.World`, with land on the safe side.
 
     Obstacles must be over-approximated (a thinner headland hides less). A world whose
     metric sea was grown to hold the true sea (``margin_m > 0``: lon/lat edges and

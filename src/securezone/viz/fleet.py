@@ -25,8 +25,8 @@ import numpy as np  # noqa: E402
 from matplotlib.collections import LineCollection, PolyCollection  # noqa: E402
 from PIL import Image  # noqa: E402
 
+from ..fleet.simulate import Simulation  # noqa: E402
 from ..io import atomic_path  # noqa: E402
-from ..simulate import Simulation  # noqa: E402
 
 __all__ = ["triangles", "FleetView", "default_title", "save_snapshots", "save_animation"]
 
@@ -58,7 +58,7 @@ def triangles(xy: Array, heading: Array, size: float) -> Array:
 
 
 class FleetView:
-    """Draws one time of a :class:`~securezone.simulate.Simulation` on an axes.
+    """Draws one time of a :class:`~securezone.fleet.simulate.Simulation` on an axes.
 
     The artists are created once and updated by :meth:`update`, which keeps animations
     fast.

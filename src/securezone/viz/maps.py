@@ -16,8 +16,8 @@ import matplotlib.pyplot as plt  # noqa: E402
 import numpy as np  # noqa: E402
 from matplotlib.colors import ListedColormap  # noqa: E402
 
-from ..grid import WorldRaster  # noqa: E402
 from ..io import atomic_path  # noqa: E402
+from ..world.grid import WorldRaster  # noqa: E402
 
 LAND = "#d9cbb0"
 SEA = "#cfe6f5"

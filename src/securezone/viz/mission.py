@@ -22,9 +22,9 @@ import shapely  # noqa: E402
 from matplotlib.colors import ListedColormap  # noqa: E402
 from matplotlib.patches import Patch  # noqa: E402
 
-from ..grid import WorldRaster  # noqa: E402
 from ..io import atomic_path  # noqa: E402
-from ..world import World  # noqa: E402
+from ..world.grid import WorldRaster  # noqa: E402
+from ..world.sea import World  # noqa: E402
 from .maps import ANTICAUSAL, BAND, LAND, ROBOT, SECURE, X_BLUE, add_scale_bar  # noqa: E402
 
 __all__ = [

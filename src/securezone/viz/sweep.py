@@ -34,13 +34,13 @@ def save_sweep_plot(path: str | Path, study, rows: Sequence[Mapping[str, Any]],
     path
         The PNG file.
     study
-        The :class:`securezone.sweep.Study` (its axes, target and deadline).
+        The :class:`securezone.mission.sweep.Study` (its axes, target and deadline).
     rows
-        The sweep's rows (:attr:`securezone.sweep.SweepResult.rows`).
+        The sweep's rows (:attr:`securezone.mission.sweep.SweepResult.rows`).
     answer
-        :func:`securezone.sweep.smallest_meeting`, marked with stars.
+        :func:`securezone.mission.sweep.smallest_meeting`, marked with stars.
     """
-    from ..sweep import target_column
+    from ..mission.sweep import target_column
 
     first = study.axes[0]
     xkey = ",".join(first.keys)

@@ -1,4 +1,4 @@
-# The Bay of Biscay swept by geodesic fronts (securezone/strategies/fronts.py): an
+# The Bay of Biscay swept by geodesic fronts (securezone/fleet/strategies/fronts.py): an
 # alternative to the default barrier mission (`securezone run biscay`). EXPERIMENTAL: see
 # docs/strategies.md for what it measures today.
 #

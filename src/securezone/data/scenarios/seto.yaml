@@ -1,7 +1,7 @@
 # The Seto Inland Sea (Japan): an archipelago of 156 islands (GSHHS intermediate, see
 # tools/derive_seto.py), closed at its openings to the ocean (Kanmon, Hoyo, Naruto,
 # Kitan; Osaka Bay inside, behind the Akashi strait), swept by geodesic fronts from
-# seeds the planner picks (securezone/strategies/fronts.py).
+# seeds the planner picks (securezone/fleet/strategies/fronts.py).
 #
 # The fleet size is the planner's (`securezone plan seto`):
 # - on 500 m cells a 6 km disk is sure of d_eff = 6 - 0.71 = 5.29 km; a 6-cell (3 km)

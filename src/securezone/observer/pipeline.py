@@ -19,9 +19,8 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
-from .grid import WorldRaster
-from .observer import ObserverSettings
-from .observer.bound import ObserverModel, init, secure_masks, step
+from ..world.grid import WorldRaster
+from .bound import ObserverModel, ObserverSettings, init, secure_masks, step
 
 
 @dataclass

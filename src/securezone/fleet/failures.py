@@ -53,7 +53,7 @@ class Failure(BaseModel):
     @field_validator("at", "for_s", mode="before")
     @classmethod
     def _dur(cls, v):
-        from .mission import parse_duration
+        from ..mission.runner import parse_duration
 
         return None if v is None else parse_duration(v)
 

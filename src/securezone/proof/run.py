@@ -23,10 +23,10 @@ import numpy as np
 import shapely
 from pyproj import CRS
 
-from .errors import InputError
-from .grid import Grid
-from .io import atomic_path, write_json
-from .world import Frame, World
+from ..errors import InputError
+from ..io import atomic_path, write_json
+from ..world.grid import Grid
+from ..world.sea import Frame, World
 
 FORMAT = "securezone-run/1"
 

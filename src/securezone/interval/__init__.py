@@ -58,11 +58,11 @@ import numpy as np
 import shapely
 from shapely.geometry.base import BaseGeometry
 
-from .errors import InputError
+from ..errors import InputError
 
 if TYPE_CHECKING:  # pragma: no cover
-    from .grid import Grid
-    from .world import Frame
+    from ..world.grid import Grid
+    from ..world.sea import Frame
 
 #: The install command named in every "codac is missing" message.
 INSTALL_HINT = "pip install 'securezone[interval]'"
@@ -858,7 +858,7 @@ class Paving:
 
         With a geographic ``frame`` the coordinates go back to lon/lat.
         """
-        from .io import feature_collection
+        from ..io import feature_collection
 
         g = self.inner_geometry()
         if frame is not None:
@@ -881,7 +881,7 @@ class Paving:
         from matplotlib.backends.backend_agg import FigureCanvasAgg
         from matplotlib.figure import Figure
 
-        from .io import atomic_path
+        from ..io import atomic_path
 
         fig = Figure(figsize=(7, 7))
         FigureCanvasAgg(fig)
@@ -1015,7 +1015,7 @@ def footprint_cells(
 ) -> tuple[int, int, np.ndarray, np.ndarray]:
     """Cells of ``grid`` certainly inside, and possibly touching, the set of ``sep``.
 
-    Cell ``(i, j)`` is the closed square of :mod:`securezone.grid`. The grid window
+    Cell ``(i, j)`` is the closed square of :mod:`securezone.world.grid`. The grid window
     (the cells meeting ``bbox``, or the whole grid) is split recursively along cell
     lines; a block is decided when the separator proves it wholly inside (all its
     cells inside) or wholly outside (none touch), otherwise it is shrunk to the

@@ -11,7 +11,7 @@ The pieces, each usable on its own:
 
 - :func:`parse_vary`, :func:`load_study`: the axes (``--vary key=40:120:10``, or a
   ``sweep:`` block in a YAML scenario file, with product and zipped axes), checked
-  against the :class:`securezone.mission.Scenario` schema before any case runs.
+  against the :class:`securezone.mission.runner.Scenario` schema before any case runs.
 - :func:`plan_cases`: the cartesian product, one :class:`Case` per point, keyed by a
   hash of the resolved scenario (so a rerun finds what is done).
 - :func:`run_case`: one mission, a pure function of its scenario (no shared state, no
@@ -43,8 +43,8 @@ from typing import Any
 import numpy as np
 import yaml
 
-from .errors import InputError
-from .mission import Scenario, parse_duration
+from ..errors import InputError
+from .runner import Scenario, parse_duration
 
 __all__ = [
     "FIGURES",
@@ -280,7 +280,7 @@ def load_study(
         Naming the key (and the file and line for a ``sweep:`` block): unknown keys,
         values of the wrong type, empty ranges, keys given twice, no axis at all.
     """
-    from .mission import _validate, _yaml_lines, builtin_scenarios, resolve_scenario
+    from .runner import _validate, _yaml_lines, builtin_scenarios, resolve_scenario
 
     spec = "biscay" if scenario is None else str(scenario)
     p = Path(spec)
@@ -409,7 +409,7 @@ class Case:
 def case_id(scenario: Scenario, seed: int | None = None) -> str:
     """A hash of the resolved scenario (every key but the description, the world as the
     path it loads), the seed and the securezone version: equal missions, equal ids."""
-    from . import __version__
+    from .. import __version__
 
     data = scenario.model_dump(mode="json", exclude={"description"})
     data["world"] = scenario.world_spec()
@@ -439,7 +439,7 @@ def plan_cases(study: Study) -> list[Case]:
     """
     from itertools import product
 
-    from .mission import _validate
+    from .runner import _validate
 
     base = study.base.model_dump(mode="python")
     base_dir = study.base.base_dir
@@ -467,7 +467,7 @@ def plan_cases(study: Study) -> list[Case]:
 
 
 def _culprit(study: Study, values: dict, base: dict, base_dir) -> str:
-    from .mission import _validate
+    from .runner import _validate
 
     for a in study.axes:
         for k in a.keys:
@@ -489,7 +489,7 @@ def run_case(scenario: Scenario, out: str | Path | None = None) -> dict[str, Any
     Parameters
     ----------
     scenario
-        The mission (:class:`securezone.mission.Scenario`).
+        The mission (:class:`securezone.mission.runner.Scenario`).
     out
         Write the mission's own outputs there (``run_mission``'s files; the folder must
         be reachable from the worker). ``None``: compute only.
@@ -501,7 +501,7 @@ def run_case(scenario: Scenario, out: str | Path | None = None) -> dict[str, Any
         ``error`` (``"Type: message"`` or ``None``), ``elapsed_s`` (the whole case),
         ``host`` and ``pid`` of the process that ran it.
     """
-    from .mission import run_mission
+    from .runner import run_mission
 
     t0 = time.perf_counter()
     summary, error = None, None
@@ -601,7 +601,7 @@ def _load_record(out: Path, cid: str) -> dict | None:
 
 
 def _write_record(out: Path, case: Case, result: Mapping[str, Any]) -> dict:
-    from .io import write_json
+    from ..io import write_json
 
     folder = out / "cases" / case.id
     if result.get("summary") is not None:
@@ -695,7 +695,7 @@ def _write_tables(study: Study, rows: list[dict[str, Any]], out: Path) -> list[P
     import pyarrow as pa
     import pyarrow.parquet as pq
 
-    from .io import atomic_path
+    from ..io import atomic_path
 
     cols = list(rows[0]) if rows else ["case_id", *study.keys, *FIGURES, "error"]
 
@@ -847,7 +847,7 @@ def run_sweep(
     _write_meta(study, res, out, workers=workers, scheduler=scheduler)
     res.files.append(out / "sweep.json")
     if picture and rows:
-        from .viz.sweep import save_sweep_plot
+        from ..viz.sweep import save_sweep_plot
 
         save_sweep_plot(out / "sweep.png", study, rows, answer)
         res.files.append(out / "sweep.png")
@@ -924,7 +924,7 @@ def _worker_info() -> dict[str, Any]:
 
     import numba
 
-    from . import __version__
+    from .. import __version__
 
     return {"securezone": __version__, "python": platform.python_version(),
             "numba_threads": numba.get_num_threads()}
@@ -933,7 +933,7 @@ def _worker_info() -> dict[str, Any]:
 def _check_workers(client: Any) -> None:
     """Refuse workers without securezone, or with another version (their results would
     not be the cases' ids)."""
-    from . import __version__
+    from .. import __version__
 
     try:
         infos = client.run(_worker_info)
@@ -948,7 +948,7 @@ def _check_workers(client: Any) -> None:
 
 
 def _write_meta(study: Study, res: SweepResult, out: Path, *, workers: int, scheduler: str | None) -> None:
-    from .io import write_json
+    from ..io import write_json
 
     def jsonable(v):
         if isinstance(v, float):

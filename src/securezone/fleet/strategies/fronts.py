@@ -69,10 +69,10 @@ from scipy.sparse import coo_matrix
 from scipy.sparse.csgraph import dijkstra
 from scipy.spatial import cKDTree
 
+from ...errors import InputError
+from ...world.grid import Grid, rasterize
+from ...world.sea import World
 from ..control.tracking import Reference
-from ..errors import InputError
-from ..grid import Grid, rasterize
-from ..world import World
 from .base import MissionContext, SecureZoneView, Strategy
 
 __all__ = [

@@ -1,8 +1,8 @@
 """The planner: before a mission, can the fleet hold closed fronts? (``securezone plan``).
 
-It builds the scenario's world, raster and strategy as :func:`securezone.mission.run_mission`
+It builds the scenario's world, raster and strategy as :func:`securezone.mission.runner.run_mission`
 does, plans the sweep (:meth:`Strategy.reset`) and reports the arithmetic of a closed
-chain (:func:`securezone.strategies.fronts.chain_arithmetic`): the sure radius
+chain (:func:`securezone.fleet.strategies.fronts.chain_arithmetic`): the sure radius
 ``d_eff = d - sqrt(2) h``, the largest spacing ``2 sqrt(d_eff^2 - w^2/4)`` for a waist
 ``w``, the sampling condition ``(v + vbar) dt < w - 2 h``, and the robots the fronts
 need (their longest chains over the spacing, plus one for every inlet a front leaves
@@ -15,8 +15,8 @@ from __future__ import annotations
 import math
 from typing import Any
 
-from .errors import InputError
-from .mission import Scenario
+from ..errors import InputError
+from ..mission.runner import Scenario
 
 __all__ = ["plan_scenario", "plan_text"]
 
@@ -29,9 +29,9 @@ def plan_scenario(sc: Scenario) -> dict[str, Any]:
     InputError
         When the plan cannot hold (too few robots, samples too far apart, ...).
     """
-    from .grid import Grid
+    from ..world.grid import Grid
+    from ..world.sea import load_world
     from .strategies import MissionContext, make_strategy
-    from .world import load_world
 
     world = load_world(sc.world_spec())
     grid = Grid.covering(world.bounds, sc.cell_m)

@@ -13,7 +13,7 @@ import math
 
 import numpy as np
 
-from .errors import InputError
+from ..errors import InputError
 
 
 def sample_index(times: np.ndarray, t: float | str | None, source: str | None = None) -> int:

@@ -9,7 +9,7 @@ equation (1). The trajectory is given either
   analytically for ``w'`` and ``w''``.
 
 Both are callables ``t -> Reference``, so they plug into
-:func:`securezone.control.tracking.track` and the runners of :mod:`securezone.simulate`.
+:func:`securezone.fleet.control.tracking.track` and the runners of :mod:`securezone.fleet.simulate`.
 """
 
 from __future__ import annotations

@@ -102,7 +102,7 @@ def flocking_control(t: float, x: Array, params: FlockingParams | None = None) -
     t
         Time (unused: the law is autonomous).
     x
-        Fleet states ``(m, 3)`` of :class:`securezone.dynamics.UnitUnicycle`.
+        Fleet states ``(m, 3)`` of :class:`securezone.fleet.dynamics.UnitUnicycle`.
     params
         :class:`FlockingParams`.
 

@@ -16,7 +16,7 @@ from collections.abc import Mapping
 from dataclasses import fields
 from typing import Any
 
-from ..errors import InputError
+from ...errors import InputError
 from .barrier import BarrierParams, BarrierPlan, BarrierStrategy, ellipse_perimeter_points
 from .base import MissionContext, SecureZoneView, Strategy
 from .fronts import FrontsParams, FrontsStrategy

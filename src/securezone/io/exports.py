@@ -11,13 +11,13 @@ from pathlib import Path
 
 import numpy as np
 
-from .io.gis import Frames, first_secure_times, frame_indices
+from .gis import Frames, first_secure_times, frame_indices
 
 __all__ = ["frames_from_pass", "write_zone_outputs", "frame_indices", "summary_common"]
 
 
 def frames_from_pass(res, world_raster, index: Sequence[int], epoch0: float | None) -> Frames:
-    """Frames at ``index`` from a :class:`securezone.pipeline.PassResult`.
+    """Frames at ``index`` from a :class:`securezone.observer.pipeline.PassResult`.
 
     The inner masks come from ``res.kept`` or, failing that, from the stored possible
     sets (``inner = O's cells minus X``); the outer masks from ``res.kept`` (``None``
@@ -25,7 +25,7 @@ def frames_from_pass(res, world_raster, index: Sequence[int], epoch0: float | No
     sample's possible set when they were stored, else only the written frames (later
     then, never earlier: on the safe side).
     """
-    from .pipeline import unpack
+    from ..observer.pipeline import unpack
 
     nx = world_raster.grid.nx
     sea = np.asarray(world_raster.outer, bool)
@@ -52,8 +52,8 @@ def write_zone_outputs(out: Path, *, world, world_raster, frames: Frames, fix_t,
     """Write the GeoPackage, GeoTIFF, KML (lon/lat runs) and report; return the file names."""
     import time
 
-    from .io.gis import write_geotiff, write_gpkg, write_kml
-    from .io.report import write_report
+    from .gis import write_geotiff, write_gpkg, write_kml
+    from .report import write_report
 
     t0 = time.perf_counter()
 

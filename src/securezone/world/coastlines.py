@@ -47,7 +47,7 @@ from pyproj import Geod
 from shapely.geometry import LineString, MultiPolygon, Polygon
 from shapely.geometry.base import BaseGeometry
 
-from .errors import InputError
+from ..errors import InputError
 
 #: Resolutions, coarsest first.
 RESOLUTIONS = ("c", "l", "i", "h", "f")
@@ -594,7 +594,7 @@ def mouth_line(
     shapely.LineString or None
         lon/lat, ``None`` if no edge of ``sea`` lies on the line.
     """
-    from .world import Frame  # local import: world does not depend on gshhs
+    from .sea import Frame  # local import: world does not depend on gshhs
 
     p0, p1 = _parse_line(close_line)
     bbox = sea.bounds
@@ -649,7 +649,7 @@ def simplify_lonlat(geom: BaseGeometry, tolerance_m: float, grid_deg: float = 1e
     grid_deg
         Coordinate grid (degrees); 0 keeps full precision.
     """
-    from .world import Frame
+    from .sea import Frame
 
     out = geom
     if tolerance_m > 0:
@@ -665,7 +665,7 @@ def simplify_lonlat(geom: BaseGeometry, tolerance_m: float, grid_deg: float = 1e
 
 def geodesic_area_km2(geom: BaseGeometry) -> float:
     """Area of a lon/lat (Multi)Polygon on the WGS 84 ellipsoid, km² (holes subtracted)."""
-    from .io import orient_rfc7946
+    from ..io import orient_rfc7946
 
     area, _ = _GEOD.geometry_area_perimeter(orient_rfc7946(geom))
     return abs(area) / 1e6

@@ -65,8 +65,8 @@ import numpy as np
 import shapely
 from shapely.geometry.base import BaseGeometry
 
-from .errors import InputError
-from .grid import Grid, WorldRaster, rasterize
+from ..errors import InputError
+from ..world.grid import Grid, WorldRaster, rasterize
 
 __all__ = [
     "Classified",
@@ -284,7 +284,7 @@ class EscapeProblem:
     @classmethod
     def from_run(cls, run, *, d: float | None = None, vbar: float | None = None,
                  open_boundary: bool | None = None, raster: WorldRaster | None = None) -> EscapeProblem:
-        """The problem of a stored run (:func:`securezone.runstore.load_run`).
+        """The problem of a stored run (:func:`securezone.proof.run.load_run`).
 
         ``d`` and ``vbar`` default to the run's range and intruder speed;
         ``open_boundary`` defaults to the run's ``open_boundary`` entry in run.json.
@@ -1522,8 +1522,8 @@ def witness_fraction(problem: EscapeProblem, possible: np.ndarray, k: int, n: in
 # =====================================================================================
 def observer_settings(run):
     """The :class:`~securezone.observer.ObserverSettings` a stored run was made with."""
-    from .observer import ObserverSettings
-    from .observer.visibility import occlusion_of
+    from ..observer import ObserverSettings
+    from ..observer.visibility import occlusion_of
 
     open_b = bool(run.meta.get("open_boundary", False))
     # runs made before line-of-sight footprints (issue 17) used plain disks
@@ -1544,13 +1544,13 @@ class PossibleSets:
     """The possible sets of a run at every sample: stored ones, or recomputed.
 
     Runs too large to store their sets (``possible`` is None in run.npz) are run
-    again through :func:`securezone.pipeline.run_pass` (forward, and backward when
+    again through :func:`securezone.observer.pipeline.run_pass` (forward, and backward when
     the run was smoothed).
 
     Parameters
     ----------
     run
-        A :class:`~securezone.runstore.RunRecord`.
+        A :class:`~securezone.proof.run.RunRecord`.
     raster
         O on the run's grid (rasterized again if not given).
     smoothed
@@ -1565,7 +1565,7 @@ class PossibleSets:
         fwd, bwd = run.possible, run.possible_backward
         want_bwd = bool(run.meta.get("smoothed", bwd is not None)) if smoothed is None else smoothed
         if fwd is None or (want_bwd and bwd is None and run.meta.get("smoothed")):
-            from .pipeline import run_pass
+            from ..observer.pipeline import run_pass
 
             s = observer_settings(run)
             pos = positions_by_time(run.times, run.pos_t, run.pos_x, run.pos_y)

@@ -188,7 +188,7 @@ def step_tracking(
         snapshot at ``t`` extrapolated to second order over the step
         (:meth:`Reference.extrapolate`) - what a strategy that plans once a step gives.
     dynamics
-        The model, default :class:`~securezone.dynamics.Unicycle` (unlimited). Pass
+        The model, default :class:`~securezone.fleet.dynamics.Unicycle` (unlimited). Pass
         ``Unicycle(UnicycleParams(speed_max=...))`` for a speed limit.
     gains
         Equation (1)'s gains by default.
@@ -293,7 +293,7 @@ def simulate_flocking(
         Seed of the random start: positions uniform in ``[-zone, zone]²`` (the same zone
         of the world), headings uniform.
     params
-        :class:`~securezone.control.flocking.FlockingParams` (α, β, heading gain).
+        :class:`~securezone.fleet.control.flocking.FlockingParams` (α, β, heading gain).
     zone
         Half-width of the start zone.
     speed
@@ -430,13 +430,13 @@ def simulate_convoy(
         Horizon, sample step, seed of the random start (positions uniform in
         ``[-Lx, Lx] x [-2 Ly, 2 Ly]``, headings uniform, speeds in ``[0.5, 1.5]``).
     params
-        :class:`~securezone.control.convoy.ConvoyParams` (ω, Lx, Ly, d, ds, gains).
+        :class:`~securezone.fleet.control.convoy.ConvoyParams` (ω, Lx, Ly, d, ds, gains).
     prefill
         Fill the history with the leader's planned path before ``t = 0`` (as if it had
         been driving it), so that the followers line up behind it from the start; without
         it they gather at the leader's start point until it has gone ``d i`` metres.
     dynamics
-        The model (default unlimited :class:`~securezone.dynamics.Unicycle`).
+        The model (default unlimited :class:`~securezone.fleet.dynamics.Unicycle`).
     x0
         Initial ``(m + 1, 4)`` states instead of the random start.
     substeps

@@ -33,7 +33,7 @@ from pyproj import CRS, Proj, Transformer
 from shapely.geometry import shape
 from shapely.geometry.base import BaseGeometry
 
-from .errors import InputError
+from ..errors import InputError
 
 #: Longest lon/lat edge (degrees) before projecting to the metric frame.
 DENSIFY_DEG = 0.01

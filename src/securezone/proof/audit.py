@@ -12,7 +12,7 @@ Policies (a mix, by share of the intruders):
 - ``random``: a correlated random walk (no evasion);
 - ``flee``: away from the nearest robot (at the next sample) at full speed;
 - ``coast``: along the coast at about 1.5 cells from it;
-- ``witness``: exactly along witness paths of :mod:`securezone.escape` to sampled points
+- ``witness``: exactly along witness paths of :mod:`securezone.proof.escape` to sampled points
   of X at the last sample (undetected by construction);
 - ``greedy``: toward the nearest reported-secure cell, choosing among rotated and
   shortened moves one that stays outside every disk of the next sample.
@@ -20,13 +20,13 @@ Policies (a mix, by share of the intruders):
 All policies but ``random`` know where the robots will be at the next sample (an
 omniscient adversary is the stronger test). A move leaving O is rejected (a fast test
 on the inner raster of O eroded by the step length, else the exact segment-versus-edge
-test of :mod:`securezone.escape`), and the intruder tries the next candidate or stays.
+test of :mod:`securezone.proof.escape`), and the intruder tries the next candidate or stays.
 
 The audit counts ``inside_secure_zone``: undetected intruders that were ever in a
 reported secure cell (closed squares: a point on a cell border counts for both
 cells). For smoothed runs it also counts intruders never detected during the whole
 run that were ever in the complete (causal ∪ anticausal) secure zone. Every such
-violation is confirmed by :func:`securezone.escape.check_witness` on the intruder's
+violation is confirmed by :func:`securezone.proof.escape.check_witness` on the intruder's
 recorded trajectory: a confirmed violation is a proof that the guarantee failed.
 """
 
@@ -41,7 +41,7 @@ import numpy as np
 from scipy import ndimage
 from scipy.spatial import cKDTree
 
-from .errors import InputError
+from ..errors import InputError
 from .escape import (
     EDGE_MARGIN,
     EscapeProblem,
@@ -238,7 +238,7 @@ def audit(run, *, intruders: int = 10_000, seed: int = 0, true_range: float | No
     Parameters
     ----------
     run
-        A :class:`~securezone.runstore.RunRecord`.
+        A :class:`~securezone.proof.run.RunRecord`.
     intruders
         Number of intruders ``N``.
     seed
@@ -258,7 +258,7 @@ def audit(run, *, intruders: int = 10_000, seed: int = 0, true_range: float | No
         Keep every position (``K x N x 2`` floats; default when under 400 MB), to
         confirm violations with the independent checker and to draw them.
     possible_sets
-        The run's :class:`~securezone.escape.PossibleSets` (computed if not given).
+        The run's :class:`~securezone.proof.escape.PossibleSets` (computed if not given).
     progress
         Optional ``progress(k, K)``.
 

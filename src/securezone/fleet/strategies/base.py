@@ -1,14 +1,14 @@
 """The strategy interface: (time, fleet state, secure zone) -> reference points.
 
 A strategy decides where each robot should be; the feedback-linearizing controller of
-the paper's equation (1) (:func:`securezone.simulate.step_tracking`) makes the robots
+the paper's equation (1) (:func:`securezone.fleet.simulate.step_tracking`) makes the robots
 follow. Section 4.3 of the paper combines the observer with one such strategy, the
-barrier (a flat ellipse of reference points, :mod:`securezone.strategies.barrier`); the
+barrier (a flat ellipse of reference points, :mod:`securezone.fleet.strategies.barrier`); the
 paper's conclusion asks for others that use "the shape of the current secure zone", so
 the interface hands the current zone to the strategy when it wants it
 (:attr:`Strategy.needs_secure_zone`).
 
-Life cycle, as :func:`securezone.mission.run_mission` drives it::
+Life cycle, as :func:`securezone.mission.runner.run_mission` drives it::
 
     x = strategy.reset(world, robots, t0=0.0)      # plan; initial (n, 4) states
     for each control step t:
@@ -24,9 +24,9 @@ from typing import Any, ClassVar
 
 import numpy as np
 
+from ...world.grid import Grid
+from ...world.sea import World
 from ..control.tracking import Reference
-from ..grid import Grid
-from ..world import World
 
 __all__ = ["MissionContext", "SecureZoneView", "Strategy"]
 

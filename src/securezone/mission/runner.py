@@ -46,8 +46,8 @@ import numpy as np
 import yaml
 from pydantic import BaseModel, ConfigDict, Field, ValidationError, ValidationInfo, field_validator
 
-from .errors import InputError
-from .failures import Failure
+from ..errors import InputError
+from ..fleet.failures import Failure
 
 __all__ = [
     "RobotSpec",
@@ -181,7 +181,7 @@ class Scenario(_Strict):
     strategy
         ``name`` and parameters.
     failures
-        Robots that stop, go silent or drift (:class:`securezone.failures.Failure`).
+        Robots that stop, go silent or drift (:class:`securezone.fleet.failures.Failure`).
     """
 
     name: str = "mission"
@@ -204,7 +204,7 @@ class Scenario(_Strict):
     smoother: bool = True
     strategy: StrategySpec = StrategySpec()
     outputs: OutputSpec = OutputSpec()
-    #: injected faults (:mod:`securezone.failures`): stop, silent, drift
+    #: injected faults (:mod:`securezone.fleet.failures`): stop, silent, drift
     failures: list[Failure] = []
     #: folder of the scenario file (for relative world paths); not a file key
     base_dir: str | None = Field(None, exclude=True)
@@ -255,8 +255,8 @@ class Scenario(_Strict):
         return v
 
     def world_spec(self) -> str:
-        """The world as :func:`securezone.world.load_world` takes it."""
-        from .world import BUILTIN_WORLDS
+        """The world as :func:`securezone.world.sea.load_world` takes it."""
+        from ..world.sea import BUILTIN_WORLDS
 
         if self.world in BUILTIN_WORLDS or self.base_dir is None:
             return self.world
@@ -363,7 +363,7 @@ def _validate(data: Any, path: str, line_of: Callable[[tuple], int | None], base
             raise InputError(f"{_format_loc(loc)}: robot {f.robot} does not exist (robots = {sc.robots}: "
                              f"give 0 to {sc.robots - 1})", path, line_of(loc) or line_of(("failures", i)))
     # the strategy checks its own parameters: report them with their line too
-    from .strategies import StrategyParamError, make_strategy
+    from ..fleet.strategies import StrategyParamError, make_strategy
 
     try:
         make_strategy(sc.strategy.name, sc.strategy.params())
@@ -449,7 +449,7 @@ def resolve_scenario(spec: str | Path | None) -> Scenario:
 def barrier_arithmetic(range_m: float, cell_m: float, waist_cells: float, dt_s: float,
                        intruder_speed: float, position_error_m: float = 0.0,
                        scale_min: float = 1.0) -> dict[str, float]:
-    """What a closed chain needs on the raster (see :mod:`securezone.strategies.barrier`).
+    """What a closed chain needs on the raster (see :mod:`securezone.fleet.strategies.barrier`).
 
     Returns
     -------
@@ -490,12 +490,12 @@ class MissionResult:
     strategy: Any = None
     forward: Any = None  # pipeline.PassResult
     backward: Any = None
-    #: (K, n) booleans: the positions that reached the observer (securezone.failures)
+    #: (K, n) booleans: the positions that reached the observer (securezone.fleet.failures)
     reported: Any = None
 
     def masks(self, k: int) -> tuple[Array, Array | None]:
         """Causal secure cells and anticausal-only cells at sample ``k``."""
-        from .pipeline import unpack
+        from ..observer.pipeline import unpack
 
         wr = self.raster
         nx = wr.grid.nx
@@ -532,8 +532,8 @@ def observer_settings(sc: Scenario, world, grid, *, occlusion: bool | None = Non
     """The observer settings (eq. 2) of scenario ``sc`` on ``world`` and ``grid``: range,
     intruder speed, position error, the frame's scale factors, the open boundary and its
     margin, and line of sight (``occlusion`` overrides the scenario's key)."""
-    from .observer import ObserverSettings
-    from .observer.visibility import occlusion_of
+    from ..observer import ObserverSettings
+    from ..observer.visibility import occlusion_of
 
     frame = world.frame
     return ObserverSettings(
@@ -570,19 +570,19 @@ def run_mission(
     -------
     MissionResult
     """
-    from .control.tracking import TrackingGains
-    from .dynamics import Unicycle, UnicycleParams
-    from .grid import Grid, rasterize
-    from .pipeline import run_pass, run_smoother
-    from .simulate import step_tracking
-    from .strategies import MissionContext, SecureZoneView, make_strategy
-    from .world import load_world
+    from ..fleet.control.tracking import TrackingGains
+    from ..fleet.dynamics import Unicycle, UnicycleParams
+    from ..fleet.simulate import step_tracking
+    from ..fleet.strategies import MissionContext, SecureZoneView, make_strategy
+    from ..observer.pipeline import run_pass, run_smoother
+    from ..world.grid import Grid, rasterize
+    from ..world.sea import load_world
 
     t_start = time.perf_counter()
     sc = scenario
     out = Path(out)
     if outputs:
-        from .io import check_output_folder
+        from ..io import check_output_folder
 
         check_output_folder(out)  # before hours of computing, not after
     world = load_world(sc.world_spec())
@@ -642,15 +642,15 @@ def run_mission(
     # --- the fleet (strategy -> references -> eq. (1) -> positions at the sample times)
     positions = np.empty((nsamp + 1, n, 2))
     positions[0] = x[:, :2]
-    # what reaches the observer and the run record (failures: securezone.failures)
-    from .failures import reported_mask, stopped_mask
+    # what reaches the observer and the run record (failures: securezone.fleet.failures)
+    from ..fleet.failures import reported_mask, stopped_mask
 
     reported = reported_mask(sc.failures, times, n)
     track_err = 0.0
     online = None
     view = None
     if strategy.needs_secure_zone:
-        from .observer.bound import Observer
+        from ..observer.bound import Observer
 
         online = Observer(wr, settings)
         online.start(0.0, x[reported[0], :2])
@@ -693,8 +693,8 @@ def run_mission(
 
         mid = nsamp // 2
         keep = sorted({mid, nsamp})
-        if outputs:  # the GIS layers' frames (securezone.exports), with their outer masks
-            from .exports import frame_indices
+        if outputs:  # the GIS layers' frames (securezone.io.exports), with their outer masks
+            from ..io.exports import frame_indices
 
             keep = sorted(set(keep) | set(frame_indices(nsamp + 1, grid.ny * grid.nx, max_bytes=1e8 / passes)
                                           .tolist()))
@@ -781,7 +781,7 @@ def run_mission(
         "fleet_s": fleet_s,
         "observer_s": observer_s,
     }
-    from .exports import summary_common
+    from ..io.exports import summary_common
 
     shared = summary_common(
         times=times, secure_area_m2=area, secure_area_outer_m2=fwd.secure_area_outer,
@@ -791,7 +791,7 @@ def run_mission(
     )
     summary.update({k: v for k, v in shared.items() if k not in summary})  # one schema with observe
     summary["command"] = "run"
-    from .failures import area_lost, describe
+    from ..fleet.failures import area_lost, describe
 
     summary["failures"] = describe(sc.failures, t_last)
     summary["area_lost_km2"] = area_lost(times, area, sc.failures) / 1e6
@@ -803,17 +803,17 @@ def run_mission(
         _write_outputs(result, world, wr, grid, strategy, fwd, bwd)
     summary["elapsed_s"] = time.perf_counter() - t_start
     if outputs:
-        from .io import write_json
+        from ..io import write_json
 
         write_json(out / "summary.json", summary)
     return result
 
 
 def _write_outputs(result: MissionResult, world, wr, grid, strategy, fwd, bwd) -> None:
-    from .grid import mask_to_geometry
-    from .io import write_geojson, write_json, write_secure_zone, write_tracks
-    from .runstore import save_run
-    from .viz import mission as vm
+    from ..io import write_geojson, write_json, write_secure_zone, write_tracks
+    from ..proof.run import save_run
+    from ..viz import mission as vm
+    from ..world.grid import mask_to_geometry
 
     sc = result.scenario
     out = result.out
@@ -876,7 +876,7 @@ def _write_outputs(result: MissionResult, world, wr, grid, strategy, fwd, bwd) -
     vm.save_frame_strip(out / "frames.png", world, wr, times, positions, masks, ks, curve=strategy.curve,
                         open_boundary=sc.open_boundary, title=sc.name)
     # GIS layers and report.html (causal secure zone, forward pass), as for observe
-    from .exports import frames_from_pass, write_zone_outputs
+    from ..io.exports import frames_from_pass, write_zone_outputs
 
     frames = frames_from_pass(fwd, wr, sorted(fwd.kept), None)
     params = {k: summ.get(k) for k in ("scenario", "world", "robots", "range_m", "robot_speed_mps",

@@ -18,7 +18,7 @@ Moving ellipse
     ``o(t)`` (``w = o + R D c``), which the paper's formula is with ``o = 0``.
 
 The controllers (:func:`circle_control`, :func:`ellipse_control`) feed these setpoints
-to equation (1) (:func:`securezone.control.tracking.feedback_linearization`).
+to equation (1) (:func:`securezone.fleet.control.tracking.feedback_linearization`).
 """
 
 from __future__ import annotations

@@ -47,7 +47,7 @@ Hold
     may close in on the last chord (``close_in``), and then the robots circle slowly on
     small loiter circles around their last points.
 
-Arithmetic for a closed barrier (what :func:`securezone.mission.run_mission` checks):
+Arithmetic for a closed barrier (what :func:`securezone.mission.runner.run_mission` checks):
 with detection range ``d`` and cells of side ``h`` the observer is sure to see a cell
 when its farthest corner is within ``d``, so a disk is worth ``d_eff = d - sqrt(2) h``;
 two disks ``c`` apart overlap on a waist ``2 sqrt(d_eff^2 - c^2 / 4)``, which must be a
@@ -67,9 +67,9 @@ import shapely
 from scipy.interpolate import CubicSpline
 from shapely.geometry.base import BaseGeometry
 
+from ...errors import InputError
+from ...world.sea import World
 from ..control.tracking import Reference
-from ..errors import InputError
-from ..world import World
 from .base import SecureZoneView, Strategy
 
 __all__ = [
