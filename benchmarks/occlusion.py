@@ -94,9 +94,9 @@ def biscay(run_dir):
     sc = resolve_scenario("biscay")
     world = load_world(sc.world_spec())
     if run_dir:
-        from securezone.proof.run import load_run
+        from securezone.proof.run import Run
 
-        r = load_run(run_dir)
+        r = Run.load(run_dir)
         times = r.times
         pos = [r.positions_at(k) for k in range(len(times))]
     else:

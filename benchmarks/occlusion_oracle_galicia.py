@@ -24,10 +24,10 @@ import shapely  # noqa: E402
 
 from securezone.observer import Observer, ObserverSettings  # noqa: E402
 from securezone.observer.visibility import occlusion_for  # noqa: E402
-from securezone.proof.run import load_run  # noqa: E402
+from securezone.proof.run import Run  # noqa: E402
 from securezone.world.grid import Grid, rasterize  # noqa: E402
 
-r = load_run(sys.argv[1])
+r = Run.load(sys.argv[1])
 W = r.world.geometry
 x0, y0, x1, y1 = (float(v) for v in sys.argv[2:6])
 steps = int(sys.argv[6])
@@ -37,7 +37,7 @@ w = max(shapely.get_parts(w), key=lambda g: g.area) if w.geom_type == "MultiPoly
 print("edges", len(lo.edges(w)), "area km2", w.area / 1e6)
 g = Grid.covering(w.bounds, h)
 wr = rasterize(g, w)
-d, vbar = r.range, r.intruder_speed
+d, vbar = r.detection_range, r.intruder_speed
 obs = {o: Observer(wr, ObserverSettings(range=d, intruder_speed=vbar, occlusion=occlusion_for(W, d, h, o)))
        for o in (True, False)}
 ora = lo.LineOfSightOracle(w, d, vbar)

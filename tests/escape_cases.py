@@ -110,7 +110,7 @@ def smoothed_case_run(case: dict, folder: Path, *, open_boundary: bool = False) 
     """
     from securezone.observer import ObserverSettings
     from securezone.observer.pipeline import run_smoother
-    from securezone.proof.run import save_run
+    from securezone.proof.run import Run
     from securezone.world.grid import Grid, rasterize
     from securezone.world.sea import World
 
@@ -132,10 +132,10 @@ def smoothed_case_run(case: dict, folder: Path, *, open_boundary: bool = False) 
     times = np.arange(K) * case["dt"]
     sm = run_smoother(wr, settings, times, list(pos))
     out = folder / "run"
-    save_run(out, world=world, grid=grid, range=case["d"], intruder_speed=case["vbar"],
-             position_error=0.0, times=times, pos_t=np.repeat(times, n),
-             pos_x=pos[:, :, 0].ravel(), pos_y=pos[:, :, 1].ravel(),
-             pos_robot=np.tile([f"r{i}" for i in range(n)], K),
-             possible=sm.forward.possible, possible_backward=sm.backward.possible,
-             extra={"command": "test", "open_boundary": bool(open_boundary)})
+    Run(world=world, grid=grid, detection_range=case["d"], intruder_speed=case["vbar"],
+        position_error=0.0, times=times, pos_t=np.repeat(times, n),
+        pos_x=pos[:, :, 0].ravel(), pos_y=pos[:, :, 1].ravel(),
+        pos_robot=np.tile([f"r{i}" for i in range(n)], K),
+        possible=sm.forward.possible, possible_backward=sm.backward.possible,
+        ).save(out, extra={"command": "test", "open_boundary": bool(open_boundary)})
     return out

@@ -18,8 +18,8 @@ import escape_cases as ec
 from securezone.cli import app
 from securezone.commands.audit import audit_command
 from securezone.proof.audit import audit
-from securezone.proof.escape import check_witness, positions_by_time
-from securezone.proof.run import load_run
+from securezone.proof.check import check_witness
+from securezone.proof.run import Run, positions_by_time
 
 
 @pytest.fixture(scope="module")
@@ -48,7 +48,7 @@ def test_audit_small_run_nothing_inside(line_run):
 @pytest.mark.parametrize("make", [lambda: ec.ring_case(), lambda: ec.barrier_case(c=0.4)],
                          ids=["ring", "barrier"])
 def test_audit_sound_scenarios(tmp_path, make):
-    run = load_run(ec.observe_case(make(), tmp_path))
+    run = Run.load(ec.observe_case(make(), tmp_path))
     res = audit(run, intruders=2000, seed=2)
     assert res.inside_secure_zone == 0
     assert res.witness_fraction["witnesses_into_secure_zone"] == 0
@@ -56,7 +56,7 @@ def test_audit_sound_scenarios(tmp_path, make):
 
 def test_intruders_obey_the_rules(line_run):
     """Every simulated trajectory, up to its detection, is a valid undetected path."""
-    run = load_run(line_run)
+    run = Run.load(line_run)
     res = audit(run, intruders=600, seed=4, keep_history=True)
     pos = positions_by_time(run.times, run.pos_t, run.pos_x, run.pos_y)
     rng = np.random.default_rng(0)
@@ -66,12 +66,12 @@ def test_intruders_obey_the_rules(line_run):
         if end == 0:
             continue
         path = res.history[:end, v]
-        probs = check_witness(path, run.times[:end], run.world.geometry, pos[:end], run.range,
+        probs = check_witness(path, run.times[:end], run.world.geometry, pos[:end], run.detection_range,
                               run.intruder_speed)
         assert probs == [], (v, res.policy_of[v], probs)
         if kd >= 0:  # and it really is seen at kd
             p = res.history[kd, v]
-            assert np.min(np.hypot(*(pos[kd] - p).T)) <= run.range
+            assert np.min(np.hypot(*(pos[kd] - p).T)) <= run.detection_range
 
 
 def test_audit_catches_disks_one_cell_too_large(tmp_path):
@@ -79,7 +79,7 @@ def test_audit_catches_disks_one_cell_too_large(tmp_path):
     get inside its secure zone undetected, and the CLI fails with exit status 1."""
     case = ec.ring_case()
     run_dir = ec.observe_case(case, tmp_path, range_m=case["d"] + ec.H)
-    res = audit(load_run(run_dir), intruders=1500, seed=3, true_range=case["d"])
+    res = audit(Run.load(run_dir), intruders=1500, seed=3, true_range=case["d"])
     print("unsound ring:", res.inside_secure_zone, "inside,", res.confirmed, "confirmed;",
           res.witness_fraction["witnesses_into_secure_zone"], "witnesses into the secure zone")
     assert res.inside_secure_zone > 0
@@ -98,7 +98,7 @@ def test_audit_catches_a_tampered_possible_set(line_run, tmp_path):
 
     run_dir = tmp_path / "tampered"
     shutil.copytree(line_run, run_dir)
-    run = load_run(run_dir)
+    run = Run.load(run_dir)
     m = run.possible.copy()
     m[:, 20:24, :] = 0  # rows 20-23 of every sample "secure"
     run.possible = m
@@ -108,7 +108,7 @@ def test_audit_catches_a_tampered_possible_set(line_run, tmp_path):
 
 
 def test_audit_smoothed_run(tmp_path):
-    run = load_run(ec.smoothed_case_run(ec.line_case(), tmp_path))
+    run = Run.load(ec.smoothed_case_run(ec.line_case(), tmp_path))
     res = audit(run, intruders=1500, seed=6)
     assert res.meta["smoothed"]
     assert res.inside_secure_zone == 0

@@ -23,17 +23,11 @@ from typer.testing import CliRunner
 
 import escape_cases as ec
 from securezone.cli import app
-from securezone.proof.escape import (
-    EscapeProblem,
-    PossibleSets,
-    check_path,
-    check_witness,
-    classify_targets,
-    find_witnesses,
-    sample_targets,
-    witness_fraction,
-)
-from securezone.proof.run import load_run
+from securezone.proof.check import check_witness
+from securezone.proof.classify import classify_targets, sample_targets, witness_fraction
+from securezone.proof.problem import EscapeProblem
+from securezone.proof.run import PossibleSets, Run
+from securezone.proof.search import check_path, find_witnesses
 
 CASES = {
     "line": lambda: ec.line_case(),
@@ -72,7 +66,7 @@ def test_checker_rules():
 # --- witnesses on the scenarios -----------------------------------------------------
 @pytest.mark.parametrize("name", list(CASES))
 def test_witnesses_checked_and_tight(runs, name):
-    run = load_run(runs[name])
+    run = Run.load(runs[name])
     prob = EscapeProblem.from_run(run)
     K = len(run.times)
     rng = np.random.default_rng(3)
@@ -90,14 +84,14 @@ def test_witnesses_checked_and_tight(runs, name):
             assert len(w.points) == k + 1 and w.start_index == 0
             assert np.array_equal(w.times, run.times[: k + 1])
             probs = check_witness(w.points, w.times, run.world.geometry,
-                                  [run.positions_at(j) for j in range(k + 1)], run.range,
+                                  [run.positions_at(j) for j in range(k + 1)], run.detection_range,
                                   run.intruder_speed, target=cl.targets[i])
             assert probs == [], probs
 
 
 @pytest.mark.parametrize("name", list(CASES))
 def test_secure_points_get_no_witness(runs, name):
-    run = load_run(runs[name])
+    run = Run.load(runs[name])
     prob = EscapeProblem.from_run(run)
     K = len(run.times)
     rng = np.random.default_rng(5)
@@ -119,7 +113,7 @@ def test_search_is_complete_against_oracle(tmp_path):
     import oracle as orc
 
     case = ec.barrier_case(c=1.0)
-    run = load_run(ec.observe_case(case, tmp_path))
+    run = Run.load(ec.observe_case(case, tmp_path))
     prob = EscapeProblem.from_run(run)
     k = len(run.times) - 1
     o = orc.Oracle(prob.geometry, prob.d, prob.vbar, mode="outer")  # X inside the true X
@@ -142,7 +136,7 @@ def test_search_is_complete_against_oracle(tmp_path):
 
 
 def test_possible_sets_recomputed_when_not_stored(runs):
-    run = load_run(runs["line"])
+    run = Run.load(runs["line"])
     stored = PossibleSets(run)
     run.possible = None  # what a very large run keeps
     again = PossibleSets(run)
@@ -153,7 +147,7 @@ def test_possible_sets_recomputed_when_not_stored(runs):
 # --- smoothed runs and the open boundary -------------------------------------------
 def test_complete_witnesses_smoothed_open_boundary(tmp_path):
     case = ec.barrier_case(c=0.4)
-    run = load_run(ec.smoothed_case_run(case, tmp_path, open_boundary=True))
+    run = Run.load(ec.smoothed_case_run(case, tmp_path, open_boundary=True))
     prob = EscapeProblem.from_run(run)
     assert prob.mouth is not None
     sets = PossibleSets(run, prob.raster)
@@ -216,7 +210,7 @@ def _feature_path(feat: dict, run) -> np.ndarray:
 
 def test_escape_cli_found_secure_and_map(runs, tmp_path):
     run_dir = runs["line"]
-    run = load_run(run_dir)
+    run = Run.load(run_dir)
     k = 40
     prob = EscapeProblem.from_run(run)
     pm = run.possible_mask(k)
@@ -235,7 +229,7 @@ def test_escape_cli_found_secure_and_map(runs, tmp_path):
     path = _feature_path(feat, run)
     assert len(path) == k + 1
     assert check_witness(path, run.times[: k + 1], run.world.geometry,
-                         [run.positions_at(j) for j in range(k + 1)], run.range,
+                         [run.positions_at(j) for j in range(k + 1)], run.detection_range,
                          run.intruder_speed, target=p) == []
     # a secure point: exit 3, a Feature without geometry, and the default file name
     sec = sample_targets(prob.raster, prob.raster.outer & ~pm, 1, rng, prob.geometry)[0]
@@ -276,7 +270,7 @@ def test_escape_geographic_run(tmp_path):
     out = tmp_path / "run"
     observe_tracks(tracks, range_m=600.0, intruder_speed=2.0, out=out, bbox="0,45,0.1,45.05",
                    cell=100.0, progress=False, png=False)
-    run = load_run(out)
+    run = Run.load(out)
     assert run.world.frame.geographic
     r = CliRunner().invoke(app, ["escape", str(out), "--to", "0.02,45.03"])
     assert r.exit_code == 0, r.output

@@ -9,12 +9,12 @@ from pathlib import Path
 import numpy as np
 import pytest
 import shapely
-from securezone.mission.runner import Scenario, load_scenario, run_mission
 
 from securezone.commands.audit import audit_command
 from securezone.errors import InputError
 from securezone.fleet.failures import Failure, area_lost, reported_mask
-from securezone.proof.run import load_run
+from securezone.mission.runner import Scenario, load_scenario, run_mission
+from securezone.proof.run import Run
 
 
 def _err(tmp_path: Path, text: str) -> str:
@@ -98,7 +98,7 @@ def test_failed_robots_move_and_report_as_told(failed_run):
     assert not rep[span][:, list(SILENT)].any()
     assert rep[~span][:, 8].all()
     # the run record (escape, audit) and tracks.csv hold only the reported positions
-    run = load_run(out)
+    run = Run.load(out)
     for k in (0, k_stop, len(t) - 1):
         assert len(run.positions_at(k)) == int(rep[k].sum())
     assert np.allclose(np.sort(run.positions_at(k_stop)[:, 0]), np.sort(pos[k_stop][rep[k_stop], 0]))

@@ -13,11 +13,11 @@ import math
 import numpy as np
 import pytest
 import shapely
-from securezone.mission.runner import Scenario, run_mission
 
 from securezone.errors import InputError
 from securezone.fleet.strategies import FrontsParams, FrontsStrategy, MissionContext, make_strategy
 from securezone.fleet.strategies.fronts import _share, arc_slots, sea_distance
+from securezone.mission.runner import Scenario, run_mission
 from securezone.observer.pipeline import unpack
 from securezone.world.sea import World
 

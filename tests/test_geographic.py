@@ -28,7 +28,7 @@ import oracle as orc  # noqa: E402
 from securezone.cli import main  # noqa: E402
 from securezone.io import write_tracks  # noqa: E402
 from securezone.observer import Observer, ObserverSettings  # noqa: E402
-from securezone.proof.run import load_run  # noqa: E402
+from securezone.proof.run import Run  # noqa: E402
 from securezone.world.grid import Grid, rasterize  # noqa: E402
 from securezone.world.sea import World  # noqa: E402
 
@@ -135,7 +135,7 @@ def test_lonlat_outputs_lie_inside_the_proof_and_the_sea(tmp_path, capsys):
     rc, so, se = _observe(tmp_path, capsys, "--at", "1700000013.5")
     assert rc == 0, se
     out = tmp_path / "o"
-    run = load_run(out)
+    run = Run.load(out)
     crs = run.world.frame.crs
     sea = _project(crs, shapely.box(-8, 44, -7, 45), step=1e-4)
     g = run.grid
@@ -263,7 +263,7 @@ def test_world_bbox_sea_oracle_and_outputs(tmp_path, capsys):
     rc = main(["observe", str(tp), "--world", str(wp), "--range", "4000", "--intruder-speed", "2",
                "--cell", "400", "--out", str(out), "--no-progress"])
     assert rc == 0, capsys.readouterr().err
-    run = load_run(out)
+    run = Run.load(out)
     g = run.grid
     # the observer's last inner mask against the oracle, on the true (densified) sea
     smin, smax = _scales(world.frame.crs, src)

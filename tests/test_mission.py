@@ -11,6 +11,9 @@ from pathlib import Path
 import numpy as np
 import pytest
 from PIL import Image
+
+from securezone.cli import main
+from securezone.errors import InputError
 from securezone.mission.runner import (
     OutputSpec,
     Scenario,
@@ -21,9 +24,6 @@ from securezone.mission.runner import (
     resolve_scenario,
     run_mission,
 )
-
-from securezone.cli import main
-from securezone.errors import InputError
 
 SUMMARY_KEYS = {
     "world_area_km2", "robots", "range_m", "robot_speed_mps", "intruder_speed_mps", "cell_m", "times_s",
@@ -225,14 +225,14 @@ def test_quick_mission_keeps_its_world_in_lonlat(quick):
 
 
 def test_quick_mission_tracks_and_run_record(quick):
-    from securezone.proof.run import load_run
+    from securezone.proof.run import Run
 
     sc, out, res, _ = quick
     with open(out / "tracks.csv", newline="") as f:
         rows = list(csv.reader(f))
     assert rows[0] == ["t", "robot", "lon", "lat"]
     assert len(rows) - 1 == len(res.times) * sc.robots
-    rec = load_run(out)
+    rec = Run.load(out)
     assert rec.possible is not None and rec.possible_backward is not None
     assert rec.possible.shape[0] == len(res.times)
     assert rec.meta["smoothed"] and rec.meta["command"] == "run"

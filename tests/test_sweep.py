@@ -16,6 +16,9 @@ from pathlib import Path
 
 import numpy as np
 import pytest
+
+from securezone.cli import main
+from securezone.errors import InputError
 from securezone.mission.runner import builtin_scenarios
 from securezone.mission.sweep import (
     FIGURES,
@@ -29,9 +32,6 @@ from securezone.mission.sweep import (
     run_sweep,
     smallest_meeting,
 )
-
-from securezone.cli import main
-from securezone.errors import InputError
 
 pa = pytest.importorskip("pyarrow")
 distributed = pytest.importorskip("distributed")

@@ -267,8 +267,7 @@ def test_observe_uses_line_of_sight_by_default(tmp_path):
 
     from securezone.cli import main
     from securezone.io import write_tracks
-    from securezone.proof.escape import observer_settings
-    from securezone.proof.run import load_run
+    from securezone.proof.run import Run, observer_settings
 
     w = lo.world("peninsula")
     wpath = tmp_path / "peninsula.geojson"
@@ -287,15 +286,14 @@ def test_observe_uses_line_of_sight_by_default(tmp_path):
         assert rc in (0, None)
         s = json.loads((out / "summary.json").read_text())
         assert s["occlusion"] is (flag == "--occlusion")
-        assert (observer_settings(load_run(out)).occlusion is not None) is (flag == "--occlusion")
+        assert (observer_settings(Run.load(out)).occlusion is not None) is (flag == "--occlusion")
         area[flag] = s["secure_area_km2"][-1]
     assert area["--occlusion"] < area["--no-occlusion"]
 
 
 def test_scenario_key_occlusion(tmp_path):
-    from securezone.mission.runner import Scenario, load_scenario
-
     from securezone.errors import InputError
+    from securezone.mission.runner import Scenario, load_scenario
 
     assert Scenario().occlusion is True
     (tmp_path / "a.yaml").write_text("name: t\nworld: biscay\nocclusion: false\n")

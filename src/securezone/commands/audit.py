@@ -100,10 +100,10 @@ def audit_command(run_dir: Path, *, intruders: int = 10_000, seed: int = 0,
     """Run :func:`securezone.proof.audit.audit` on a run folder; write audit.json and audit.png."""
     from ..io import write_json
     from ..proof.audit import audit
-    from ..proof.escape import EscapeProblem, PossibleSets
-    from ..proof.run import load_run
+    from ..proof.problem import EscapeProblem
+    from ..proof.run import PossibleSets, Run
 
-    run = load_run(run_dir)
+    run = Run.load(run_dir)
     if true_range is not None and not (np.isfinite(true_range) and true_range > 0):
         raise InputError(f"--range must be a positive number of metres, got {true_range!r}")
     show = sys.stderr.isatty() if progress is None else progress

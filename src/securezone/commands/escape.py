@@ -1,7 +1,7 @@
 """``securezone escape``: an undetected intruder's way to a point, or why there is none.
 
 The escape problem of the paper's conclusion: on the intruder's side, show a
-trajectory that reaches a point undetected (a *witness*, :mod:`securezone.proof.escape`),
+trajectory that reaches a point undetected (a *witness*, :mod:`securezone.proof.search`),
 which proves the point is not secure; where the raster says "possible" but no exact
 path exists, the point lies in the uncertainty band.
 """
@@ -74,11 +74,13 @@ def escape_to(run_dir: Path, to: tuple[float, float], at: float | None = None, *
         ``range + position_error`` for paths that hold whatever the robots' errors.
     """
     from ..io import write_json
-    from ..proof.escape import EscapeProblem, PossibleSets, classify_targets, find_witnesses
-    from ..proof.run import load_run
+    from ..proof.classify import classify_targets
+    from ..proof.problem import EscapeProblem
+    from ..proof.run import PossibleSets, Run
+    from ..proof.search import find_witnesses
 
     t0 = time.perf_counter()
-    run = load_run(run_dir)
+    run = Run.load(run_dir)
     frame = run.world.frame
     out = check_output_file(out or (Path(run_dir) / "escape.geojson"))
     k = sample_index(run.times, at)
@@ -132,20 +134,16 @@ def escape_map(run_dir: Path, *, samples: int = 600, seed: int = 0, at: float | 
     from matplotlib.patches import Patch
 
     from ..io import atomic_path, write_json
-    from ..proof.escape import (
-        EscapeProblem,
-        PossibleSets,
-        classify_targets,
-        find_witnesses,
-        sample_targets,
-    )
-    from ..proof.run import load_run
+    from ..proof.classify import classify_targets, sample_targets
+    from ..proof.problem import EscapeProblem
+    from ..proof.run import PossibleSets, Run
+    from ..proof.search import find_witnesses
     from ..viz.maps import SECURE, X_BLUE, add_scale_bar, classify, draw_classes
 
     if samples < 1:
         raise InputError(f"--samples must be >= 1, got {samples}")
     t0 = time.perf_counter()
-    run = load_run(run_dir)
+    run = Run.load(run_dir)
     k = sample_index(run.times, at)
     prob = EscapeProblem.from_run(run)
     sets = PossibleSets(run, prob.raster)

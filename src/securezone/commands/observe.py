@@ -74,7 +74,7 @@ def observe_tracks(
     from ..observer import ObserverSettings
     from ..observer.pipeline import run_pass
     from ..observer.visibility import occlusion_of
-    from ..proof.run import save_run
+    from ..proof.run import Run
     from ..world.grid import Grid, mask_to_geometry, rasterize
     from ..world.sea import World, load_world
 
@@ -216,11 +216,9 @@ def observe_tracks(
             world,
             [(_cells(res.kept[k][0]), {**props, "time": float(times[k])})],
         )
-    save_run(
-        out,
-        world=world,
+    Run(world=world,
         grid=grid,
-        range=range_m,
+        detection_range=range_m,
         intruder_speed=intruder_speed,
         position_error=effective_error,
         times=times,
@@ -229,10 +227,10 @@ def observe_tracks(
         pos_y=merged.y,
         pos_robot=merged.robot,
         possible=res.possible,
-        extra={"source": str(tracks_path), "command": "observe", "open_boundary": bool(open_boundary),
-               "sample_period_s": sample_period, "time_origin_posix_s": tracks.epoch0,
-               "occlusion": settings.occlusion is not None},
-    )
+    ).save(out, extra={"source": str(tracks_path), "command": "observe",
+                       "open_boundary": bool(open_boundary),
+                       "sample_period_s": sample_period, "time_origin_posix_s": tracks.epoch0,
+                       "occlusion": settings.occlusion is not None})
     if png:
         from ..viz.maps import save_secure_zone_png
 

@@ -811,7 +811,7 @@ def run_mission(
 
 def _write_outputs(result: MissionResult, world, wr, grid, strategy, fwd, bwd) -> None:
     from ..io import write_geojson, write_json, write_secure_zone, write_tracks
-    from ..proof.run import save_run
+    from ..proof.run import Run
     from ..viz import mission as vm
     from ..world.grid import mask_to_geometry
 
@@ -844,13 +844,12 @@ def _write_outputs(result: MissionResult, world, wr, grid, strategy, fwd, bwd) -
     write_geojson(out / "world.geojson", wfeat)
     # the run record, for escape and audit
     order = np.lexsort((robot, tt))
-    save_run(out, world=world, grid=grid, range=sc.range_m, intruder_speed=sc.intruder_speed_mps,
-             position_error=sc.position_error_m, times=times, pos_t=tt[order],
-             pos_x=px_rep[order], pos_y=py_rep[order],
-             pos_robot=robot[order], possible=fwd.possible,
-             possible_backward=None if bwd is None else bwd.possible,
-             extra={"command": "run", "scenario": sc.name, "open_boundary": sc.open_boundary,
-                    "occlusion": bool(result.summary["occlusion"])})
+    Run(world=world, grid=grid, detection_range=sc.range_m, intruder_speed=sc.intruder_speed_mps,
+        position_error=sc.position_error_m, times=times, pos_t=tt[order],
+        pos_x=px_rep[order], pos_y=py_rep[order], pos_robot=robot[order],
+        possible=fwd.possible, possible_backward=None if bwd is None else bwd.possible,
+        ).save(out, extra={"command": "run", "scenario": sc.name, "open_boundary": sc.open_boundary,
+                           "occlusion": bool(result.summary["occlusion"])})
     write_json(out / "scenario.json", json.loads(sc.model_dump_json()))
     # pictures
     masks = result.masks

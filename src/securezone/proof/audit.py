@@ -12,7 +12,7 @@ Policies (a mix, by share of the intruders):
 - ``random``: a correlated random walk (no evasion);
 - ``flee``: away from the nearest robot (at the next sample) at full speed;
 - ``coast``: along the coast at about 1.5 cells from it;
-- ``witness``: exactly along witness paths of :mod:`securezone.proof.escape` to sampled points
+- ``witness``: exactly along witness paths of :mod:`securezone.proof.search` to sampled points
   of X at the last sample (undetected by construction);
 - ``greedy``: toward the nearest reported-secure cell, choosing among rotated and
   shortened moves one that stays outside every disk of the next sample.
@@ -20,13 +20,13 @@ Policies (a mix, by share of the intruders):
 All policies but ``random`` know where the robots will be at the next sample (an
 omniscient adversary is the stronger test). A move leaving O is rejected (a fast test
 on the inner raster of O eroded by the step length, else the exact segment-versus-edge
-test of :mod:`securezone.proof.escape`), and the intruder tries the next candidate or stays.
+test of :mod:`securezone.proof.search`), and the intruder tries the next candidate or stays.
 
 The audit counts ``inside_secure_zone``: undetected intruders that were ever in a
 reported secure cell (closed squares: a point on a cell border counts for both
 cells). For smoothed runs it also counts intruders never detected during the whole
 run that were ever in the complete (causal ∪ anticausal) secure zone. Every such
-violation is confirmed by :func:`securezone.proof.escape.check_witness` on the intruder's
+violation is confirmed by :func:`securezone.proof.check.check_witness` on the intruder's
 recorded trajectory: a confirmed violation is a proof that the guarantee failed.
 """
 
@@ -42,16 +42,11 @@ from scipy import ndimage
 from scipy.spatial import cKDTree
 
 from ..errors import InputError
-from .escape import (
-    EDGE_MARGIN,
-    EscapeProblem,
-    PossibleSets,
-    _clear,
-    check_witness,
-    classify_targets,
-    find_witnesses,
-    sample_targets,
-)
+from .check import check_witness
+from .classify import classify_targets, sample_targets
+from .problem import EDGE_MARGIN, EscapeProblem, segment_clear
+from .run import PossibleSets
+from .search import find_witnesses
 
 __all__ = ["AuditResult", "audit", "POLICIES"]
 
@@ -116,7 +111,7 @@ def _moves_in_o(px, py, qx, qy, fast, x0, y0, h, ny, nx, has, estart, eids, E, e
         elif px[t] == qx[t] and py[t] == qy[t]:
             out[t] = True
         else:
-            out[t] = _clear(px[t], py[t], qx[t], qy[t], x0, y0, h, ny, nx, has, estart, eids, E, eps)
+            out[t] = segment_clear(px[t], py[t], qx[t], qy[t], x0, y0, h, ny, nx, has, estart, eids, E, eps)
     return out
 
 
@@ -238,7 +233,7 @@ def audit(run, *, intruders: int = 10_000, seed: int = 0, true_range: float | No
     Parameters
     ----------
     run
-        A :class:`~securezone.proof.run.RunRecord`.
+        A :class:`~securezone.proof.run.Run`.
     intruders
         Number of intruders ``N``.
     seed
@@ -258,7 +253,7 @@ def audit(run, *, intruders: int = 10_000, seed: int = 0, true_range: float | No
         Keep every position (``K x N x 2`` floats; default when under 400 MB), to
         confirm violations with the independent checker and to draw them.
     possible_sets
-        The run's :class:`~securezone.proof.escape.PossibleSets` (computed if not given).
+        The run's :class:`~securezone.proof.run.PossibleSets` (computed if not given).
     progress
         Optional ``progress(k, K)``.
 
@@ -269,7 +264,7 @@ def audit(run, *, intruders: int = 10_000, seed: int = 0, true_range: float | No
     t_start = time.perf_counter()
     if intruders < 1:
         raise InputError(f"--intruders must be >= 1, got {intruders}")
-    d = float(run.range if true_range is None else true_range)
+    d = float(run.detection_range if true_range is None else true_range)
     prob = EscapeProblem.from_run(run, d=d)
     sets = possible_sets if possible_sets is not None else PossibleSets(run, prob.raster)
     g = prob.grid
@@ -494,7 +489,7 @@ def audit(run, *, intruders: int = 10_000, seed: int = 0, true_range: float | No
         witness_fraction=wf,
         policies=pol_stats,
         elapsed_s=time.perf_counter() - t_start,
-        meta={"seed": int(seed), "range_m": d, "run_range_m": float(run.range),
+        meta={"seed": int(seed), "range_m": d, "run_range_m": float(run.detection_range),
               "intruder_speed_mps": float(prob.vbar), "samples": int(K), "smoothed": bool(sets.smoothed),
               "witness_paths": len(paths)},
         history=hist,

@@ -10,13 +10,15 @@ A run folder holds ``run.json`` (settings, grid, frame, file names) and ``run.np
 - ``possible_backward`` (same shape), when the smoother ran;
 - ``world_wkb``: the world polygon (metric frame) as WKB.
 
-Escape and audit read this record; they never reach into the observer.
+Escape and audit read this record. A run too large to store its possible sets is run
+again through the observer (:class:`PossibleSets`): the proof tools sit downstream of
+the observer and may call it, never its private names.
 """
 
 from __future__ import annotations
 
 import json
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 from pathlib import Path
 
 import numpy as np
@@ -25,20 +27,41 @@ from pyproj import CRS
 
 from ..errors import InputError
 from ..io import atomic_path, write_json
-from ..world.grid import Grid
+from ..observer import ObserverSettings
+from ..observer.pipeline import run_pass, unpack
+from ..observer.visibility import occlusion_of
+from ..world.grid import Grid, WorldRaster, rasterize
 from ..world.sea import Frame, World
 
 FORMAT = "securezone-run/1"
 
 
 @dataclass
-class RunRecord:
-    """A stored run (see the module docstring)."""
+class Run:
+    """A run: what the observer was given and what it proved (see the module docstring).
 
-    path: Path
+    Attributes
+    ----------
+    path
+        The folder it was loaded from or saved to (None while only in memory).
+    world, grid
+        O in its metric frame, and the raster.
+    detection_range, intruder_speed, position_error
+        ``d``, ``vbar`` and the robots' position error bound (m, m/s, m).
+    times
+        (K,) sample times (s).
+    pos_t, pos_x, pos_y, pos_robot
+        Every detection used: time, metric position, robot name.
+    possible, possible_backward
+        (K, ny, ceil(nx/8)) packed forward / backward possible sets, or None (large runs
+        keep only the tracks: :class:`PossibleSets` recomputes them).
+    meta
+        Everything else ``run.json`` holds (``open_boundary``, ``occlusion``, ``smoothed``...).
+    """
+
     world: World
     grid: Grid
-    range: float
+    detection_range: float
     intruder_speed: float
     position_error: float
     times: np.ndarray
@@ -46,117 +69,198 @@ class RunRecord:
     pos_x: np.ndarray
     pos_y: np.ndarray
     pos_robot: np.ndarray
-    possible: np.ndarray | None
-    possible_backward: np.ndarray | None
-    meta: dict
+    possible: np.ndarray | None = None
+    possible_backward: np.ndarray | None = None
+    meta: dict = field(default_factory=dict)
+    path: Path | None = None
 
     def positions_at(self, k: int) -> np.ndarray:
+        """(m, 2) positions detected at sample ``k``."""
         sel = self.pos_t == self.times[k]
         return np.column_stack([self.pos_x[sel], self.pos_y[sel]])
 
     def possible_mask(self, k: int, *, smoothed: bool = False) -> np.ndarray:
-        m = np.unpackbits(self.possible[k], axis=-1, count=self.grid.nx).astype(bool)
+        """The stored possible set at ``k`` (forward, or forward ∩ backward)."""
+        m = unpack(self.possible[k], self.grid.nx)
         if smoothed and self.possible_backward is not None:
-            m &= np.unpackbits(self.possible_backward[k], axis=-1, count=self.grid.nx).astype(bool)
+            m &= unpack(self.possible_backward[k], self.grid.nx)
         return m
 
-    def backward_mask(self, k: int) -> np.ndarray | None:
-        if self.possible_backward is None:
-            return None
-        return np.unpackbits(self.possible_backward[k], axis=-1, count=self.grid.nx).astype(bool)
-
-
-def save_run(
-    folder: str | Path,
-    *,
-    world: World,
-    grid: Grid,
-    range: float,
-    intruder_speed: float,
-    position_error: float,
-    times: np.ndarray,
-    pos_t: np.ndarray,
-    pos_x: np.ndarray,
-    pos_y: np.ndarray,
-    pos_robot: np.ndarray,
-    possible: np.ndarray | None,
-    possible_backward: np.ndarray | None = None,
-    extra: dict | None = None,
-) -> None:
-    """Write ``run.npz`` and ``run.json`` atomically into ``folder``."""
-    folder = Path(folder)
-    arrays = dict(
-        times=np.asarray(times, float),
-        pos_t=np.asarray(pos_t, float),
-        pos_x=np.asarray(pos_x, float),
-        pos_y=np.asarray(pos_y, float),
-        pos_robot=np.asarray(pos_robot).astype(str),
-        world_wkb=np.frombuffer(shapely.to_wkb(world.geometry), dtype=np.uint8),
-    )
-    if possible is not None:  # large runs keep only the tracks: readers recompute
-        arrays["possible"] = possible
-    if possible_backward is not None:
-        arrays["possible_backward"] = possible_backward
-    if world.mouth is not None:
-        arrays["mouth_wkb"] = np.frombuffer(shapely.to_wkb(world.mouth), dtype=np.uint8)
-    if world.source is not None:  # the sea as given (lon/lat): outputs are clipped to it
-        arrays["source_wkb"] = np.frombuffer(shapely.to_wkb(world.source), dtype=np.uint8)
-    with atomic_path(folder / "run.npz") as tmp:
-        with open(tmp, "wb") as f:
-            np.savez_compressed(f, **arrays)
-    meta = {
-        "format": FORMAT,
-        "world_name": world.name,
-        "crs": world.frame.crs.to_wkt() if world.frame.crs is not None else None,
-        "scale_min": world.frame.scale_min,
-        "scale_max": world.frame.scale_max,
-        "world_margin_m": world.margin_m,
-        "grid": {"x0": grid.x0, "y0": grid.y0, "h": grid.h, "ny": grid.ny, "nx": grid.nx},
-        "range": range,
-        "intruder_speed": intruder_speed,
-        "position_error": position_error,
-        "smoothed": possible_backward is not None,
-    }
-    meta.update(extra or {})
-    write_json(folder / "run.json", meta)
-
-
-def load_run(folder: str | Path) -> RunRecord:
-    """Read a run folder written by ``securezone observe`` or ``securezone run``."""
-    folder = Path(folder)
-    jp, npzp = folder / "run.json", folder / "run.npz"
-    if not jp.exists() or not npzp.exists():
-        raise InputError(
-            "not a securezone run folder (no run.json/run.npz): give the --out folder of "
-            "'securezone observe' or 'securezone run'",
-            str(folder),
+    def save(self, folder: str | Path, *, extra: dict | None = None) -> Run:
+        """Write ``run.npz`` and ``run.json`` atomically into ``folder``; return the run."""
+        folder = Path(folder)
+        world = self.world
+        arrays = dict(
+            times=np.asarray(self.times, float),
+            pos_t=np.asarray(self.pos_t, float),
+            pos_x=np.asarray(self.pos_x, float),
+            pos_y=np.asarray(self.pos_y, float),
+            pos_robot=np.asarray(self.pos_robot).astype(str),
+            world_wkb=np.frombuffer(shapely.to_wkb(world.geometry), dtype=np.uint8),
         )
-    meta = json.loads(jp.read_text())
-    if meta.get("format") != FORMAT:
-        raise InputError(f"unknown run format {meta.get('format')!r}", str(jp))
-    z = np.load(npzp)
-    geom = shapely.from_wkb(z["world_wkb"].tobytes())
-    mouth = shapely.from_wkb(z["mouth_wkb"].tobytes()) if "mouth_wkb" in z else None
-    source = shapely.from_wkb(z["source_wkb"].tobytes()) if "source_wkb" in z else None
-    crs = CRS.from_wkt(meta["crs"]) if meta.get("crs") else None
-    frame = Frame(
-        crs=crs, scale_min=meta.get("scale_min", 1.0), scale_max=meta.get("scale_max", 1.0)
+        if self.possible is not None:
+            arrays["possible"] = self.possible
+        if self.possible_backward is not None:
+            arrays["possible_backward"] = self.possible_backward
+        if world.mouth is not None:
+            arrays["mouth_wkb"] = np.frombuffer(shapely.to_wkb(world.mouth), dtype=np.uint8)
+        if world.source is not None:  # the sea as given (lon/lat): outputs are clipped to it
+            arrays["source_wkb"] = np.frombuffer(shapely.to_wkb(world.source), dtype=np.uint8)
+        with atomic_path(folder / "run.npz") as tmp:
+            with open(tmp, "wb") as f:
+                np.savez_compressed(f, **arrays)
+        g = self.grid
+        meta = dict(self.meta)
+        meta.update({
+            "format": FORMAT,
+            "world_name": world.name,
+            "crs": world.frame.crs.to_wkt() if world.frame.crs is not None else None,
+            "scale_min": world.frame.scale_min,
+            "scale_max": world.frame.scale_max,
+            "world_margin_m": world.margin_m,
+            "grid": {"x0": g.x0, "y0": g.y0, "h": g.h, "ny": g.ny, "nx": g.nx},
+            "range": self.detection_range,
+            "intruder_speed": self.intruder_speed,
+            "position_error": self.position_error,
+            "smoothed": self.possible_backward is not None,
+        })
+        meta.update(extra or {})
+        write_json(folder / "run.json", meta)
+        self.meta, self.path = meta, folder
+        return self
+
+    @classmethod
+    def load(cls, folder: str | Path) -> Run:
+        """Read a run folder written by ``securezone observe`` or ``securezone run``."""
+        folder = Path(folder)
+        jp, npzp = folder / "run.json", folder / "run.npz"
+        if not jp.exists() or not npzp.exists():
+            raise InputError(
+                "not a securezone run folder (no run.json/run.npz): give the --out folder of "
+                "'securezone observe' or 'securezone run'",
+                str(folder),
+            )
+        meta = json.loads(jp.read_text())
+        if meta.get("format") != FORMAT:
+            raise InputError(f"unknown run format {meta.get('format')!r}", str(jp))
+        z = np.load(npzp)
+        geom = shapely.from_wkb(z["world_wkb"].tobytes())
+        mouth = shapely.from_wkb(z["mouth_wkb"].tobytes()) if "mouth_wkb" in z else None
+        source = shapely.from_wkb(z["source_wkb"].tobytes()) if "source_wkb" in z else None
+        crs = CRS.from_wkt(meta["crs"]) if meta.get("crs") else None
+        frame = Frame(
+            crs=crs, scale_min=meta.get("scale_min", 1.0), scale_max=meta.get("scale_max", 1.0)
+        )
+        g = meta["grid"]
+        return cls(
+            path=folder,
+            world=World(geometry=geom, frame=frame, name=meta.get("world_name", "world"), mouth=mouth,
+                        source=source, margin_m=float(meta.get("world_margin_m", 0.0))),
+            grid=Grid(x0=g["x0"], y0=g["y0"], h=g["h"], ny=g["ny"], nx=g["nx"]),
+            detection_range=meta["range"],
+            intruder_speed=meta["intruder_speed"],
+            position_error=meta.get("position_error", 0.0),
+            times=z["times"],
+            pos_t=z["pos_t"],
+            pos_x=z["pos_x"],
+            pos_y=z["pos_y"],
+            pos_robot=z["pos_robot"],
+            possible=z["possible"] if "possible" in z else None,
+            possible_backward=z["possible_backward"] if "possible_backward" in z else None,
+            meta=meta,
+        )
+
+
+def positions_by_time(times: np.ndarray, pos_t, pos_x, pos_y) -> list[np.ndarray]:
+    """Group detection rows by sample time.
+
+    Parameters
+    ----------
+    times
+        The run's sample times.
+    pos_t, pos_x, pos_y
+        One row per detection (time, metric position), in any order.
+
+    Returns
+    -------
+    list of numpy.ndarray
+        One ``(n_k, 2)`` array of robot positions per sample time.
+    """
+    pos_t = np.asarray(pos_t, float)
+    order = np.argsort(pos_t, kind="stable")
+    st = pos_t[order]
+    xy = np.column_stack([np.asarray(pos_x, float)[order], np.asarray(pos_y, float)[order]])
+    lo = np.searchsorted(st, times, side="left")
+    hi = np.searchsorted(st, times, side="right")
+    return [xy[a:b] for a, b in zip(lo, hi, strict=True)]
+
+
+# =====================================================================================
+# Run folders: possible sets (stored or recomputed)
+# =====================================================================================
+def observer_settings(run):
+    """The :class:`~securezone.observer.ObserverSettings` a stored run was made with."""
+    open_b = bool(run.meta.get("open_boundary", False))
+    # runs made before line-of-sight footprints (issue 17) used plain disks
+    occl = bool(run.meta.get("occlusion", False))
+    return ObserverSettings(
+        range=float(run.detection_range),
+        intruder_speed=float(run.intruder_speed),
+        position_error=float(run.position_error),
+        scale_min=float(run.world.frame.scale_min),
+        scale_max=float(run.world.frame.scale_max),
+        open_boundary=run.world.mouth if open_b else None,
+        open_boundary_margin=run.world.margin_m,
+        occlusion=occlusion_of(run.world, float(run.detection_range), float(run.grid.h), occl),
     )
-    g = meta["grid"]
-    return RunRecord(
-        path=folder,
-        world=World(geometry=geom, frame=frame, name=meta.get("world_name", "world"), mouth=mouth,
-                    source=source, margin_m=float(meta.get("world_margin_m", 0.0))),
-        grid=Grid(x0=g["x0"], y0=g["y0"], h=g["h"], ny=g["ny"], nx=g["nx"]),
-        range=meta["range"],
-        intruder_speed=meta["intruder_speed"],
-        position_error=meta.get("position_error", 0.0),
-        times=z["times"],
-        pos_t=z["pos_t"],
-        pos_x=z["pos_x"],
-        pos_y=z["pos_y"],
-        pos_robot=z["pos_robot"],
-        possible=z["possible"] if "possible" in z else None,
-        possible_backward=z["possible_backward"] if "possible_backward" in z else None,
-        meta=meta,
-    )
+
+
+class PossibleSets:
+    """The possible sets of a run at every sample: stored ones, or recomputed.
+
+    Runs too large to store their sets (``possible`` is None in run.npz) are run
+    again through :func:`securezone.observer.pipeline.run_pass` (forward, and backward when
+    the run was smoothed).
+
+    Parameters
+    ----------
+    run
+        A :class:`~securezone.proof.run.Run`.
+    raster
+        O on the run's grid (rasterized again if not given).
+    smoothed
+        Use forward ∩ backward when the run has the backward sets (default: when the
+        run was smoothed).
+    """
+
+    def __init__(self, run, raster: WorldRaster | None = None, *, smoothed: bool | None = None):
+        self.run = run
+        self.nx = run.grid.nx
+        self.raster = raster if raster is not None else rasterize(run.grid, run.world.geometry)
+        fwd, bwd = run.possible, run.possible_backward
+        want_bwd = bool(run.meta.get("smoothed", bwd is not None)) if smoothed is None else smoothed
+        if fwd is None or (want_bwd and bwd is None and run.meta.get("smoothed")):
+            s = observer_settings(run)
+            pos = positions_by_time(run.times, run.pos_t, run.pos_x, run.pos_y)
+            if fwd is None:
+                fwd = run_pass(self.raster, s, run.times, pos, store_possible=True).possible
+            if want_bwd and bwd is None:
+                bwd = run_pass(self.raster, s, run.times, pos, reverse=True,
+                               store_possible=True).possible
+        self.forward = fwd
+        self.backward = bwd if want_bwd else None
+        self.smoothed = self.backward is not None
+
+    def __len__(self) -> int:
+        return len(self.forward)
+
+    def mask(self, k: int, *, smoothed: bool | None = None) -> np.ndarray:
+        """Cells that may hold an undetected intruder at sample ``k`` (bool grid)."""
+        m = unpack(self.forward[k], self.nx)
+        if (self.smoothed if smoothed is None else smoothed) and self.backward is not None:
+            m &= unpack(self.backward[k], self.nx)
+        return m
+
+    def secure(self, k: int, *, smoothed: bool | None = None) -> np.ndarray:
+        """The reported (guaranteed) secure zone at ``k``: cells of O not possible."""
+        return self.raster.outer & ~self.mask(k, smoothed=smoothed)
