@@ -22,7 +22,7 @@ import numpy as np
 import shapely
 
 from securezone import interval as iv
-from securezone.commands.static import observer_static
+from securezone.observer.static import observer_static
 from securezone.world.grid import Grid
 
 SIDE = 10_000.0  # metres

@@ -20,13 +20,9 @@ from securezone import interval as iv  # noqa: E402
 # session rounding upward (codac 2.1.2 sets the FPU mode at import)
 iv.have_codac()
 codac = pytest.importorskip("codac")
-from securezone.commands.static import (  # noqa: E402
-    cross_check,
-    observer_static,
-    raster_static,
-    static_case,
-)
 from securezone.errors import InputError  # noqa: E402
+from securezone.mission.static import cross_check, static_case  # noqa: E402
+from securezone.observer.static import observer_static, raster_static  # noqa: E402
 from securezone.world.grid import Grid  # noqa: E402
 
 pytestmark = pytest.mark.interval
@@ -385,7 +381,7 @@ def test_static_cross_check_random(seed, n, d, cell, eps, raster):
     pts = pts[shapely.contains(world, pts)][:n]
     positions = shapely.get_coordinates(pts)
     assert len(positions) == n
-    _, _, check = static_case(world, positions, d, cell, eps, raster=raster)
+    check = static_case(world, positions, d, cell, eps, raster=raster).check
     assert check.ok, check.as_dict()
     # the true secure area lies between the inner and outer bounds of both methods
     truth = world.intersection(

@@ -243,18 +243,19 @@ def test_far_from_land_keeps_the_disk_path():
                                               ("ria", "exact"), ("archipelago", "observer")])
 def test_static_codac_and_raster_agree_with_occlusion(name, raster):
     pytest.importorskip("codac")
-    from securezone.commands.static import static_case
+    from securezone.mission.static import static_case
 
     w = lo.world(name)
     _, pos = lo.tracks(name, STEPS, DT)
-    rs, paving, chk = static_case(w, pos[20], D, H, 2 * H, raster=raster, occlusion=True)
+    case = static_case(w, pos[20], D, H, 2 * H, raster=raster, occlusion=True)
+    paving, chk = case.paving, case.check
     assert chk.ok, chk.as_dict()
     assert chk.raster_inner > 0.5 * chk.codac_inner  # both sides see something
     if name == "archipelago":
         # the plain disks' raster claims area that codac's line of sight proves hidden:
         # the cross-check would catch a raster that ignores land
-        plain = static_case(w, pos[20], D, H, 2 * H, raster=raster, occlusion=False)[0]
-        from securezone.commands.static import cross_check
+        plain = static_case(w, pos[20], D, H, 2 * H, raster=raster, occlusion=False).raster
+        from securezone.mission.static import cross_check
 
         assert not cross_check(plain, paving, w).ok
 
