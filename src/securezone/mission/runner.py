@@ -34,7 +34,6 @@ import importlib.resources
 import json
 import math
 import re
-import sys
 import time
 import tomllib
 from collections.abc import Callable, Mapping
@@ -48,6 +47,7 @@ from pydantic import BaseModel, ConfigDict, Field, ValidationError, ValidationIn
 
 from ..errors import InputError
 from ..fleet.failures import Failure
+from ..progress import Progress
 
 __all__ = [
     "RobotSpec",
@@ -506,17 +506,6 @@ class MissionResult:
         return causal, anti
 
 
-def _progress(enabled: bool | None, total: int):
-    if enabled is None:
-        enabled = sys.stderr.isatty()
-    if not enabled:
-        return None
-    from tqdm import tqdm
-
-    return tqdm(total=total, desc="mission", unit="step", file=sys.stderr, leave=False,
-                dynamic_ncols=True)
-
-
 def _near_land_fraction(settings, positions) -> float | None:
     """Fraction of the robot samples that used a line-of-sight footprint (land within d)."""
     if settings.occlusion is None:
@@ -637,7 +626,7 @@ def run_mission(
     gains = TrackingGains(kp=rs.gains.kp, kd=rs.gains.kd)
     n = sc.robots
     passes = 2 if sc.smoother else 1
-    bar = _progress(progress, nsamp + passes * (nsamp + 1))
+    bar = Progress(nsamp + passes * (nsamp + 1), "mission", progress)
     world_area = wr.area
     # --- the fleet (strategy -> references -> eq. (1) -> positions at the sample times)
     positions = np.empty((nsamp + 1, n, 2))
