@@ -9,12 +9,12 @@ band here, growing with the steps). The float32 bounds are re-based, so a reach 
 
 from __future__ import annotations
 
-import harness
 import numpy as np
 import pytest
-import scenarios as sc
 import shapely
 
+from oracles import harness
+from oracles import scenarios as sc
 from securezone.observer import Observer, ObserverSettings
 from securezone.world.grid import Grid, mask_to_geometry, rasterize
 

@@ -9,10 +9,10 @@ through; the oracle sees exactly the reported disks (a drifting robot: disks of
 from __future__ import annotations
 
 import numpy as np
-import oracle as orc
 import pytest
 import shapely
 
+from oracles import observer as orc
 from securezone.fleet.failures import Failure, reported_mask
 from securezone.observer import ObserverSettings
 from securezone.observer.pipeline import run_pass, unpack

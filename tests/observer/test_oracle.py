@@ -21,12 +21,13 @@ import subprocess
 import sys
 from pathlib import Path
 
-import harness
 import numpy as np
-import oracle as orc
 import pytest
-import scenarios as sc
 import shapely
+
+from oracles import harness
+from oracles import observer as orc
+from oracles import scenarios as sc
 
 #: allowed violation, and allowed miss of the outer approximation, relative to area(S)
 TOL = 1e-3
@@ -251,9 +252,9 @@ def test_cells_to_geometry_matches_grid_module():
 
 
 def test_oracle_imports_nothing_from_securezone():
-    here = Path(__file__).parent
+    here = Path(__file__).resolve().parents[1]
     code = (
-        f"import sys; sys.path.insert(0, {str(here)!r}); import oracle; "
+        f"import sys; sys.path.insert(0, {str(here)!r}); from oracles import observer; "
         "bad = [m for m in sys.modules if m.startswith('securezone')]; "
         "assert not bad, bad"
     )

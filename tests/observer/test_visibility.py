@@ -22,13 +22,13 @@ from __future__ import annotations
 import functools
 import math
 
-import los_oracle as lo
 import numpy as np
-import oracle as orc
 import pytest
 import shapely
 from scipy import ndimage
 
+from oracles import line_of_sight as lo
+from oracles import observer as orc
 from securezone.observer import Observer, ObserverSettings
 from securezone.observer.visibility import _edt, occlusion_for, seen_cells
 from securezone.world.grid import Grid, rasterize

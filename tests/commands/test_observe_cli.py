@@ -11,7 +11,7 @@ from shapely.geometry import shape
 from securezone.cli import main
 from securezone.io import write_tracks
 
-ROOT = Path(__file__).resolve().parents[1]
+ROOT = Path(__file__).resolve().parents[2]
 EXAMPLE = ROOT / "examples" / "patrol.csv"
 
 

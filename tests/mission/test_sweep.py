@@ -301,7 +301,7 @@ def test_a_stopped_sweep_resumes_without_redoing_finished_cases(coarse, tmp_path
     study, cases, serial = coarse
     out = tmp_path / "sweep"
     scen = _coarse(tmp_path)
-    env = {**os.environ, "PYTHONPATH": str(Path(__file__).resolve().parents[1] / "src")}
+    env = {**os.environ, "PYTHONPATH": str(Path(__file__).resolve().parents[2] / "src")}
     proc = subprocess.Popen([sys.executable, "-m", "securezone.cli", "sweep", str(scen), "--out", str(out),
                              "--workers", "1", "--no-progress"], env=env, start_new_session=True,
                             stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL)

@@ -14,7 +14,7 @@ import numpy as np
 import pytest
 from typer.testing import CliRunner
 
-import escape_cases as ec
+from oracles import escape_cases as ec
 from securezone.cli import app
 from securezone.commands.audit import audit_command
 from securezone.proof.audit import audit

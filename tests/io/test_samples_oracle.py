@@ -8,21 +8,16 @@ delays fixes without shrinking the disks must be caught, so the test can fail.
 
 from __future__ import annotations
 
-import sys
-from pathlib import Path
-
 import numpy as np
 import pytest
 import shapely
 
+from oracles import observer as orc
 from securezone.errors import InputError
 from securezone.io.samples import merge_samples
 from securezone.observer import ObserverSettings
 from securezone.observer.pipeline import run_pass, unpack
 from securezone.world.grid import Grid, rasterize
-
-sys.path.insert(0, str(Path(__file__).parent / "observer"))
-import oracle as orc  # noqa: E402
 
 W, H_, CELL = 3000.0, 2000.0, 50.0
 D, VBAR = 300.0, 2.0

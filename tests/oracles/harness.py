@@ -12,13 +12,14 @@ from collections.abc import Iterable
 from dataclasses import dataclass, field
 
 import numpy as np
-import oracle as orc
 import shapely
-from scenarios import Scenario
 
 from securezone.observer import Observer, ObserverSettings
 from securezone.observer.baseline import BaselineObserver
 from securezone.world.grid import Grid, rasterize
+
+from . import observer as orc
+from .scenarios import Scenario
 
 
 @dataclass(frozen=True)

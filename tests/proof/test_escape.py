@@ -13,7 +13,6 @@
 from __future__ import annotations
 
 import json
-import sys
 from pathlib import Path
 
 import numpy as np
@@ -21,7 +20,7 @@ import pytest
 import shapely
 from typer.testing import CliRunner
 
-import escape_cases as ec
+from oracles import escape_cases as ec
 from securezone.cli import app
 from securezone.proof.check import check_witness
 from securezone.proof.classify import classify_targets, sample_targets, witness_fraction
@@ -109,8 +108,7 @@ def test_search_is_complete_against_oracle(tmp_path):
     """Behind a barrier a little faster than vbar, every point without a witness is
     either outside the true X (the observer's pessimism) or within a cell of its
     boundary (the raster search's own resolution): the search misses nothing deep."""
-    sys.path.insert(0, str(Path(__file__).parent / "observer"))
-    import oracle as orc
+    from oracles import observer as orc
 
     case = ec.barrier_case(c=1.0)
     run = Run.load(ec.observe_case(case, tmp_path))

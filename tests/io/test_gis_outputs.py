@@ -12,7 +12,6 @@ import json
 import re
 import shutil
 import subprocess
-import sys
 from datetime import UTC, datetime
 from pathlib import Path
 
@@ -20,14 +19,12 @@ import numpy as np
 import pytest
 import shapely
 from pyproj import CRS
+from test_logs_roundtrip import BBOX, ROWS, _iso
 
 from securezone.cli import main
 from securezone.io.gis import LAYERS, NODATA
 
-sys.path.insert(0, str(Path(__file__).parent))
-from test_logs_roundtrip import BBOX, ROWS, _iso  # noqa: E402
-
-ROOT = Path(__file__).resolve().parents[1]
+ROOT = Path(__file__).resolve().parents[2]
 
 
 @pytest.fixture(scope="module")

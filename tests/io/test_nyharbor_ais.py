@@ -11,7 +11,6 @@ from __future__ import annotations
 
 import csv
 import json
-import sys
 from datetime import UTC, datetime
 from pathlib import Path
 
@@ -20,12 +19,10 @@ import pytest
 import shapely
 from pyproj import CRS, Transformer
 
+from oracles import observer as orc
 from securezone.cli import main
 
-sys.path.insert(0, str(Path(__file__).parent / "observer"))
-import oracle as orc  # noqa: E402
-
-DATA = Path(__file__).parent / "data" / "tracktable" / "NYHarbor_2020_06_30_first_hour_USCG.csv"
+DATA = Path(__file__).resolve().parents[1] / "data" / "tracktable" / "NYHarbor_2020_06_30_first_hour_USCG.csv"
 BBOX = (-74.10, 40.53, -73.96, 40.71)
 RANGE, VBAR = 1000.0, 1.0
 

@@ -22,9 +22,10 @@ import math
 from dataclasses import dataclass
 
 import numpy as np
-import oracle as orc
 import shapely
 from shapely.geometry.base import BaseGeometry
+
+from . import observer as orc
 
 
 def edges(world: BaseGeometry) -> np.ndarray:

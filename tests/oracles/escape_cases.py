@@ -9,16 +9,14 @@ unless told), robots as ``(K, n, 2)`` positions.
 from __future__ import annotations
 
 import json
-import sys
 from pathlib import Path
 
 import numpy as np
 import shapely
 
-H = 10.0  #: cell side (m)
+from .scenarios import bay as _observer_bay
 
-sys.path.insert(0, str(Path(__file__).resolve().parent / "observer"))
-from scenarios import bay as _observer_bay  # noqa: E402
+H = 10.0  #: cell side (m)
 
 
 def bay(nx: int, ny: int, h: float = H, island: tuple[float, float, float] | None = None):

@@ -13,7 +13,6 @@ from __future__ import annotations
 
 import json
 import math
-import sys
 from pathlib import Path
 
 import numpy as np
@@ -22,9 +21,7 @@ import shapely
 from pyproj import CRS, Proj, Transformer
 from shapely.geometry import shape
 
-sys.path.insert(0, str(Path(__file__).parent / "observer"))
-import oracle as orc  # noqa: E402
-
+from oracles import observer as orc
 from securezone.cli import main  # noqa: E402
 from securezone.io import write_tracks  # noqa: E402
 from securezone.observer import Observer, ObserverSettings  # noqa: E402
