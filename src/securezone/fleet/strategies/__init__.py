@@ -7,18 +7,18 @@
 
 :func:`make_strategy` builds one from its registry name and a parameter mapping (what a
 scenario file's ``strategy:`` section holds); a strategy class with a ``from_params``
-class method parses its own parameters.
+class method parses its own parameters (the barrier's start line and sentinels), the
+others go through :func:`~.base.parse_params`. The registry knows no parameter names.
 """
 
 from __future__ import annotations
 
 from collections.abc import Mapping
-from dataclasses import fields
 from typing import Any
 
 from ...errors import InputError
 from .barrier import BarrierParams, BarrierPlan, BarrierStrategy, ellipse_perimeter_points
-from .base import MissionContext, SecureZoneView, Strategy
+from .base import MissionContext, SecureZoneView, Strategy, StrategyParamError, parse_params
 from .fronts import FrontsParams, FrontsStrategy
 
 __all__ = [
@@ -43,26 +43,6 @@ STRATEGIES: dict[str, tuple[type[Strategy], type]] = {
 }
 
 
-class StrategyParamError(InputError):
-    """A bad strategy parameter; :attr:`key` names it (``None``: the strategy's name)."""
-
-    def __init__(self, message: str, key: str | None = None):
-        super().__init__(message)
-        self.key = key
-
-
-def _points(key: str, value: Any, count: int | None = None) -> tuple[tuple[float, float], ...]:
-    try:
-        pts = tuple((float(p[0]), float(p[1])) for p in value)
-        if any(len(p) != 2 for p in value):
-            raise ValueError
-    except (TypeError, ValueError, IndexError):
-        raise StrategyParamError(f"{key} must be a list of [x, y] points", key) from None
-    if count is not None and len(pts) != count:
-        raise StrategyParamError(f"{key} must have {count} points", key)
-    return pts
-
-
 def make_strategy(name: str, params: Mapping[str, Any] | None = None) -> Strategy:
     """The strategy ``name`` with parameters ``params`` (unknown keys are refused).
 
@@ -78,30 +58,11 @@ def make_strategy(name: str, params: Mapping[str, Any] | None = None) -> Strateg
         raise StrategyParamError(f"unknown strategy {name!r}: choose one of {', '.join(STRATEGIES)}",
                                  None) from None
     params = dict(params or {})
-    if hasattr(cls, "from_params"):  # the strategy parses its own parameters
-        try:
-            return cls.from_params(params)
-        except InputError as e:
-            key = next((k for k in params if f"{k} " in f"{e} "), None)
-            raise StrategyParamError(str(e), key) from None
-    known = {f.name: f for f in fields(ptype)}
-    bad = sorted(set(params) - set(known))
-    if bad:
-        raise StrategyParamError(
-            f"unknown parameter {bad[0]!r} for strategy {name!r} (known: {', '.join(sorted(known))})",
-            bad[0],
-        )
-    for key, value in list(params.items()):
-        if key == "start" and value is not None:
-            params[key] = _points(key, value, 2)
-        elif key == "sentinels":
-            params[key] = _points(key, value or [])
-        elif value is not None and known[key].type in ("float", "float | None") :
-            if isinstance(value, bool) or not isinstance(value, int | float):
-                raise StrategyParamError(f"{key} must be a number, got {value!r}", key)
-            params[key] = float(value)
     try:
-        return cls(ptype(**params))
+        return cls.from_params(params) if hasattr(cls, "from_params") else cls(
+            parse_params(ptype, params, name))
+    except StrategyParamError:
+        raise
     except InputError as e:
         key = next((k for k in params if f" {k} " in f" {e} "), None)
         raise StrategyParamError(str(e), key) from None

@@ -70,7 +70,7 @@ from shapely.geometry.base import BaseGeometry
 from ...errors import InputError
 from ...world.sea import World
 from ..control.tracking import Reference
-from .base import SecureZoneView, Strategy
+from .base import SecureZoneView, Strategy, parse_params, parse_points
 
 __all__ = [
     "BarrierParams",
@@ -415,11 +415,23 @@ class BarrierStrategy(Strategy):
     def __init__(self, params: BarrierParams | None = None):
         self.params = params or BarrierParams()
         self.plan: BarrierPlan | None = None
+
         self.world: World | None = None
         self.sentinels: list[Sentinel] = []
         self.swept_region: BaseGeometry | None = None
         self._n = 0
         self._final: Array | None = None
+
+    @classmethod
+    def from_params(cls, params: dict[str, Any]) -> BarrierStrategy:
+        """From a scenario's ``strategy:`` mapping: ``start`` is two ``[x, y]`` points (the
+        start line), ``sentinels`` a list of points; the rest are :class:`BarrierParams`."""
+        params = dict(params)
+        if params.get("start") is not None:
+            params["start"] = parse_points("start", params["start"], 2)
+        if "sentinels" in params:
+            params["sentinels"] = parse_points("sentinels", params["sentinels"] or [])
+        return cls(parse_params(BarrierParams, params, cls.name))
 
     # ------------------------------------------------------------------ planning
     def _start_line(self, world: World) -> tuple[Array, Array]:

@@ -19,16 +19,18 @@ Life cycle, as :func:`securezone.mission.runner.run_mission` drives it::
 from __future__ import annotations
 
 import abc
-from dataclasses import dataclass
+from dataclasses import dataclass, fields
 from typing import Any, ClassVar
 
 import numpy as np
 
+from ...errors import InputError
 from ...world.grid import Grid
 from ...world.sea import World
 from ..control.tracking import Reference
 
-__all__ = ["MissionContext", "SecureZoneView", "Strategy"]
+__all__ = ["MissionContext", "SecureZoneView", "Strategy", "StrategyParamError", "parse_params",
+           "parse_points"]
 
 Array = np.ndarray
 
@@ -159,3 +161,47 @@ class Strategy(abc.ABC):
     def curve(self, t: float) -> Array | None:
         """A polyline ``(K, 2)`` to draw at time ``t`` (the barrier), or ``None``."""
         return None
+
+
+class StrategyParamError(InputError):
+    """A bad strategy parameter; :attr:`key` names it (``None``: the strategy's name)."""
+
+    def __init__(self, message: str, key: str | None = None):
+        super().__init__(message)
+        self.key = key
+
+
+def parse_points(key: str, value: Any, count: int | None = None) -> tuple[tuple[float, float], ...]:
+    """A scenario's list of ``[x, y]`` points (``count`` of them when given)."""
+    try:
+        pts = tuple((float(p[0]), float(p[1])) for p in value)
+        if any(len(p) != 2 for p in value):
+            raise ValueError
+    except (TypeError, ValueError, IndexError):
+        raise StrategyParamError(f"{key} must be a list of [x, y] points", key) from None
+    if count is not None and len(pts) != count:
+        raise StrategyParamError(f"{key} must have {count} points", key)
+    return pts
+
+
+def parse_params(ptype: type, params: dict[str, Any], name: str) -> Any:
+    """The parameter dataclass ``ptype`` from a scenario mapping: unknown keys refused,
+    numbers checked (a strategy converts its own structured values before calling)."""
+    known = {f.name: f for f in fields(ptype)}
+    bad = sorted(set(params) - set(known))
+    if bad:
+        raise StrategyParamError(
+            f"unknown parameter {bad[0]!r} for strategy {name!r} (known: {', '.join(sorted(known))})",
+            bad[0],
+        )
+    params = dict(params)
+    for key, value in list(params.items()):
+        if value is not None and known[key].type in ("float", "float | None"):
+            if isinstance(value, bool) or not isinstance(value, int | float):
+                raise StrategyParamError(f"{key} must be a number, got {value!r}", key)
+            params[key] = float(value)
+    try:
+        return ptype(**params)
+    except InputError as e:
+        key = next((k for k in params if f" {k} " in f" {e} "), None)
+        raise StrategyParamError(str(e), key) from None
