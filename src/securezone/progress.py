@@ -31,11 +31,15 @@ class Progress:
         seconds; ``True``: a bar; ``False``: nothing.
     stream
         Where to write (default ``sys.stderr``).
+    unit, initial
+        What a step is (``"case"`` for a sweep) and how many are already done.
     """
 
     def __init__(self, total: int, label: str, enabled: bool | None = None, *,
-                 stream: TextIO | None = None, every_s: float = LINE_EVERY_S):
-        self.total, self.label, self.done, self.status = int(total), label, 0, ""
+                 stream: TextIO | None = None, every_s: float = LINE_EVERY_S,
+                 unit: str = "step", initial: int = 0):
+        self.total, self.label, self.done, self.status = int(total), label, int(initial), ""
+        self.unit = unit
         self.stream = stream if stream is not None else sys.stderr
         tty = bool(getattr(self.stream, "isatty", lambda: False)())
         self.bar = None
@@ -45,8 +49,8 @@ class Progress:
         if enabled or (enabled is None and tty):
             from tqdm import tqdm
 
-            self.bar = tqdm(total=self.total, desc=label, unit="step", file=self.stream,
-                            leave=False, dynamic_ncols=True)
+            self.bar = tqdm(total=self.total, desc=label, unit=unit, initial=self.done,
+                            file=self.stream, leave=False, dynamic_ncols=True)
 
     def set_postfix_str(self, status: str, refresh: bool = False) -> None:
         self.status = status
@@ -62,7 +66,7 @@ class Progress:
             if now - self._last >= self.every_s:
                 self._last = now
                 pct = 100.0 * self.done / max(self.total, 1)
-                print(f"{self.label}: {self.done}/{self.total} steps ({pct:.0f}%), "
+                print(f"{self.label}: {self.done}/{self.total} {self.unit}s ({pct:.0f}%), "
                       f"{now - self._t0:.0f} s" + (f", {self.status}" if self.status else ""),
                       file=self.stream, flush=True)
 

@@ -22,6 +22,11 @@ def register(app: typer.Typer) -> None:
             "--progress/--no-progress",
             help="Progress bar with the secured fraction (default: on a terminal).",
         ),
+        assignments: list[str] | None = typer.Option(
+            None, "--set",
+            help="Override a scenario key without writing a file: KEY=VALUE, dotted for nested "
+            "keys (robots=80, robot.speed_max_mps=1.5, strategy.lookahead=8000); repeatable.",
+        ),
         occlusion: bool | None = typer.Option(
             None,
             "--occlusion/--no-occlusion",
@@ -37,9 +42,10 @@ def register(app: typer.Typer) -> None:
         secure_zone.geojson, tracks.csv, scenario.json and run.json/run.npz.
         """
         from ..io import check_output_folder
+        from ..mission.overrides import override
         from ..mission.runner import resolve_scenario, run_mission
 
-        sc = resolve_scenario(scenario)
+        sc = override(resolve_scenario(scenario), assignments or [])
         check_output_folder(out)
         if occlusion is not None:
             sc = sc.model_copy(update={"occlusion": occlusion})

@@ -80,6 +80,36 @@ def check_output_folder(path: str | Path, what: str = "--out") -> Path:
     return path
 
 
+#: what a run folder may hold from an earlier ``observe``/``run`` (and the escape and audit
+#: results that referred to that run): cleared before a new run writes, so that two runs'
+#: files are never mixed; nothing else in the folder is touched
+RUN_OUTPUTS = (
+    "run.json", "run.npz", "summary.json", "scenario.json", "tracks.csv", "world.geojson",
+    "secure_zone*.geojson", "secure_zone.png", "secure_zone.gpkg", "secure_zone.tif",
+    "secure_zone.kml", "report.html", "map.png", "area.png", "frames.png", "animation.gif",
+    "animation.mp4", "escape.geojson", "escape_map.png", "escape_map.json", "audit.json",
+    "audit.png",
+)
+
+
+def clear_run_outputs(folder: str | Path) -> list[Path]:
+    """Remove the files of an earlier run from ``folder`` (:data:`RUN_OUTPUTS` only).
+
+    Called once a new run has computed its result and before it writes the first file:
+    a refused or failed run leaves the earlier one intact. Returns the files removed.
+    """
+    folder = Path(folder)
+    if not folder.is_dir():
+        return []
+    gone = []
+    for pattern in RUN_OUTPUTS:
+        for f in folder.glob(pattern):
+            if f.is_file():
+                f.unlink()
+                gone.append(f)
+    return gone
+
+
 def check_output_file(path: str | Path, what: str = "--out") -> Path:
     """Fail before any computation if ``path`` cannot be written as a file."""
     path = Path(path)

@@ -21,6 +21,10 @@ same second): for each ``(t, robot)`` the first fix read is kept and the others 
 dropped (``Tracks`` keeps one row per pair, as the observer expects). The project's own
 ``t,robot,x,y`` CSV layout keeps :func:`securezone.io.read_tracks`' checks, which refuse
 such duplicates.
+
+Why one module of over 600 lines: one short reader per log format (CSV, GPX, NMEA,
+AIS, ROS bags, MAVLink, MOOS alog) behind one ``read_logs`` and one error style; each
+reader is small and they share the fix-merging and duplicate rules above.
 """
 
 from __future__ import annotations

@@ -19,7 +19,7 @@ import numpy as np
 import shapely
 
 from ..errors import InputError
-from ..io import Tracks, write_json, write_secure_zone
+from ..io import Tracks, clear_run_outputs, write_json, write_secure_zone
 from ..io.exports import frame_indices, frames_from_pass, summary_common, write_zone_outputs
 from ..io.samples import merge_samples
 from ..io.sampling import sample_index
@@ -261,6 +261,7 @@ def write_observation(obs: Observation, out: Path, *, png: bool = True, gis: boo
     """Write what ``securezone observe`` writes into ``out``; return ``summary.json``'s dict."""
     out = Path(out)
     out.mkdir(parents=True, exist_ok=True)
+    clear_run_outputs(out)  # never mix two runs' files
     w, wr, res, s, tracks = obs.world, obs.raster, obs.result, obs.samples, obs.tracks
     grid, times = wr.grid, s.times
     props = {"time": float(times[-1]), "approximation": "inner (guaranteed)", "cell_m": grid.h,

@@ -799,7 +799,7 @@ def run_mission(
 
 
 def _write_outputs(result: MissionResult, world, wr, grid, strategy, fwd, bwd) -> None:
-    from ..io import write_geojson, write_json, write_secure_zone, write_tracks
+    from ..io import clear_run_outputs, write_geojson, write_json, write_secure_zone, write_tracks
     from ..proof.run import Run
     from ..viz import mission as vm
     from ..world.grid import mask_to_geometry
@@ -807,6 +807,7 @@ def _write_outputs(result: MissionResult, world, wr, grid, strategy, fwd, bwd) -
     sc = result.scenario
     out = result.out
     out.mkdir(parents=True, exist_ok=True)
+    clear_run_outputs(out)  # never mix two runs' files
     frame = world.frame
     times, positions = result.times, result.positions
     K, n = positions.shape[:2]

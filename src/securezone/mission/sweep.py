@@ -23,6 +23,10 @@ The pieces, each usable on its own:
   fleet) that reaches ``target`` within ``within``, per value of the other axes.
 
 Dask and pyarrow are the optional extra ``securezone[sweep]``.
+
+Why one module of over 600 lines: the study (axes, zipped and product keys, line-aware
+errors of the ``sweep:`` block), the resumable case records and the Dask driver share
+the case-id and record formats; pictures are in :mod:`securezone.viz.sweep`.
 """
 
 from __future__ import annotations
@@ -33,7 +37,6 @@ import logging
 import math
 import os
 import socket
-import sys
 import time
 from collections.abc import Callable, Iterable, Mapping, Sequence
 from dataclasses import dataclass, field
@@ -44,6 +47,8 @@ import numpy as np
 import yaml
 
 from ..errors import InputError
+from ..progress import Progress
+from .overrides import check_key, scalar, set_key
 from .runner import Scenario, parse_duration
 
 __all__ = [
@@ -98,21 +103,6 @@ class Axis:
     origin: str = "--vary"
 
 
-def _scalar(token: str) -> Any:
-    """A number, a boolean or a string (``40`` -> int, ``1.5`` -> float, ``true`` -> bool,
-    ``10 min`` -> str, left to the scenario's own parsing)."""
-    token = token.strip()
-    for conv in (int, float):
-        try:
-            return conv(token)
-        except ValueError:
-            pass
-    low = token.lower()
-    if low in ("true", "false"):
-        return low == "true"
-    return token
-
-
 def parse_values(text: Any, key: str, where: str | None = None) -> list[Any]:
     """The values of one key: ``start:stop:step`` (stop included), ``start:stop`` (step 1),
     ``a,b,c``, or a YAML list.
@@ -124,9 +114,9 @@ def parse_values(text: Any, key: str, where: str | None = None) -> list[Any]:
     """
     where = where or f"--vary {key}"
     if isinstance(text, list | tuple):
-        vals = [_scalar(v) if isinstance(v, str) else v for v in text]
+        vals = [scalar(v) if isinstance(v, str) else v for v in text]
     elif isinstance(text, str) and ":" in text and not any(c.isalpha() for c in text):
-        parts = [_scalar(p) for p in text.split(":")]
+        parts = [scalar(p) for p in text.split(":")]
         if len(parts) not in (2, 3) or not all(isinstance(p, int | float) and not isinstance(p, bool)
                                                for p in parts):
             raise InputError(f"{where}={text!r}: a range is START:STOP[:STEP] with numbers, "
@@ -141,7 +131,7 @@ def parse_values(text: Any, key: str, where: str | None = None) -> list[Any]:
         else:  # rounded so that 0.1 steps give 0.3, not 0.30000000000000004
             vals = [float(round(start + i * step, 12)) for i in range(count)]
     elif isinstance(text, str):
-        vals = [_scalar(p) for p in text.split(",") if p.strip() != ""]
+        vals = [scalar(p) for p in text.split(",") if p.strip() != ""]
     else:
         vals = [text]
     if not vals:
@@ -171,27 +161,6 @@ def zip_axis(specs: Sequence[str]) -> Axis:
     return Axis(tuple(a.keys[0] for a in axes), rows, "--zip")
 
 
-def _check_key(key: str, where: str) -> None:
-    """Refuse a key that is not in the scenario schema (``strategy.*`` is the strategy's)."""
-    parts = key.split(".")
-    model: Any = Scenario
-    for i, p in enumerate(parts):
-        fields = getattr(model, "model_fields", None)
-        if fields is None:
-            raise InputError(f"{where}: unknown scenario key {key!r} ({'.'.join(parts[:i])} has no keys)")
-        f = fields.get(p)
-        if f is None or f.exclude:
-            known = sorted(k for k, v in fields.items() if not v.exclude)
-            prefix = ".".join(parts[:i])
-            inside = f" in {prefix}" if prefix else ""
-            raise InputError(f"{where}: unknown scenario key {key!r} (known{inside}: {', '.join(known)})")
-        if p == "strategy" and i == 0:
-            if len(parts) == 1:
-                raise InputError(f"{where}: vary strategy parameters one by one (strategy.NAME)")
-            return  # the strategy checks its own parameters (make_strategy)
-        model = f.annotation
-
-
 # ---------------------------------------------------------------- the study
 def _raw_block(text: str) -> Any:
     """The ``sweep:`` block with its plain scalars read by :func:`_scalar`, not by YAML 1.1
@@ -204,7 +173,7 @@ def _raw_block(text: str) -> Any:
         if isinstance(node, yaml.SequenceNode):
             return [conv(v) for v in node.value]
         if node.style is None:  # plain: ours to read; quoted: a string
-            return node.value if ":" in node.value else _scalar(node.value)
+            return node.value if ":" in node.value else scalar(node.value)
         return node.value
 
     for k, v in root.value:
@@ -340,7 +309,7 @@ def load_study(
     seen: dict[str, str] = {}
     for a in axes:
         for k in a.keys:
-            _check_key(k, f"{a.origin} {k}" if a.origin in ("--vary", "--zip") else a.origin)
+            check_key(k, f"{a.origin} {k}" if a.origin in ("--vary", "--zip") else a.origin)
             if k in seen:
                 raise InputError(f"{a.origin}: key {k!r} is varied twice (also by {seen[k]})")
             seen[k] = a.origin
@@ -417,16 +386,6 @@ def case_id(scenario: Scenario, seed: int | None = None) -> str:
     return hashlib.sha256(blob.encode()).hexdigest()[:16]
 
 
-def _set(data: dict, key: str, value: Any) -> None:
-    parts = key.split(".")
-    d = data
-    for p in parts[:-1]:
-        nxt = d.get(p)
-        d[p] = dict(nxt) if isinstance(nxt, Mapping) else {}
-        d = d[p]
-    d[parts[-1]] = value
-
-
 def plan_cases(study: Study) -> list[Case]:
     """The cartesian product of the axes (times the repeats), each case validated.
 
@@ -451,8 +410,8 @@ def plan_cases(study: Study) -> list[Case]:
         for a, i in zip(study.axes, combo, strict=True):
             for k, v in zip(a.keys, a.rows[i], strict=True):
                 values[k] = v
-                _set(data, k, v)
-        _set(data, "outputs.animation", False)
+                set_key(data, k, v)
+        set_key(data, "outputs.animation", False)
         for s in seeds:
             if s is not None:
                 data["seed"] = s
@@ -472,7 +431,7 @@ def _culprit(study: Study, values: dict, base: dict, base_dir) -> str:
     for a in study.axes:
         for k in a.keys:
             data = json.loads(json.dumps(base, default=str))
-            _set(data, k, values[k])
+            set_key(data, k, values[k])
             try:
                 _validate(data, "scenario", lambda loc: None, base_dir)
             except InputError:
@@ -741,17 +700,6 @@ def _write_tables(study: Study, rows: list[dict[str, Any]], out: Path) -> list[P
     return [pq_path, csv_path]
 
 
-def _progress_bar(enabled: bool | None, total: int, initial: int):
-    if enabled is None:
-        enabled = sys.stderr.isatty()
-    if not enabled:
-        return None
-    from tqdm import tqdm
-
-    return tqdm(total=total, initial=initial, desc="sweep", unit="case", file=sys.stderr,
-                dynamic_ncols=True)
-
-
 def run_sweep(
     study: Study,
     out: str | Path,
@@ -822,7 +770,7 @@ def run_sweep(
         records[cid] = _write_record(out, by_id[cid], result)
         ran.append(cid)
 
-    bar = _progress_bar(progress, len(cases), len(cases) - len(todo))
+    bar = Progress(len(cases), "sweep", progress, unit="case", initial=len(cases) - len(todo))
     completed = False
     try:
         if todo and workers == 0 and scheduler is None and client is None:

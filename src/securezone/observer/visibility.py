@@ -51,6 +51,10 @@ transform, squares to squares).
 
 The outer approximation keeps the plain disk of radius ``d + E``: it over-estimates
 what was seen, which is what an outer bound may do.
+
+Why one module of over 600 lines: the shadow-wedge geometry, its numba kernels and
+the safe-side rasterization are one derivation (the proof of the inner bound reads
+them together); the kernels are short and named after the steps above.
 """
 
 from __future__ import annotations

@@ -29,6 +29,9 @@ the union of the polygons of levels 1, 5 and 6. Lakes (level 2) lie inside land
 polygons and so are never sea; islands in lakes (3) and ponds (4) lie inside
 lakes and change nothing. The result is in lon/lat (WGS 84); its edges are
 straight in lon/lat, as the data's are.
+
+Why one module of over 600 lines: a self-contained reader of the GSHHS binary format
+(headers, levels, dateline handling, clipping to a box), with its data-source notes.
 """
 
 from __future__ import annotations

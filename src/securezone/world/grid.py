@@ -5,6 +5,10 @@ Border rule, used everywhere in securezone: cell ``(i, j)`` is the closed square
 ``y`` (draw with ``origin="lower"``). Everything outside the grid is outside the
 world O, so no intruder can be there; grids made by :meth:`Grid.covering` keep a
 margin of at least one cell that does not touch O.
+
+Why one module of over 600 lines: the grid, the exact safe-side rasters of O and the
+coastal-cell tables share one border rule and one set of exact cell/polygon predicates;
+splitting them would put the rule in two places.
 """
 
 from __future__ import annotations
