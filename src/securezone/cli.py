@@ -7,14 +7,19 @@ on stderr and exit status 2, and writes its outputs atomically.
 from __future__ import annotations
 
 import sys
+import warnings
 
 import typer
 
-from .errors import InputError
+from . import __version__
+from .errors import InputError, InputWarning
+
+_default_showwarning = warnings.showwarning
 
 app = typer.Typer(
     add_completion=False,
     no_args_is_help=True,
+    context_settings={"help_option_names": ["-h", "--help"]},
     help=(
         "Prove which part of a sea a fleet of robots has cleared of intruders, and steer "
         "the fleet to clear more (Vencatasamy, Jaulin & Zerr, 'Secure the zone')."
@@ -22,8 +27,17 @@ app = typer.Typer(
 )
 
 
+def _version(value: bool) -> None:
+    if value:
+        typer.echo(f"securezone {__version__}")
+        raise typer.Exit(0)
+
+
 @app.callback()
-def _root() -> None:
+def _root(
+    version: bool = typer.Option(False, "--version", callback=_version, is_eager=True,
+                                 help="Print the version and exit."),
+) -> None:
     """securezone: guaranteed secure zones for fleets of robots."""
 
 
@@ -50,8 +64,21 @@ def _is_click_error(e: Exception) -> bool:
     return isinstance(e, tuple(classes))
 
 
+def _one_line_warnings(message, category, filename, lineno, file=None, line=None):
+    if issubclass(category, InputWarning):
+        typer.echo(f"securezone: warning: {message}", err=True)
+    else:
+        _default_showwarning(message, category, filename, lineno, file, line)
+
+
 def main(argv: list[str] | None = None) -> int:
     """Entry point of the ``securezone`` console script."""
+    with warnings.catch_warnings():
+        warnings.showwarning = _one_line_warnings
+        return _main(argv)
+
+
+def _main(argv: list[str] | None) -> int:
     try:
         rc = app(args=argv, standalone_mode=False)
         if isinstance(rc, int):  # click returns typer.Exit codes instead of raising

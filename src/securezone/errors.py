@@ -23,3 +23,21 @@ class InputError(ValueError):
         if path is not None:
             where = f"{path}:{line}: " if line is not None else f"{path}: "
         super().__init__(f"{where}{message}")
+
+
+class InputWarning(UserWarning):
+    """Input that securezone accepts but a user should know about (one line on stderr).
+
+    Raised through :func:`warn_input`; the command line prints it as
+    ``securezone: warning: ...``.
+    """
+
+
+def warn_input(message: str, path: str | None = None, line: int | None = None) -> None:
+    """Warn about questionable input, naming the file and line like :class:`InputError`."""
+    import warnings
+
+    where = ""
+    if path is not None:
+        where = f"{path}:{line}: " if line is not None else f"{path}: "
+    warnings.warn(f"{where}{message}", InputWarning, stacklevel=2)

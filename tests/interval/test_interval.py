@@ -325,9 +325,12 @@ def test_pave_static_sector_footprint_and_outputs(tmp_path):
     p = iv.pave_static(world, poses, 15.0, 0.5, footprint=sec)
     truth = shapely.union_all([sec.polygon(q, 15.0, segments=4096, outer=True) for q in poses])
     assert p.inner_geometry().difference(truth).area < 1e-9
-    p.to_png(str(tmp_path / "p.png"))
+    from securezone.io import paving_geojson
+    from securezone.viz.interval import save_paving_png
+
+    save_paving_png(tmp_path / "p.png", p)
     assert (tmp_path / "p.png").read_bytes()[:8] == b"\x89PNG\r\n\x1a\n"
-    gj = p.inner_geojson()
+    gj = paving_geojson(p)
     assert gj["type"] == "FeatureCollection"
     assert shapely.geometry.shape(gj["features"][0]["geometry"]).area == pytest.approx(p.inner_area)
 

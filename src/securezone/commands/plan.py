@@ -18,7 +18,7 @@ def register(app: typer.Typer) -> None:
         Refuses (exit 2) a plan the fleet cannot hold, naming the fix: more robots, or a
         shorter sample period.
         """
-        from ..fleet.planner import plan_scenario, plan_text
+        from ..mission.plan import plan_scenario, plan_text
         from ..mission.runner import resolve_scenario
 
         sc = resolve_scenario(scenario)

@@ -4,8 +4,7 @@
 - :mod:`.control`: the tracking law of eq. (1), flocking, formations, convoy;
 - :mod:`.strategies`: where each robot should be (the barrier of section 4.3, fronts);
 - :mod:`.simulate`: runners of the section-2 controllers;
-- :mod:`.failures`: robots that stop, go silent or drift (scenario ``failures:``);
-- :mod:`.planner`: the fronts' arithmetic before a mission.
+- :mod:`.failures`: robots that stop, go silent or drift (scenario ``failures:``).
 
 Nothing here imports the observer: the fleet produces positions, the observer reads them.
 """

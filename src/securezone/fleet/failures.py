@@ -23,6 +23,8 @@ from typing import Literal
 import numpy as np
 from pydantic import BaseModel, ConfigDict, Field, field_validator, model_validator
 
+from ..units import parse_duration
+
 
 class Failure(BaseModel):
     """One failure entry of a scenario's ``failures:`` list.
@@ -53,7 +55,6 @@ class Failure(BaseModel):
     @field_validator("at", "for_s", mode="before")
     @classmethod
     def _dur(cls, v):
-        from ..mission.runner import parse_duration
 
         return None if v is None else parse_duration(v)
 

@@ -25,7 +25,7 @@ from .rounding import (
 from .separators import sep_secure
 
 if TYPE_CHECKING:  # pragma: no cover
-    from ..world.sea import Frame
+    pass
 
 
 
@@ -114,51 +114,6 @@ class Paving:
         if not len(allb):
             return shapely.MultiPolygon()
         return shapely.union_all(_shapely_boxes(allb))
-
-    def inner_geojson(self, frame: Frame | None = None) -> dict:
-        """GeoJSON FeatureCollection (RFC 7946) of the union of the inner boxes.
-
-        With a geographic ``frame`` the coordinates go back to lon/lat.
-        """
-        from ..io import feature_collection
-
-        g = self.inner_geometry()
-        if frame is not None:
-            g = frame.geometry_to_input(g)
-        props = {
-            "what": f"inner paving of the {self.what}",
-            "eps": self.eps,
-            "inner_area_m2": self.inner_area,
-            "outer_area_m2": self.outer_area,
-            "inner_boxes": self.n_inner,
-            "boundary_boxes": self.n_boundary,
-        }
-        return feature_collection([(g, props)])
-
-    def to_png(self, path: str, *, title: str | None = None, dpi: int = 150) -> None:
-        """Draw the paving (figure 5a's colours): O blue, inner magenta, boundary yellow.
-
-        Written atomically (matplotlib, Agg backend).
-        """
-        from matplotlib.backends.backend_agg import FigureCanvasAgg
-        from matplotlib.figure import Figure
-
-        from ..io import atomic_path
-
-        fig = Figure(figsize=(7, 7))
-        FigureCanvasAgg(fig)
-        ax = fig.add_subplot()
-        from ..viz.interval import draw_paving
-
-        draw_paving(ax, self)
-        ax.set_title(
-            title
-            or f"{self.what}: eps={self.eps:g}, inner {self.inner_area:.4g} m², "
-            f"outer {self.outer_area:.4g} m²",
-            fontsize=9,
-        )
-        with atomic_path(path) as tmp:
-            fig.savefig(tmp, dpi=dpi, bbox_inches="tight", format="png")
 
 
 def pave(

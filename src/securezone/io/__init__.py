@@ -23,6 +23,7 @@ from shapely.geometry import mapping
 from shapely.geometry.base import BaseGeometry
 
 from ..errors import InputError
+from ..world.sea import orient_rfc7946
 
 
 @contextlib.contextmanager
@@ -132,17 +133,6 @@ def write_npz(path: str | Path, **arrays) -> None:
     with atomic_path(path) as tmp:
         with open(tmp, "wb") as f:
             np.savez_compressed(f, **arrays)
-
-
-def orient_rfc7946(geom: BaseGeometry) -> BaseGeometry:
-    """Exterior rings counter-clockwise, holes clockwise (RFC 7946 section 3.1.6)."""
-    if geom.is_empty:
-        return geom
-    if geom.geom_type == "Polygon":
-        return shapely.geometry.polygon.orient(geom, 1.0)
-    if geom.geom_type == "MultiPolygon":
-        return shapely.MultiPolygon([shapely.geometry.polygon.orient(p, 1.0) for p in geom.geoms])
-    return geom
 
 
 def feature_collection(features: list[tuple[BaseGeometry, dict]]) -> dict:
@@ -327,3 +317,23 @@ def write_tracks(path: str | Path, t, robot, x, y, *, geographic: bool) -> None:
                 # times as the shortest text that reads back to the same float (epoch
                 # seconds need 10+ digits; %g would merge samples)
                 f.write(f"{float(t[k])!r},{robot[k]},{fmt.format(x[k])},{fmt.format(y[k])}\n")
+
+
+def paving_geojson(paving, world=None) -> dict:
+    """GeoJSON FeatureCollection (RFC 7946) of a paving's inner boxes (a proved secure zone).
+
+    With a ``world`` the zone goes through :meth:`securezone.world.World.export` (clipped to
+    the sea, back to lon/lat on the safe side); without one, metric coordinates as given.
+    """
+    g = paving.inner_geometry()
+    if world is not None:
+        g = world.export(g)
+    props = {
+        "what": f"inner paving of the {paving.what}",
+        "eps": paving.eps,
+        "inner_area_m2": paving.inner_area,
+        "outer_area_m2": paving.outer_area,
+        "inner_boxes": paving.n_inner,
+        "boundary_boxes": paving.n_boundary,
+    }
+    return feature_collection([(g, props)])

@@ -48,6 +48,7 @@ from pydantic import BaseModel, ConfigDict, Field, ValidationError, ValidationIn
 from ..errors import InputError
 from ..fleet.failures import Failure
 from ..progress import Progress
+from ..units import parse_duration
 
 __all__ = [
     "RobotSpec",
@@ -65,29 +66,6 @@ Array = np.ndarray
 
 #: One week: the longest mission the built-in scenarios simulate.
 WEEK_S = 7 * 86400.0
-
-_UNITS = {"s": 1.0, "sec": 1.0, "min": 60.0, "h": 3600.0, "hr": 3600.0, "d": 86400.0, "day": 86400.0,
-          "days": 86400.0}
-
-
-def parse_duration(value: Any) -> float:
-    """Seconds from a number or a string such as ``"600 s"``, ``"10 min"``, ``"5.5 d"``."""
-    if isinstance(value, bool):
-        raise ValueError("expected a duration (a number of seconds, or e.g. '10 min', '5 d')")
-    if isinstance(value, int | float):
-        return float(value)
-    if isinstance(value, str):
-        m = re.fullmatch(r"\s*([0-9.eE+-]+)\s*([a-z]*)\s*", value)
-        if m:
-            try:
-                num = float(m.group(1))
-            except ValueError:
-                num = None
-            unit = m.group(2) or "s"
-            if num is not None and unit in _UNITS:
-                return num * _UNITS[unit]
-    raise ValueError(f"{value!r} is not a duration: give seconds, or a number with s, min, h or d")
-
 
 class _Strict(BaseModel):
     model_config = ConfigDict(extra="forbid", frozen=True)

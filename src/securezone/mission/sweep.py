@@ -48,8 +48,9 @@ import yaml
 
 from ..errors import InputError
 from ..progress import Progress
+from ..units import parse_duration, target_column
 from .overrides import check_key, scalar, set_key
-from .runner import Scenario, parse_duration
+from .runner import Scenario
 
 __all__ = [
     "FIGURES",
@@ -477,12 +478,6 @@ def run_case(scenario: Scenario, out: str | Path | None = None) -> dict[str, Any
 def _first_time(times: Sequence[float], frac: np.ndarray, level: float) -> float | None:
     k = np.flatnonzero(np.asarray(frac) >= level - 1e-12)
     return float(times[k[0]]) if len(k) else None
-
-
-def target_column(target: float) -> str:
-    """``time_to_95_percent_s`` for 0.95: the name summary.json uses for such a time."""
-    pct = 100.0 * target
-    return f"time_to_{pct:.0f}_percent_s" if abs(pct - round(pct)) < 1e-9 else f"time_to_{pct:g}_percent_s"
 
 
 def case_figures(summary: Mapping[str, Any] | None, target: float | None = None) -> dict[str, float]:

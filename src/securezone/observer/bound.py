@@ -49,7 +49,7 @@ from dataclasses import dataclass, replace
 import numpy as np
 from scipy import ndimage
 
-from ..errors import InputError
+from ..errors import InputError, warn_input
 from ..world.grid import CoastCells, Grid, WorldRaster, boundary_cells, lazy_zeros
 from . import kernels as K
 from .kernels import TILE
@@ -186,6 +186,12 @@ class ObserverModel:
     def build(cls, world: WorldRaster, settings: ObserverSettings) -> ObserverModel:
         grid = world.grid
         h = grid.h
+        sure = (settings.range - settings.position_error) * settings.scale_min - math.sqrt(2) * h
+        if sure <= 0:  # no cell fits in a disk: only re-tightening could prove anything
+            warn_input(f"cells of {h:g} m are too coarse for a range of {settings.range:g} m: a "
+                       "detection disk holds no whole sea cell, so only cells cut by the coast can be "
+                       "proven secure; use "
+                       f"cells of at most {(settings.range - settings.position_error) / 3:.3g} m")
         nti = -(-grid.ny // TILE)
         ntj = -(-grid.nx // TILE)
         ti, tj = np.mgrid[0:nti, 0:ntj]

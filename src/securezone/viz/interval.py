@@ -6,7 +6,7 @@ from typing import Any
 
 import numpy as np
 
-__all__ = ["draw_paving"]
+__all__ = ["draw_paving", "save_paving_png"]
 
 
 def draw_paving(ax: Any, paving: Any) -> None:
@@ -48,3 +48,26 @@ def draw_paving(ax: Any, paving: Any) -> None:
     ax.set_aspect("equal")
 
 
+
+
+def save_paving_png(path, paving: Any, *, title: str | None = None, dpi: int = 150) -> None:
+    """Draw a paving (figure 5a's colours: O blue, inner magenta, boundary yellow) to ``path``."""
+    from matplotlib.backends.backend_agg import FigureCanvasAgg
+    from matplotlib.figure import Figure
+
+    from ..io import atomic_path
+
+    fig = Figure(figsize=(7, 7))
+    FigureCanvasAgg(fig)
+    ax = fig.add_subplot()
+    draw_paving(ax, paving)
+    ax.set_title(
+        title
+        or f"{paving.what}: eps={paving.eps:g}, inner {paving.inner_area:.4g} m², "
+        f"outer {paving.outer_area:.4g} m²",
+        fontsize=9,
+    )
+    ax.set_xlabel("x (m)")
+    ax.set_ylabel("y (m)")
+    with atomic_path(path) as tmp:
+        fig.savefig(tmp, dpi=dpi, bbox_inches="tight", format="png")

@@ -17,6 +17,7 @@ import numpy as np
 from matplotlib.figure import Figure
 
 from ..io import atomic_path
+from ..units import target_column
 
 __all__ = ["save_sweep_plot"]
 
@@ -40,8 +41,6 @@ def save_sweep_plot(path: str | Path, study, rows: Sequence[Mapping[str, Any]],
     answer
         :func:`securezone.mission.sweep.smallest_meeting`, marked with stars.
     """
-    from ..mission.sweep import target_column
-
     first = study.axes[0]
     xkey = ",".join(first.keys)
     others = [k for a in study.axes[1:] for k in a.keys]

@@ -668,7 +668,7 @@ def simplify_lonlat(geom: BaseGeometry, tolerance_m: float, grid_deg: float = 1e
 
 def geodesic_area_km2(geom: BaseGeometry) -> float:
     """Area of a lon/lat (Multi)Polygon on the WGS 84 ellipsoid, km² (holes subtracted)."""
-    from ..io import orient_rfc7946
+    from .sea import orient_rfc7946
 
     area, _ = _GEOD.geometry_area_perimeter(orient_rfc7946(geom))
     return abs(area) / 1e6

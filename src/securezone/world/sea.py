@@ -33,7 +33,7 @@ from pyproj import CRS, Proj, Transformer
 from shapely.geometry import shape
 from shapely.geometry.base import BaseGeometry
 
-from ..errors import InputError
+from ..errors import InputError, warn_input
 
 #: Longest lon/lat edge (degrees) before projecting to the metric frame.
 DENSIFY_DEG = 0.01
@@ -305,6 +305,11 @@ class World:
             raise InputError(
                 "no Polygon or MultiPolygon feature: the world must be an area", str(path)
             )
+        bad = [k for k, p in enumerate(polys) if not p.is_valid]
+        if bad:
+            why = shapely.is_valid_reason(polys[bad[0]])
+            warn_input(f"{len(bad)} polygon(s) not valid ({why}): repaired with shapely's "
+                       "make_valid; check the sea it gives (securezone world --out)", str(path))
         geom = shapely.union_all([shapely.make_valid(p) for p in polys])
         geom = (
             shapely.MultiPolygon(
@@ -326,6 +331,17 @@ class World:
         if geographic:
             return cls.from_lonlat(geom, name=path.stem, mouth=mouth)
         return cls(geometry=geom, name=path.stem, mouth=mouth)
+
+
+def orient_rfc7946(geom: BaseGeometry) -> BaseGeometry:
+    """Exterior rings counter-clockwise, holes clockwise (RFC 7946 section 3.1.6)."""
+    if geom.is_empty:
+        return geom
+    if geom.geom_type == "Polygon":
+        return shapely.geometry.polygon.orient(geom, 1.0)
+    if geom.geom_type == "MultiPolygon":
+        return shapely.MultiPolygon([shapely.geometry.polygon.orient(p, 1.0) for p in geom.geoms])
+    return geom
 
 
 def polygonal_part(geom: BaseGeometry) -> BaseGeometry:

@@ -16,7 +16,7 @@ import math
 from typing import Any
 
 from ..errors import InputError
-from ..mission.runner import Scenario
+from .runner import Scenario
 
 __all__ = ["plan_scenario", "plan_text"]
 
@@ -29,9 +29,9 @@ def plan_scenario(sc: Scenario) -> dict[str, Any]:
     InputError
         When the plan cannot hold (too few robots, samples too far apart, ...).
     """
+    from ..fleet.strategies import MissionContext, make_strategy
     from ..world.grid import Grid
     from ..world.sea import load_world
-    from .strategies import MissionContext, make_strategy
 
     world = load_world(sc.world_spec())
     grid = Grid.covering(world.bounds, sc.cell_m)
