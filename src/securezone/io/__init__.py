@@ -129,12 +129,6 @@ def write_json(path: str | Path, obj) -> None:
     write_text(path, json.dumps(obj, indent=2, allow_nan=False) + "\n")
 
 
-def write_npz(path: str | Path, **arrays) -> None:
-    with atomic_path(path) as tmp:
-        with open(tmp, "wb") as f:
-            np.savez_compressed(f, **arrays)
-
-
 def feature_collection(features: list[tuple[BaseGeometry, dict]]) -> dict:
     return {
         "type": "FeatureCollection",

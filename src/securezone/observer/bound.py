@@ -50,6 +50,7 @@ import numpy as np
 from scipy import ndimage
 
 from ..errors import InputError, warn_input
+from ..world.buckets import bucket_points
 from ..world.grid import CoastCells, Grid, WorldRaster, boundary_cells, lazy_zeros
 from . import kernels as K
 from .kernels import TILE
@@ -449,15 +450,10 @@ def _buckets(px, py, radius, grid: Grid):
     bsize = max(2.0 * radius, 32 * grid.h)
     bx0 = float(px.min()) - bsize
     by0 = float(py.min()) - bsize
-    bx = np.floor((px - bx0) / bsize).astype(np.int64)
-    by = np.floor((py - by0) / bsize).astype(np.int64)
-    nbx = int(bx.max()) + 2
-    nby = int(by.max()) + 2
-    key = by * nbx + bx
-    order = np.argsort(key, kind="stable").astype(np.int64)
-    counts = np.bincount(key, minlength=nbx * nby)
-    end = np.cumsum(counts)
-    start = end - counts
+    nbx = int(np.floor((px.max() - bx0) / bsize)) + 2
+    nby = int(np.floor((py.max() - by0) / bsize)) + 2
+    order, start = bucket_points(px, py, bx0, by0, bsize, nbx, nby)
+    start, end = start[:-1], start[1:]
     return order, start.reshape(nby, nbx), end.reshape(nby, nbx), bsize, bx0, by0
 
 

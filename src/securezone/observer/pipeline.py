@@ -168,7 +168,6 @@ def run_smoother(
     frac = world.fraction
     cell_area = world.grid.cell_area
     smoothed = np.zeros(K)
-    bwd_possible = np.zeros_like(fwd.possible)
 
     def _bwd_progress(k, t, f):
         if progress:
@@ -184,11 +183,10 @@ def run_smoother(
         store_possible=True,
         progress=_bwd_progress,
     )
-    bwd_possible = bwd.possible
     for k in range(K):
-        both = unpack(fwd.possible[k] & bwd_possible[k], nx)
+        both = unpack(fwd.possible[k] & bwd.possible[k], nx)
         smoothed[k] = (frac.sum(dtype=np.float64) - frac[both].sum(dtype=np.float64)) * cell_area
-    last_possible = unpack(fwd.possible[-1] & bwd_possible[-1], nx)
+    last_possible = unpack(fwd.possible[-1] & bwd.possible[-1], nx)
     return SmootherResult(
         forward=fwd,
         backward=bwd,

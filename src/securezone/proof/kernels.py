@@ -21,35 +21,6 @@ from .problem import (
 # numba kernels: robots, moves, steps
 # =====================================================================================
 @nb.njit(cache=True)
-def robot_buckets(rx, ry, off, bx0, by0, bs, nbx, nby):
-    """Per-step robot buckets: ``order`` (global robot indices) and ``bstart`` (K, nb+1)."""
-    K = off.shape[0] - 1
-    nb_ = nbx * nby
-    order = np.empty(rx.shape[0], np.int64)
-    bstart = np.zeros((K, nb_ + 1), np.int64)
-    key = np.empty(rx.shape[0], np.int64)
-    for k in range(K):
-        cnt = np.zeros(nb_, np.int64)
-        for q in range(off[k], off[k + 1]):
-            bx = int(math.floor((rx[q] - bx0) / bs))
-            by = int(math.floor((ry[q] - by0) / bs))
-            bx = min(max(bx, 0), nbx - 1)
-            by = min(max(by, 0), nby - 1)
-            key[q] = by * nbx + bx
-            cnt[key[q]] += 1
-        acc = 0
-        for b in range(nb_):
-            bstart[k, b] = off[k] + acc
-            acc += cnt[b]
-        bstart[k, nb_] = off[k] + acc
-        fill = bstart[k, :nb_].copy()
-        for q in range(off[k], off[k + 1]):
-            order[fill[key[q]]] = q
-            fill[key[q]] += 1
-    return order, bstart
-
-
-@nb.njit(cache=True)
 def in_any_disk(x, y, k, rx, ry, order, bstart, bx0, by0, bs, nbx, nby, dm2):
     """Index of a robot of step ``k`` within ``sqrt(dm2)`` of (x, y), or -1."""
     if bstart[k, nbx * nby] == bstart[k, 0]:

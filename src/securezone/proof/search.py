@@ -65,6 +65,7 @@ import shapely
 from shapely.geometry.base import BaseGeometry
 
 from ..errors import InputError
+from ..world.buckets import bucket_points
 from .check import check_witness
 from .kernels import (
     apply_moves,
@@ -74,7 +75,6 @@ from .kernels import (
     mark_near_robots,
     query_targets,
     replay_chains,
-    robot_buckets,
     search_step,
 )
 from .problem import (
@@ -150,8 +150,13 @@ class WitnessSearch:
         self.by0 = g.y0 - bs
         self.nbx = int(math.ceil(W / bs)) + 3
         self.nby = int(math.ceil(Hh / bs)) + 3
-        self.order, self.bstart = robot_buckets(self.rx, self.ry, self.off, self.bx0, self.by0,
-                                               bs, self.nbx, self.nby)
+        steps = len(self.off) - 1
+        nb_ = self.nbx * self.nby
+        self.order, start = bucket_points(self.rx, self.ry, self.bx0, self.by0, bs, self.nbx,
+                                          self.nby, group=np.repeat(np.arange(steps), np.diff(self.off)),
+                                          ngroups=steps)
+        # (K, nb + 1): the buckets of step k, and the end of its last one
+        self.bstart = start[np.arange(steps)[:, None] * nb_ + np.arange(nb_ + 1)[None, :]]
         times = problem.times
         self.r = problem.vbar * (times[1:] - times[:-1])  # r[k]: reach of step k -> k+1
         # open boundary: seed points just inside O along the mouth

@@ -128,13 +128,6 @@ class Grid:
         i = np.floor((np.asarray(y, float) - self.y0) / self.h).astype(np.int64)
         return i, j
 
-    def cell_box(self, i: int, j: int) -> BaseGeometry:
-        return shapely.box(
-            self.x0 + j * self.h,
-            self.y0 + i * self.h,
-            self.x0 + (j + 1) * self.h,
-            self.y0 + (i + 1) * self.h,
-        )
 
 
 def available_memory() -> int:
