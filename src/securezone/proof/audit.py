@@ -48,7 +48,8 @@ from .problem import EDGE_MARGIN, EscapeProblem, segment_clear
 from .run import PossibleSets
 from .search import find_witnesses
 
-__all__ = ["AuditResult", "audit", "POLICIES"]
+__all__ = ["AuditResult", "IntruderEnv", "IntruderObs", "MOVING_POLICIES", "Moves", "POLICIES",
+           "audit", "coast", "flee", "greedy", "random_walk"]
 
 #: policies and their default shares of the intruders
 POLICIES: dict[str, float] = {"random": 0.2, "flee": 0.2, "coast": 0.15, "witness": 0.15, "greedy": 0.3}
@@ -224,71 +225,209 @@ def _unit(v: np.ndarray) -> np.ndarray:
     return out
 
 
-def audit(run, *, intruders: int = 10_000, seed: int = 0, true_range: float | None = None,
-          shares: dict[str, float] | None = None, witness_samples: int = 2000,
-          band_cells: int = 2, keep_history: bool | None = None,
-          possible_sets: PossibleSets | None = None, progress=None) -> AuditResult:
-    """Simulate evasive intruders against a run's fleet and count guarantee failures.
+# --- policies: what an intruder wants, from what it sees -------------------------------
+@dataclass
+class IntruderObs:
+    """What the policies see before the move from sample ``k - 1`` to ``k``.
 
-    Parameters
+    Attributes
     ----------
-    run
-        A :class:`~securezone.proof.run.Run`.
-    intruders
-        Number of intruders ``N``.
-    seed
-        Seed of the ``numpy.random.Generator``.
-    true_range
-        Detection range of the simulation (default: the run's range); a larger range
-        recorded in the run than the true one makes the observer unsound, which the
-        audit must catch.
-    shares
-        Policy shares (default :data:`POLICIES`).
-    witness_samples
-        Points of X sampled at the last time for the tightness measure (and the paths
-        of the ``witness`` policy).
-    band_cells
-        Width of the band along the secure zone excluded from ``outside_band``.
-    keep_history
-        Keep every position (``K x N x 2`` floats; default when under 400 MB), to
-        confirm violations with the independent checker and to draw them.
-    possible_sets
-        The run's :class:`~securezone.proof.run.PossibleSets` (computed if not given).
-    progress
-        Optional ``progress(k, K)``.
-
-    Returns
-    -------
-    AuditResult
+    k
+        The sample the intruders move to.
+    pos, heading, side
+        ``(m, 2)`` positions, ``(m,)`` headings (rad) and coast directions (±1) of the
+        intruders the policy moves.
+    step
+        ``vbar (t_k - t_{k-1})`` (m), the longest move.
+    robots_next, tree
+        The robots' positions at ``t_k`` (an omniscient adversary) and their KD-tree.
+    env
+        The environment, for what only some policies need (coast field, secure cells).
     """
-    t_start = time.perf_counter()
-    if intruders < 1:
-        raise InputError(f"--intruders must be >= 1, got {intruders}")
-    d = float(run.detection_range if true_range is None else true_range)
-    prob = EscapeProblem.from_run(run, d=d)
-    sets = possible_sets if possible_sets is not None else PossibleSets(run, prob.raster)
-    g = prob.grid
-    times = prob.times
-    K = len(times)
-    rng = np.random.default_rng(seed)
-    shares = dict(POLICIES if shares is None else shares)
-    names = list(shares)
-    w = np.array([max(shares[s], 0.0) for s in names], float)
-    if w.sum() <= 0:
-        raise InputError("policy shares must not all be zero")
-    counts = np.floor(w / w.sum() * intruders).astype(int)
-    counts[np.argmax(w)] += intruders - counts.sum()
-    policy_of = np.repeat(np.arange(len(names)), counts)
-    N = intruders
-    pid = {s: i for i, s in enumerate(names)}
 
-    # --- witnesses at the last sample: tightness and the paths of the witness policy
+    k: int
+    pos: np.ndarray
+    heading: np.ndarray
+    side: np.ndarray
+    step: float
+    robots_next: np.ndarray
+    tree: cKDTree | None
+    env: IntruderEnv
+
+
+@dataclass
+class Moves:
+    """A policy's answer: unit directions, lengths, whether to avoid the next disks."""
+
+    want: np.ndarray
+    step: np.ndarray
+    avoid: np.ndarray
+    heading: np.ndarray | None = None  # new headings (the random walk's state)
+
+
+def _heading_dirs(heading: np.ndarray) -> np.ndarray:
+    return np.column_stack([np.cos(heading), np.sin(heading)])
+
+
+def random_walk(obs: IntruderObs, rng: np.random.Generator) -> Moves:
+    """A correlated random walk: no evasion."""
+    heading = obs.heading + rng.normal(0, 0.6, len(obs.pos))
+    return Moves(_heading_dirs(heading), obs.step * rng.uniform(0.3, 1.0, len(obs.pos)),
+                 np.zeros(len(obs.pos), bool), heading)
+
+
+def flee(obs: IntruderObs, rng: np.random.Generator) -> Moves:
+    """Away from the nearest robot of the next sample, at full speed."""
+    m = len(obs.pos)
+    if obs.tree is None:
+        want = _heading_dirs(obs.heading)
+    else:
+        _, j = obs.tree.query(obs.pos, k=1)
+        want = _unit(obs.pos - obs.robots_next[j])
+        want[np.hypot(want[:, 0], want[:, 1]) == 0] = [1.0, 0.0]
+    return Moves(want, np.full(m, obs.step), np.ones(m, bool))
+
+
+def coast(obs: IntruderObs, rng: np.random.Generator) -> Moves:
+    """Along the level line about 1.5 cells from the coast, pulled toward it."""
+    g = obs.env.grid
+    dist_c, gx_c, gy_c = obs.env.coast_field
+    x, y = obs.pos[:, 0], obs.pos[:, 1]
+    dc = _lookup(g, dist_c, x, y)
+    grad = _unit(np.column_stack([_lookup(g, gx_c, x, y), _lookup(g, gy_c, x, y)]))
+    tang = np.column_stack([-grad[:, 1], grad[:, 0]]) * obs.side[:, None]
+    pull = np.clip((dc - 1.5 * g.h) / (2 * g.h), -1, 1)
+    v = tang - pull[:, None] * grad
+    bad = np.hypot(v[:, 0], v[:, 1]) == 0
+    v[bad] = _heading_dirs(obs.heading[bad])
+    m = len(obs.pos)
+    return Moves(_unit(v), np.full(m, obs.step), np.ones(m, bool))
+
+
+def greedy(obs: IntruderObs, rng: np.random.Generator) -> Moves:
+    """Toward the nearest reported-secure cell of the next sample."""
+    m = len(obs.pos)
+    tgt = obs.env.secure_targets(obs.k)
+    if not len(tgt):
+        return Moves(_heading_dirs(obs.heading), np.full(m, obs.step), np.ones(m, bool))
+    dd, j = cKDTree(tgt).query(obs.pos, k=1)
+    return Moves(_unit(tgt[j] - obs.pos), np.minimum(obs.step, dd), np.ones(m, bool))
+
+
+#: the moving policies, in the order they draw from the generator
+MOVING_POLICIES = {"random": random_walk, "flee": flee, "coast": coast, "greedy": greedy}
+
+
+class IntruderEnv:
+    """Intruders against a run's fleet: a thin stateful runner over pure policies.
+
+    ``reset(rng, policy_of, start)`` places them; ``step(k, rng)`` moves every free
+    intruder from sample ``k - 1`` to ``k`` (its policy's wish, made admissible by the
+    mover: inside O, outside the next disks where it avoids them) and observes: who is
+    detected (eq. 11, closed disks of the full range), who is inside the reported
+    secure zone while undetected.
+    """
+
+    def __init__(self, prob: EscapeProblem, sets: PossibleSets, detection_range: float,
+                 names: list[str], *, keep_history: bool, paths: np.ndarray):
+        self.prob, self.sets, self.d, self.names = prob, sets, float(detection_range), names
+        self.grid = prob.grid
+        self.times = prob.times
+        self.keep_history = keep_history
+        self.paths = paths
+        dt_max = float(np.max(np.diff(self.times), initial=0.0))
+        self.mover = _Mover(prob, fast_cells=int(math.ceil(prob.vbar * dt_max / self.grid.h)) + 1)
+        self.coast_field = _coast_field(prob)
+        self.steps = prob.vbar * np.diff(self.times) * (1 - 1e-9)
+
+    def secure_targets(self, k: int) -> np.ndarray:
+        """Centres of the secure cells at ``k`` that touch a non-secure cell."""
+        return _secure_edge_points(self.grid, self.sets.secure(k, smoothed=self.sets.smoothed))
+
+    def reset(self, rng: np.random.Generator, policy_of: np.ndarray, start: np.ndarray,
+              follow: np.ndarray) -> None:
+        K, N = len(self.times), len(start)
+        self.policy_of, self.pos, self.follow = policy_of, start, follow
+        self.heading = rng.uniform(0, 2 * np.pi, N)
+        self.side = rng.choice([-1.0, 1.0], N)
+        self.history = np.full((K, N, 2), np.nan) if self.keep_history else None
+        self.alive = np.ones(N, bool)  # not detected so far
+        self.detected_at = np.full(N, -1, np.int64)
+        self.in_forward = np.zeros(N, bool)  # in the forward secure zone while undetected
+        self.first_forward = np.full(N, -1, np.int64)
+        self.in_smoothed = np.zeros(N, bool)  # in the complete secure zone (judged at the end)
+        self.first_smoothed = np.full(N, -1, np.int64)
+        self.undetected_per_step = np.zeros(K, np.int64)
+        self.observe(0)
+
+    def observe(self, k: int) -> None:
+        idx = np.flatnonzero(self.alive)
+        if self.history is not None:
+            self.history[k, idx] = self.pos[idx]  # where each intruder still free is
+        rob = self.prob.positions[k]
+        if len(rob) and len(idx):
+            # cKDTree's bound is strict: widen it, then apply the closed test |x - a| <= d
+            dd, _ = cKDTree(rob).query(self.pos[idx], k=1,
+                                       distance_upper_bound=self.d * (1 + 1e-9) + 1e-9)
+            seen = np.isfinite(dd) & (dd <= self.d)
+            self.detected_at[idx[seen]] = k
+            self.alive[idx[seen]] = False
+        idx = np.flatnonzero(self.alive)
+        x, y = self.pos[idx, 0], self.pos[idx, 1]
+        for smoothed, inside, first in ((False, self.in_forward, self.first_forward),
+                                        (True, self.in_smoothed, self.first_smoothed)):
+            if smoothed and not self.sets.smoothed:
+                continue
+            hit = _cells_hit(self.grid, x, y, self.sets.secure(k, smoothed=smoothed))
+            first[idx[hit & ~inside[idx]]] = k
+            inside[idx[hit]] = True
+        self.undetected_per_step[k] = self.alive.sum()
+
+    def step(self, k: int, rng: np.random.Generator) -> bool:
+        """Move to sample ``k`` and observe; False when every intruder has been detected."""
+        idx = np.flatnonzero(self.alive)
+        if not len(idx):
+            self.undetected_per_step[k:] = 0
+            return False
+        r = float(self.steps[k - 1])
+        rob_next = self.prob.positions[k]
+        tree = cKDTree(rob_next) if len(rob_next) else None
+        N = len(self.pos)
+        new_pos = self.pos.copy()
+        want, step, avoid = np.zeros((N, 2)), np.full(N, r), np.ones(N, bool)
+        pid = {s: i for i, s in enumerate(self.names)}
+        for name, policy in MOVING_POLICIES.items():
+            sel = idx[self.policy_of[idx] == pid.get(name, -9)]
+            if not len(sel):
+                continue
+            mv = policy(IntruderObs(k, self.pos[sel], self.heading[sel], self.side[sel], r,
+                                    rob_next, tree, self), rng)
+            want[sel], step[sel], avoid[sel] = mv.want, mv.step, mv.avoid
+            if mv.heading is not None:
+                self.heading[sel] = mv.heading
+        moving = idx[self.policy_of[idx] != pid.get("witness", -9)]
+        if len(moving):
+            new_pos[moving] = self.mover.choose(self.pos[moving], want[moving], step[moving],
+                                                tree, avoid=avoid[moving], rng=rng)
+        sel = idx[self.policy_of[idx] == pid.get("witness", -9)]
+        if len(sel):  # witness followers: exactly along their path
+            new_pos[sel] = self.paths[self.follow[sel], k]
+        self.pos = new_pos
+        self.observe(k)
+        return True
+
+
+# --- the audit ---------------------------------------------------------------------------
+def _tightness(prob: EscapeProblem, sets: PossibleSets, rng: np.random.Generator,
+               witness_samples: int, band_cells: int) -> tuple[dict, np.ndarray]:
+    """Witnesses to points of X at the last sample: the fraction found, and the full paths."""
+    K = len(prob.times)
     kT = K - 1
     pmT = sets.mask(kT)
     tg = sample_targets(prob.raster, pmT, max(witness_samples, 1), rng, prob.geometry)
     # and a tenth as many in the reported secure zone: none may have a witness
-    tg_sec = sample_targets(prob.raster, prob.raster.outer & ~pmT, max(witness_samples // 10, 1), rng,
-                            prob.geometry)
+    tg_sec = sample_targets(prob.raster, prob.raster.outer & ~pmT, max(witness_samples // 10, 1),
+                            rng, prob.geometry)
     tg = np.vstack([tg, tg_sec])
     t_w = time.perf_counter()
     res = find_witnesses(prob, {kT: tg}, complete=sets.smoothed)
@@ -302,7 +441,7 @@ def audit(run, *, intruders: int = 10_000, seed: int = 0, true_range: float | No
         "samples": int(in_x.sum()),
         "samples_outside_band": int(far.sum()),
         "band_cells": int(band_cells),
-        "t": float(times[kT]),
+        "t": float(prob.times[kT]),
         "secure_samples": int(len(tg_sec)),
         "witnesses_into_secure_zone": int(cl.witness_in_secure.sum()),
         "check_failures": int(res.check_failures),
@@ -310,163 +449,119 @@ def audit(run, *, intruders: int = 10_000, seed: int = 0, true_range: float | No
         "elapsed_s": time.perf_counter() - t_w,
     }
     paths = [wt for wt in res[kT] if wt is not None and wt.start_index == 0 and len(wt.points) == K]
-    path_arr = np.stack([wt.points for wt in paths]) if paths else np.zeros((0, K, 2))
+    return wf, (np.stack([wt.points for wt in paths]) if paths else np.zeros((0, K, 2)))
 
-    # --- start positions: in O, undetected at t0
-    pos = np.zeros((N, 2))
+
+def _start_positions(prob: EscapeProblem, sets: PossibleSets, n: int, rng: np.random.Generator,
+                     d: float) -> np.ndarray:
+    """``n`` points of O undetected at the first sample."""
+    pos = np.zeros((n, 2))
     pm0 = sets.mask(0)
     tree0 = cKDTree(prob.positions[0]) if len(prob.positions[0]) else None
-    need = np.arange(N)
+    need = np.arange(n)
     for _ in range(20):
         pts = sample_targets(prob.raster, pm0, len(need), rng, prob.geometry)
         if tree0 is not None and len(pts):
-            dd, _ = tree0.query(pts, k=1, distance_upper_bound=d * (1 + 1e-9) + DISK_MARGIN * g.h)
+            dd, _ = tree0.query(pts, k=1, distance_upper_bound=d * (1 + 1e-9) + DISK_MARGIN * prob.grid.h)
             pts = pts[~np.isfinite(dd)]
         take = min(len(pts), len(need))
         pos[need[:take]] = pts[:take]
         need = need[take:]
         if not len(need):
-            break
-    if len(need):
-        raise InputError("could not place intruders undetected in O at the first time (is all of O seen?)")
+            return pos
+    raise InputError("could not place intruders undetected in O at the first time (is all of O seen?)")
+
+
+def audit(run, *, intruders: int = 10_000, seed: int = 0, true_range: float | None = None,
+          shares: dict[str, float] | None = None, witness_samples: int = 2000,
+          band_cells: int = 2, keep_history: bool | None = None,
+          possible_sets: PossibleSets | None = None, progress=None) -> AuditResult:
+    """Simulate evasive intruders against a run's fleet and count guarantee failures.
+
+    Parameters
+    ----------
+    run
+        A :class:`~securezone.proof.run.Run`.
+    intruders
+        Number of intruders ``N``.
+    seed
+        Seed of the ``numpy.random.Generator`` (the audit owns it).
+    true_range
+        Detection range of the simulation (default: the run's range); a larger range
+        recorded in the run than the true one makes the observer unsound, which the
+        audit must catch.
+    shares
+        Policy shares (default :data:`POLICIES`): :data:`MOVING_POLICIES` and ``witness``.
+    witness_samples
+        Points of X sampled at the last time for the tightness measure (and the paths
+        of the ``witness`` policy).
+    band_cells
+        Width of the band along the secure zone excluded from ``outside_band``.
+    keep_history
+        Keep every position (``K x N x 2`` floats; default when under 400 MB), to
+        confirm violations with the independent checker and to draw them.
+    possible_sets
+        The run's :class:`~securezone.proof.run.PossibleSets` (computed if not given).
+    progress
+        Optional ``progress(k, K)``.
+    """
+    t_start = time.perf_counter()
+    if intruders < 1:
+        raise InputError(f"--intruders must be >= 1, got {intruders}")
+    d = float(run.detection_range if true_range is None else true_range)
+    prob = EscapeProblem.from_run(run, d=d)
+    sets = possible_sets if possible_sets is not None else PossibleSets(run, prob.raster)
+    times = prob.times
+    K, N = len(times), intruders
+    rng = np.random.default_rng(seed)
+    shares = dict(POLICIES if shares is None else shares)
+    names = list(shares)
+    unknown = sorted(set(names) - set(MOVING_POLICIES) - {"witness"})
+    if unknown:
+        raise InputError(f"unknown policy {unknown[0]!r}: choose among "
+                         f"{', '.join([*MOVING_POLICIES, 'witness'])}")
+    w = np.array([max(shares[s], 0.0) for s in names], float)
+    if w.sum() <= 0:
+        raise InputError("policy shares must not all be zero")
+    counts = np.floor(w / w.sum() * N).astype(int)
+    counts[np.argmax(w)] += N - counts.sum()
+    policy_of = np.repeat(np.arange(len(names)), counts)
+    pid = {s: i for i, s in enumerate(names)}
+
+    wf, path_arr = _tightness(prob, sets, rng, witness_samples, band_cells)
+    pos = _start_positions(prob, sets, N, rng, d)
     follow = np.full(N, -1, np.int64)
     wit = np.flatnonzero(policy_of == pid.get("witness", -1))
     if len(wit):
-        if paths:
-            follow[wit] = rng.integers(0, len(paths), len(wit))
+        if len(path_arr):
+            follow[wit] = rng.integers(0, len(path_arr), len(wit))
             pos[wit] = path_arr[follow[wit], 0]
         else:
             policy_of[wit] = pid.get("greedy", 0)  # no witness paths: attack instead
-    heading = rng.uniform(0, 2 * np.pi, N)
-    side = rng.choice([-1.0, 1.0], N)
-
-    if keep_history is None:
-        keep_history = K * N * 16 <= 400e6
-    hist = np.full((K, N, 2), np.nan) if keep_history else None
-    alive = np.ones(N, bool)  # not detected so far
-    detected_at = np.full(N, -1, np.int64)
-    in_fwd = np.zeros(N, bool)  # in the forward secure zone while undetected
-    first_fwd = np.full(N, -1, np.int64)
-    in_smooth = np.zeros(N, bool)  # in the complete secure zone (judged at the end)
-    first_smooth = np.full(N, -1, np.int64)
-    undetected_per_step = np.zeros(K, np.int64)
-    mover = _Mover(prob, fast_cells=int(math.ceil(prob.vbar * float(np.max(np.diff(times), initial=0.0))
-                                                  / g.h)) + 1)
-    dist_c, gx_c, gy_c = _coast_field(prob)
-    r_all = prob.vbar * np.diff(times) * (1 - 1e-9)
-
-    def _observe(k: int) -> None:
-        nonlocal alive
-        idx = np.flatnonzero(alive)
-        if hist is not None:
-            hist[k, idx] = pos[idx]  # where each intruder still free is (seen or not)
-        rob = prob.positions[k]
-        if len(rob) and len(idx):
-            # cKDTree's bound is strict: widen it, then apply the closed test |x - a| <= d
-            dd, _ = cKDTree(rob).query(pos[idx], k=1, distance_upper_bound=d * (1 + 1e-9) + 1e-9)
-            seen = np.isfinite(dd) & (dd <= d)
-            detected_at[idx[seen]] = k
-            alive[idx[seen]] = False
-        idx = np.flatnonzero(alive)
-        sec = sets.secure(k, smoothed=False)
-        hit = _cells_hit(g, pos[idx, 0], pos[idx, 1], sec)
-        new = idx[hit & ~in_fwd[idx]]
-        first_fwd[new] = k
-        in_fwd[idx[hit]] = True
-        if sets.smoothed:
-            sec_s = sets.secure(k, smoothed=True)
-            hs = _cells_hit(g, pos[idx, 0], pos[idx, 1], sec_s)
-            new = idx[hs & ~in_smooth[idx]]
-            first_smooth[new] = k
-            in_smooth[idx[hs]] = True
-        undetected_per_step[k] = alive.sum()
-
-    _observe(0)
+    env = IntruderEnv(prob, sets, d, names, paths=path_arr,
+                      keep_history=K * N * 16 <= 400e6 if keep_history is None else keep_history)
+    env.reset(rng, policy_of, pos, follow)
     for k in range(1, K):
         if progress is not None:
             progress(k, K)
-        idx = np.flatnonzero(alive)
-        if not len(idx):
-            undetected_per_step[k:] = 0
+        if not env.step(k, rng):
             break
-        r = float(r_all[k - 1])
-        rob_next = prob.positions[k]
-        tree = cKDTree(rob_next) if len(rob_next) else None
-        new_pos = pos.copy()
-        want = np.zeros((N, 2))
-        step = np.full(N, r)
-        avoid = np.ones(N, bool)
-        pol = policy_of
-        # random walk
-        sel = idx[pol[idx] == pid.get("random", -9)]
-        if len(sel):
-            heading[sel] += rng.normal(0, 0.6, len(sel))
-            want[sel] = np.column_stack([np.cos(heading[sel]), np.sin(heading[sel])])
-            step[sel] = r * rng.uniform(0.3, 1.0, len(sel))
-            avoid[sel] = False
-        # flee from the nearest robot of the next sample
-        sel = idx[pol[idx] == pid.get("flee", -9)]
-        if len(sel):
-            if tree is not None:
-                _, j = tree.query(pos[sel], k=1)
-                away = _unit(pos[sel] - rob_next[j])
-                zero = np.hypot(away[:, 0], away[:, 1]) == 0
-                away[zero] = [1.0, 0.0]
-                want[sel] = away
-            else:
-                want[sel] = np.column_stack([np.cos(heading[sel]), np.sin(heading[sel])])
-        # hug the coast: along the level line ~1.5 cells from it, pulled toward it
-        sel = idx[pol[idx] == pid.get("coast", -9)]
-        if len(sel):
-            x, y = pos[sel, 0], pos[sel, 1]
-            dc = _lookup(g, dist_c, x, y)
-            gxs = _lookup(g, gx_c, x, y)
-            gys = _lookup(g, gy_c, x, y)
-            grad = _unit(np.column_stack([gxs, gys]))
-            tang = np.column_stack([-grad[:, 1], grad[:, 0]]) * side[sel, None]
-            pull = np.clip((dc - 1.5 * g.h) / (2 * g.h), -1, 1)
-            v = tang - pull[:, None] * grad
-            bad = np.hypot(v[:, 0], v[:, 1]) == 0
-            v[bad] = np.column_stack([np.cos(heading[sel[bad]]), np.sin(heading[sel[bad]])])
-            want[sel] = _unit(v)
-        # greedy: toward the nearest reported-secure cell of the next sample
-        sel = idx[pol[idx] == pid.get("greedy", -9)]
-        if len(sel):
-            sec_next = sets.secure(k, smoothed=sets.smoothed)
-            tgt = _secure_edge_points(g, sec_next)
-            if len(tgt):
-                dd, j = cKDTree(tgt).query(pos[sel], k=1)
-                want[sel] = _unit(tgt[j] - pos[sel])
-                step[sel] = np.minimum(r, dd)
-            else:
-                want[sel] = np.column_stack([np.cos(heading[sel]), np.sin(heading[sel])])
-        moving = idx[pol[idx] != pid.get("witness", -9)]
-        if len(moving):
-            new_pos[moving] = mover.choose(pos[moving], want[moving], step[moving], tree,
-                                           avoid=avoid[moving], rng=rng)
-        # witness followers: exactly along their path
-        sel = idx[pol[idx] == pid.get("witness", -9)]
-        if len(sel):
-            new_pos[sel] = path_arr[follow[sel], k]
-        pos = new_pos
-        _observe(k)
 
+    detected_at, hist = env.detected_at, env.history
     detected = int((detected_at >= 0).sum())
-    viol_f = in_fwd  # undetected at the time it was inside (recorded only while alive)
-    viol_s = in_smooth & (detected_at < 0)
+    viol_f = env.in_forward  # undetected at the time it was inside (recorded only while alive)
+    viol_s = env.in_smoothed & (detected_at < 0)
     viol = viol_f | viol_s
     violators = np.flatnonzero(viol)
-    confirmed = 0
-    unconfirmed = 0
-    for v in violators:
-        kv = int(first_fwd[v]) if viol_f[v] else int(first_smooth[v])
+    confirmed = unconfirmed = 0
+    for v in violators:  # every violation is checked by the independent checker
+        kv = int(env.first_forward[v]) if viol_f[v] else int(env.first_smoothed[v])
         if hist is None:
             unconfirmed += 1
             continue
         kend = kv if viol_f[v] else (K - 1 if detected_at[v] < 0 else kv)
-        path = hist[: kend + 1, v]
-        probs = check_witness(path, times[: kend + 1], prob.geometry, prob.positions[: kend + 1],
-                              d, prob.vbar)
+        probs = check_witness(hist[: kend + 1, v], times[: kend + 1], prob.geometry,
+                              prob.positions[: kend + 1], d, prob.vbar)
         if probs:
             unconfirmed += 1
         else:
@@ -478,23 +573,13 @@ def audit(run, *, intruders: int = 10_000, seed: int = 0, true_range: float | No
                         "undetected": int((detected_at[m] < 0).sum()),
                         "inside_secure_zone": int(viol[m].sum())}
     return AuditResult(
-        intruders=N,
-        detected=detected,
-        undetected=N - detected,
-        inside_secure_zone=int(viol.sum()),
-        inside_forward=int(viol_f.sum()),
-        inside_smoothed=int(viol_s.sum()),
-        confirmed=confirmed,
-        unconfirmed=unconfirmed,
-        witness_fraction=wf,
-        policies=pol_stats,
-        elapsed_s=time.perf_counter() - t_start,
+        intruders=N, detected=detected, undetected=N - detected,
+        inside_secure_zone=int(viol.sum()), inside_forward=int(viol_f.sum()),
+        inside_smoothed=int(viol_s.sum()), confirmed=confirmed, unconfirmed=unconfirmed,
+        witness_fraction=wf, policies=pol_stats, elapsed_s=time.perf_counter() - t_start,
         meta={"seed": int(seed), "range_m": d, "run_range_m": float(run.detection_range),
-              "intruder_speed_mps": float(prob.vbar), "samples": int(K), "smoothed": bool(sets.smoothed),
-              "witness_paths": len(paths)},
-        history=hist,
-        detected_at=detected_at,
-        policy_of=policy_of,
-        violators=violators,
-        undetected_per_step=undetected_per_step,
+              "intruder_speed_mps": float(prob.vbar), "samples": int(K),
+              "smoothed": bool(sets.smoothed), "witness_paths": len(path_arr)},
+        history=hist, detected_at=detected_at, policy_of=policy_of, violators=violators,
+        undetected_per_step=env.undetected_per_step,
     )
