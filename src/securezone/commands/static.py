@@ -27,7 +27,7 @@ from ..errors import InputError
 from ..io import check_output_folder, read_tracks, write_json
 from ..mission.static import CrossCheck, positions_at, static_case
 from ..viz.static import draw_static
-from ..world.sea import World
+from ..world.sea import World, load_world
 from ._args import parse_bbox
 
 
@@ -49,7 +49,7 @@ def run_static(
     check_output_folder(out)
     if (world_path is None) == (bbox is None):
         raise InputError("give exactly one of --world FILE.geojson or --bbox XMIN,YMIN,XMAX,YMAX")
-    world = (World.from_geojson(world_path) if world_path is not None
+    world = (load_world(str(world_path)) if world_path is not None
              else World.from_bbox(*parse_bbox(bbox)))
     positions = positions_at(read_tracks(tracks_path), at, world)
     case = static_case(world, positions, d, cell, eps, raster=raster, occlusion=occlusion, t=at)
@@ -86,7 +86,8 @@ def register(app: typer.Typer) -> None:
         ],
         world: Annotated[
             Path | None,
-            typer.Option("--world", help="World O: GeoJSON (Multi)Polygon, holes are islands."),
+            typer.Option("--world", help="World O: GeoJSON (Multi)Polygon, holes are islands, or a "
+                         "built-in name (biscay, seto)."),
         ] = None,
         bbox: Annotated[
             str | None,
@@ -94,7 +95,8 @@ def register(app: typer.Typer) -> None:
         ] = None,
         cell: Annotated[
             float | None,
-            typer.Option("--cell", help="Raster cell size in metres (default: range/10)."),
+            typer.Option("--cell", help="Raster cell size in metres (default: range/5, at most ~4M "
+                         "cells, as observe)."),
         ] = None,
         eps: Annotated[
             float | None,

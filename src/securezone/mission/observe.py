@@ -28,22 +28,13 @@ from ..observer.pipeline import PassResult, run_pass
 from ..observer.visibility import occlusion_of
 from ..progress import Progress
 from ..proof.run import Run
-from ..world.grid import Grid, WorldRaster, mask_to_geometry, rasterize
+from ..world.grid import Grid, WorldRaster, default_cell, mask_to_geometry, rasterize
 from ..world.sea import World, load_world
 
-__all__ = ["Observation", "check_crs", "default_cell", "observe", "world_for_tracks", "write_observation"]
+__all__ = ["Observation", "check_crs", "observe", "world_for_tracks", "write_observation"]
 
 #: packed possible sets are stored up to this many cell-samples (about 500 MB)
 STORE_POSSIBLE_MAX_CELL_SAMPLES = 4e9
-#: the default cell keeps the grid under this many cells
-DEFAULT_GRID_CELLS = 4e6
-
-
-def default_cell(range_m: float, area_m2: float) -> float:
-    """The default cell side: ``d / 5``, or coarser to keep the grid under 4 M cells (2 digits)."""
-    return float(f"{max(range_m / 5.0, math.sqrt(area_m2 / DEFAULT_GRID_CELLS)):.2g}")
-
-
 def world_for_tracks(tracks: Tracks, world: str | World | None = None,
                      bbox: Sequence[float] | None = None) -> World:
     """The world of an observation, in the tracks' frame (lon/lat or metric).
@@ -182,7 +173,7 @@ def observe(tracks: Tracks, *, range_m: float, intruder_speed: float,
         The world (:class:`World`, GeoJSON path or built-in name) or a box in the tracks'
         coordinates (:func:`world_for_tracks`).
     cell
-        Cell side (m); default :func:`default_cell`.
+        Cell side (m); default :func:`securezone.world.grid.default_cell`.
     position_error
         Bound on each fix's position error (m).
     sample_period

@@ -19,7 +19,7 @@ from shapely.geometry.base import BaseGeometry
 
 from ..errors import InputError
 from ..observer.static import RasterStatic, observer_static, raster_static
-from ..world.grid import Grid, mask_to_geometry
+from ..world.grid import Grid, default_cell, mask_to_geometry
 
 __all__ = ["CrossCheck", "RASTERS", "StaticCase", "cross_check", "positions_at", "static_case"]
 
@@ -190,7 +190,8 @@ def static_case(
     d
         Detection range (m).
     cell, eps
-        Raster cell and codac precision (m); default ``d / 10`` and ``cell``.
+        Raster cell and codac precision (m); default
+        :func:`securezone.world.grid.default_cell` (as ``observe``) and ``cell``.
     raster
         ``"observer"`` (the guaranteed observer's first sample) or ``"exact"``.
     occlusion
@@ -208,7 +209,7 @@ def static_case(
     if raster not in RASTERS:
         raise InputError(f"--raster {raster!r}: choose one of {', '.join(RASTERS)}")
     d_eff = d * scale_min  # a geodesic disk holds the metric disk of this radius
-    cell = d / 10 if cell is None else float(cell)
+    cell = default_cell(d, geom.area) if cell is None else float(cell)
     eps = cell if eps is None else float(eps)
     if not (math.isfinite(eps) and eps > 0):
         raise InputError(f"--eps must be a positive number of metres, got {eps:g}")

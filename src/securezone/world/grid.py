@@ -130,6 +130,16 @@ class Grid:
 
 
 
+#: the default cell keeps the grid under this many cells
+DEFAULT_GRID_CELLS = 4e6
+
+
+def default_cell(range_m: float, area_m2: float) -> float:
+    """The one default cell rule of every command: ``d / 5``, or coarser to keep the grid
+    under 4 M cells (rounded to 2 digits)."""
+    return float(f"{max(range_m / 5.0, math.sqrt(area_m2 / DEFAULT_GRID_CELLS)):.2g}")
+
+
 def available_memory() -> int:
     """Bytes of memory available now (``MemAvailable``), or 8 GiB if unknown."""
     try:
