@@ -47,7 +47,7 @@ def audit_command(run_dir: Path, *, intruders: int = 10_000, seed: int = 0,
     out_dir.mkdir(parents=True, exist_ok=True)
     write_json(out_dir / "audit.json", summary)
     if png:
-        save_audit_png(out_dir / "audit.png", res, prob, sets, seed=seed)
+        save_audit_png(out_dir / "audit.png", res, prob, sets, seed=seed, world=run.world)
     summary["out"] = str(out_dir / "audit.json")
     return summary
 

@@ -97,7 +97,7 @@ def escape_map(run_dir: Path, *, samples: int = 600, seed: int = 0, at: float | 
     out = check_output_file(out or (Path(run_dir) / "escape_map.png"))
     k = sample_index(run.times, at)
     emap = proof_escape.escape_map(run, k, samples=samples, seed=seed, causal=causal)
-    draw_escape_map(out, emap, paths=paths)
+    draw_escape_map(out, emap, paths=paths, world=run.world)
     summary = dict(emap.summary, out=str(out), elapsed_s=time.perf_counter() - t0)
     write_json(Path(out).with_suffix(".json"), summary)
     return summary

@@ -9,22 +9,27 @@ import numpy as np
 __all__ = ["COLOURS", "save_audit_png"]
 
 #: colours of the policies in audit.png
-COLOURS = {"random": "#8c8c8c", "flee": "#1f77b4", "coast": "#17becf", "witness": "#2ca02c",
+COLOURS = {"random": "#8c8c8c", "flee": "#9467bd", "coast": "#17becf", "witness": "#2ca02c",
            "greedy": "#ff7f0e"}
 
 
-def save_audit_png(path: Path, res, prob, sets, *, shown: int = 80, seed: int = 0) -> None:
-    """Map of the secure zone with sampled intruder tracks, and the counts over time."""
+def save_audit_png(path: Path, res, prob, sets, *, shown: int = 80, seed: int = 0,
+                   world=None) -> None:
+    """Map of the secure zone with sampled intruder tracks, and the counts over time.
+
+    With the run's ``world`` a geographic run gets a lon/lat graticule (else axes in m).
+    """
     import matplotlib.pyplot as plt
     from matplotlib.lines import Line2D
 
     from ..io import atomic_path
-    from ..viz.maps import add_scale_bar, classify, draw_classes
+    from .maps import add_scale_bar, classify, draw_classes, time_axis
+    from .mission import draw_graticule
 
     g = prob.grid
     K = len(prob.times)
     fig = plt.figure(figsize=(12, 6.2))
-    ax = fig.add_axes([0.04, 0.08, 0.56, 0.84])
+    ax = fig.add_axes([0.065, 0.08, 0.54, 0.84])
     draw_classes(ax, prob.raster, classify(prob.raster, sets.secure(K - 1)))
     names = list(res.policies)
     rng = np.random.default_rng(seed)
@@ -55,6 +60,11 @@ def save_audit_png(path: Path, res, prob, sets, *, shown: int = 80, seed: int = 
     ax.set_ylim(g.y0, g.y0 + g.ny * g.h)
     ax.set_aspect("equal")
     add_scale_bar(ax)
+    if world is not None:
+        draw_graticule(ax, world)
+    else:
+        ax.set_xlabel("x (m)", fontsize=8)
+        ax.set_ylabel("y (m)", fontsize=8)
     handles = [Line2D([], [], color=COLOURS.get(n, "k"), label=n) for n in names]
     handles.append(Line2D([], [], color="red", label=f"inside the secure zone ({res.inside_secure_zone})"))
     ax.legend(handles=handles, loc="upper right", fontsize=7, framealpha=0.85)
@@ -62,8 +72,9 @@ def save_audit_png(path: Path, res, prob, sets, *, shown: int = 80, seed: int = 
                  f"{res.undetected} undetected, {res.inside_secure_zone} inside the secure zone",
                  fontsize=9)
     ax2 = fig.add_axes([0.67, 0.56, 0.3, 0.36])
-    ax2.plot(prob.times, res.undetected_per_step, color="k")
-    ax2.set_xlabel("t (s)", fontsize=8)
+    scale, tlabel = time_axis(prob.times)
+    ax2.plot(prob.times / scale, res.undetected_per_step, color="k")
+    ax2.set_xlabel(tlabel, fontsize=8)
     ax2.set_ylabel("undetected intruders", fontsize=8)
     ax2.tick_params(labelsize=7)
     ax3 = fig.add_axes([0.67, 0.1, 0.3, 0.3])
@@ -72,6 +83,7 @@ def save_audit_png(path: Path, res, prob, sets, *, shown: int = 80, seed: int = 
     xs = np.arange(len(names))
     ax3.bar(xs, det, color="#bbbbbb", label="detected")
     ax3.bar(xs, und, bottom=det, color=[COLOURS.get(n, "k") for n in names], label="undetected")
+    ax3.set_ylabel("intruders", fontsize=8)
     ax3.set_xticks(xs, names, fontsize=7)
     ax3.tick_params(labelsize=7)
     ax3.legend(fontsize=7)

@@ -12,12 +12,16 @@ from matplotlib.patches import Patch
 
 from ..io import atomic_path
 from .maps import SECURE, X_BLUE, add_scale_bar, classify, draw_classes
+from .mission import draw_graticule
 
 __all__ = ["draw_escape_map"]
 
 
-def draw_escape_map(path: Path, emap, *, paths: int = 12) -> None:
-    """Draw an :class:`~securezone.proof.escape.EscapeMap` into ``path`` (PNG)."""
+def draw_escape_map(path: Path, emap, *, paths: int = 12, world=None) -> None:
+    """Draw an :class:`~securezone.proof.escape.EscapeMap` into ``path`` (PNG).
+
+    With the run's ``world`` a geographic run gets a lon/lat graticule (else axes in m).
+    """
     prob, pm, cl, summary, k = emap.problem, emap.possible, emap.classified, emap.summary, emap.k
     counts = summary["counts"]
     times = prob.times
@@ -50,9 +54,12 @@ def draw_escape_map(path: Path, emap, *, paths: int = 12) -> None:
     ax.set_xlim(g.x0, g.x0 + g.nx * g.h)
     ax.set_ylim(g.y0, g.y0 + g.ny * g.h)
     ax.set_aspect("equal")
-    ax.set_xlabel("x (m)")
-    ax.set_ylabel("y (m)")
     add_scale_bar(ax)
+    if world is not None:
+        draw_graticule(ax, world)
+    else:
+        ax.set_xlabel("x (m)")
+        ax.set_ylabel("y (m)")
     handles = [
         Patch(color=X_BLUE, label="X: possible (raster)"),
         Patch(color=SECURE, label="secure (guaranteed)"),

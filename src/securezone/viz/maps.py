@@ -147,3 +147,12 @@ def save_secure_zone_png(
     with atomic_path(path) as tmp:
         fig.savefig(tmp, dpi=dpi, format="png")
     plt.close(fig)
+
+
+def time_axis(times) -> tuple[float, str]:
+    """A readable unit for a time axis: ``(seconds per unit, label)`` (s, min, h or days)."""
+    span = float(np.max(times) - np.min(times)) if len(times) else 0.0
+    for scale, unit in ((86400.0, "days"), (3600.0, "h"), (60.0, "min")):
+        if span >= 3 * scale:
+            return scale, f"t ({unit})"
+    return 1.0, "t (s)"
