@@ -100,8 +100,9 @@ class AuditResult:
 
 # --- moves inside O -----------------------------------------------------------------
 @nb.njit(cache=True)
-def _moves_in_o(px, py, qx, qy, fast, x0, y0, h, ny, nx, has, estart, eids, E, eps):
-    """Per intruder: is the segment p -> q inside O? (``p`` is inside O.)"""
+def _moves_in_o(px, py, qx, qy, fast, geo):
+    """Per intruder: is the segment p -> q inside O? (``p`` is inside O; ``geo``: EdgeGrid.)"""
+    x0, y0, h, ny, nx = geo.x0, geo.y0, geo.h, geo.ny, geo.nx
     n = px.shape[0]
     out = np.empty(n, np.bool_)
     for t in range(n):
@@ -112,7 +113,7 @@ def _moves_in_o(px, py, qx, qy, fast, x0, y0, h, ny, nx, has, estart, eids, E, e
         elif px[t] == qx[t] and py[t] == qy[t]:
             out[t] = True
         else:
-            out[t] = segment_clear(px[t], py[t], qx[t], qy[t], x0, y0, h, ny, nx, has, estart, eids, E, eps)
+            out[t] = segment_clear(px[t], py[t], qx[t], qy[t], geo)
     return out
 
 
@@ -140,18 +141,17 @@ class _Mover:
     def __init__(self, prob: EscapeProblem, fast_cells: int):
         self.p = prob
         g = prob.grid
-        ei = prob.edges
         inner = prob.raster.inner
         self.fast = ndimage.binary_erosion(inner, structure=np.ones((3, 3), bool),
                                            iterations=max(fast_cells, 1), border_value=0)
-        self.geo = (g.x0, g.y0, g.h, g.ny, g.nx, ei.has, ei.start, ei.ids, ei.edges, EDGE_MARGIN * g.h)
+        self.geo = prob.edge_grid(EDGE_MARGIN * g.h)
         self.dm = prob.d + DISK_MARGIN * g.h
 
     def in_o(self, px, py, qx, qy) -> np.ndarray:
         if len(px) == 0:
             return np.zeros(0, bool)
         return _moves_in_o(np.ascontiguousarray(px), np.ascontiguousarray(py), np.ascontiguousarray(qx),
-                           np.ascontiguousarray(qy), self.fast, *self.geo)
+                           np.ascontiguousarray(qy), self.fast, self.geo)
 
     def choose(self, pos: np.ndarray, want: np.ndarray, step: np.ndarray, tree: cKDTree | None,
                *, avoid: np.ndarray, rng: np.random.Generator) -> np.ndarray:

@@ -7,6 +7,7 @@ back out of the detection disks of the next sample (see :mod:`.search`).
 from __future__ import annotations
 
 import math
+from typing import NamedTuple
 
 import numba as nb
 import numpy as np
@@ -20,9 +21,57 @@ from .problem import (
 # =====================================================================================
 # numba kernels: robots, moves, steps
 # =====================================================================================
+class Robots(NamedTuple):
+    """The robots of every step in buckets, as the kernels take them.
+
+    ``x, y``: positions of all steps; ``order``/``bstart`` (K, nb + 1): the robots of
+    step ``k`` in bucket ``b`` are ``order[bstart[k, b]:bstart[k, b + 1]]``; buckets of
+    side ``side`` from ``(x0, y0)``, ``nbx`` x ``nby``; ``reach2``: the squared radius
+    (range plus margin) within which a point counts as detected.
+    """
+
+    x: np.ndarray
+    y: np.ndarray
+    order: np.ndarray
+    bstart: np.ndarray
+    x0: float
+    y0: float
+    side: float
+    nbx: int
+    nby: int
+    reach2: float
+
+
+class Anchors(NamedTuple):
+    """Per cell: the realized point ``(x, y)`` and whether it exists (``valid``)."""
+
+    x: np.ndarray
+    y: np.ndarray
+    valid: np.ndarray
+
+
+class Changes(NamedTuple):
+    """What one step changes: per changed cell its new point, validity and source cell."""
+
+    cell: np.ndarray
+    x: np.ndarray
+    y: np.ndarray
+    valid: np.ndarray
+    parent: np.ndarray
+
+
+class Seeds(NamedTuple):
+    """Entry points through an open boundary: per point its cell (sorted) and position."""
+
+    cell: np.ndarray
+    x: np.ndarray
+    y: np.ndarray
+
+
 @nb.njit(cache=True)
-def in_any_disk(x, y, k, rx, ry, order, bstart, bx0, by0, bs, nbx, nby, dm2):
-    """Index of a robot of step ``k`` within ``sqrt(dm2)`` of (x, y), or -1."""
+def in_any_disk(x, y, k, rob):
+    """Index of a robot of step ``k`` within ``sqrt(rob.reach2)`` of (x, y), or -1."""
+    rx, ry, order, bstart, bx0, by0, bs, nbx, nby, dm2 = rob
     if bstart[k, nbx * nby] == bstart[k, 0]:
         return -1
     bx = int(math.floor((x - bx0) / bs))
@@ -40,10 +89,10 @@ def in_any_disk(x, y, k, rx, ry, order, bstart, bx0, by0, bs, nbx, nby, dm2):
 
 
 @nb.njit(cache=True)
-def _advance(Ax, Ay, Hx, Hy, r, k, rx, ry, order, bstart, bx0, by0, bs, nbx, nby, dm2,
-             x0, y0, h, ny, nx, has, estart, eids, E, eps, delta):
+def _advance(Ax, Ay, Hx, Hy, r, k, rob, geo, delta):
     """Move the realized point A toward H by at most ``r``, to a point outside the disks
     of step ``k`` along a segment that stays in O; return ``(ok, x, y)``."""
+    rx, ry, dm2, h = rob.x, rob.y, rob.reach2, geo.h
     dx = Hx - Ax
     dy = Hy - Ay
     L = math.sqrt(dx * dx + dy * dy)
@@ -63,7 +112,7 @@ def _advance(Ax, Ay, Hx, Hy, r, k, rx, ry, order, bstart, bx0, by0, bs, nbx, nby
         else:
             yx = Ax + s * ux
             yy = Ay + s * uy
-        hit = in_any_disk(yx, yy, k, rx, ry, order, bstart, bx0, by0, bs, nbx, nby, dm2)
+        hit = in_any_disk(yx, yy, k, rob)
         if hit >= 0:
             if L == 0.0:
                 return False, Ax, Ay
@@ -83,7 +132,7 @@ def _advance(Ax, Ay, Hx, Hy, r, k, rx, ry, order, bstart, bx0, by0, bs, nbx, nby
             s = s_new
             continue
         if s > 0.0:
-            if not segment_clear(Ax, Ay, yx, yy, x0, y0, h, ny, nx, has, estart, eids, E, eps):
+            if not segment_clear(Ax, Ay, yx, yy, geo):
                 # the coast is in the way: go less far (in the end, stay where it is)
                 s = 0.5 * s if s > 1e-3 * h else 0.0
                 continue
@@ -92,16 +141,21 @@ def _advance(Ax, Ay, Hx, Hy, r, k, rx, ry, order, bstart, bx0, by0, bs, nbx, nby
 
 
 @nb.njit(cache=True)
-def search_step(proc, nproc, ax, ay, valid, hx, hy, ny, nx, m, r, cap, k,
-          rx, ry, order, bstart, bx0, by0, bs, nbx, nby, dm2,
-          x0, y0, h, has, estart, eids, E, eps, delta,
-          seed_cell, seed_x, seed_y, max_eval,
-          out_c, out_x, out_y, out_v, out_p):
-    """One step of the realized front; write the cells that change into ``out_*``.
+def search_step(proc, nproc, anchors, hx, hy, m, r, cap, k, rob, geo, delta, seeds, max_eval,
+                out):
+    """One step of the realized front over the cells ``proc[:nproc]``; write the cells that
+    change into ``out`` (:class:`Changes`); return how many.
 
-    At most ``max_eval`` neighbour candidates are fully evaluated per cell, best
-    first by their distance to the home ignoring disks and coast.
+    ``anchors``: :class:`Anchors`; ``hx, hy``: the cells' homes; ``m``: neighbours
+    searched; ``r``: ``vbar dt``; ``cap``: farthest an anchor may lie from its home;
+    ``rob``: :class:`Robots`; ``geo``: :class:`~.problem.EdgeGrid`; ``delta``: pull-back
+    step; ``seeds``: :class:`Seeds`. At most ``max_eval`` neighbour candidates are fully
+    evaluated per cell, best first by their distance to the home ignoring disks and coast.
     """
+    ax, ay, valid = anchors
+    ny, nx = geo.ny, geo.nx
+    seed_cell, seed_x, seed_y = seeds
+    out_c, out_x, out_y, out_v, out_p = out
     w = 2 * m + 1
     cand_c = np.empty(w * w, np.int64)
     cand_s = np.empty(w * w)
@@ -117,9 +171,7 @@ def search_step(proc, nproc, ax, ay, valid, hx, hy, ny, nx, m, r, cap, k,
         byp = 0.0
         bsrc = -1
         if valid[c]:
-            ok, yx, yy = _advance(ax[c], ay[c], Hx, Hy, r, k, rx, ry, order, bstart, bx0, by0,
-                                  bs, nbx, nby, dm2, x0, y0, h, ny, nx, has, estart, eids, E,
-                                  eps, delta)
+            ok, yx, yy = _advance(ax[c], ay[c], Hx, Hy, r, k, rob, geo, delta)
             if ok:
                 sc = math.sqrt((yx - Hx) ** 2 + (yy - Hy) ** 2)
                 if sc <= cap:
@@ -156,9 +208,7 @@ def search_step(proc, nproc, ax, ay, valid, hx, hy, ny, nx, m, r, cap, k,
                 n -= 1
                 cand_c[ib] = cand_c[n]
                 cand_s[ib] = cand_s[n]
-                ok, yx, yy = _advance(ax[c2], ay[c2], Hx, Hy, r, k, rx, ry, order, bstart, bx0,
-                                      by0, bs, nbx, nby, dm2, x0, y0, h, ny, nx, has, estart,
-                                      eids, E, eps, delta)
+                ok, yx, yy = _advance(ax[c2], ay[c2], Hx, Hy, r, k, rob, geo, delta)
                 if ok:
                     sc = math.sqrt((yx - Hx) ** 2 + (yy - Hy) ** 2)
                     if sc < best and sc <= cap:
@@ -174,7 +224,7 @@ def search_step(proc, nproc, ax, ay, valid, hx, hy, ny, nx, m, r, cap, k,
                     break
                 sx = seed_x[t]
                 sy = seed_y[t]
-                if in_any_disk(sx, sy, k, rx, ry, order, bstart, bx0, by0, bs, nbx, nby, dm2) >= 0:
+                if in_any_disk(sx, sy, k, rob) >= 0:
                     continue
                 sc = math.sqrt((sx - Hx) ** 2 + (sy - Hy) ** 2)
                 if sc < best:
@@ -198,10 +248,12 @@ def search_step(proc, nproc, ax, ay, valid, hx, hy, ny, nx, m, r, cap, k,
 
 
 @nb.njit(cache=True)
-def apply_moves(nout, out_c, out_x, out_y, out_v, out_p, ax, ay, valid, hx, ny, nx, m_next, stamp,
-           mark, nxt, nnext, rec_c, rec_p):
-    """Apply the changes of one step; mark what the next step must visit; return
-    ``(nnext, nrec)`` (records of cells that took another cell's anchor or entered)."""
+def apply_moves(nout, out, anchors, hx, ny, nx, m_next, stamp, mark, nxt, nnext, rec_c, rec_p):
+    """Apply the changes of one step (``out``: :class:`Changes`) to ``anchors``; mark what
+    the next step must visit; return ``(nnext, nrec)`` (records of cells that took another
+    cell's anchor or entered)."""
+    out_c, out_x, out_y, out_v, out_p = out
+    ax, ay, valid = anchors
     nrec = 0
     for q in range(nout):
         c = out_c[q]
@@ -259,7 +311,9 @@ def mark_cells(cells, hx, stamp, mark, nxt, nnext):
 
 
 @nb.njit(cache=True)
-def init_anchors(hx, hy, ax, ay, valid, k, rx, ry, order, bstart, bx0, by0, bs, nbx, nby, dm2):
+def init_anchors(hx, hy, anchors, k, rob):
+    """Every cell's anchor at its home, valid where the home is undetected at step ``k``."""
+    ax, ay, valid = anchors
     n = hx.shape[0]
     for c in range(n):
         if hx[c] != hx[c]:
@@ -267,22 +321,21 @@ def init_anchors(hx, hy, ax, ay, valid, k, rx, ry, order, bstart, bx0, by0, bs, 
             continue
         ax[c] = hx[c]
         ay[c] = hy[c]
-        valid[c] = in_any_disk(hx[c], hy[c], k, rx, ry, order, bstart, bx0, by0, bs, nbx, nby, dm2) < 0
+        valid[c] = in_any_disk(hx[c], hy[c], k, rob) < 0
 
 
 @nb.njit(cache=True)
-def query_targets(px, py, kq, J, states_x, states_y, states_v, reach, ny, nx, h, x0, y0,
-           rx, ry, order, bstart, bx0, by0, bs, nbx, nby, dm2, has, estart, eids, E, eps,
-           out_cell, out_j):
+def query_targets(px, py, kq, J, states_x, states_y, states_v, reach, rob, geo, out_cell, out_j):
     """For each target: a cell whose anchor at ``kq - j`` reaches it by a straight,
     constant-speed approach (``reach[j]`` = sum of vbar dt over the last j steps)."""
+    ny, nx, h, x0, y0 = geo.ny, geo.nx, geo.h, geo.x0, geo.y0
     nt = px.shape[0]
     for t in range(nt):
         out_cell[t] = -1
         out_j[t] = 0
         x = px[t]
         y = py[t]
-        if in_any_disk(x, y, kq, rx, ry, order, bstart, bx0, by0, bs, nbx, nby, dm2) >= 0:
+        if in_any_disk(x, y, kq, rob) >= 0:
             continue
         ci = int(math.floor((y - y0) / h))
         cj = int(math.floor((x - x0) / h))
@@ -312,14 +365,12 @@ def query_targets(px, py, kq, J, states_x, states_y, states_v, reach, ny, nx, h,
                         f = 1.0 - f
                         qx = Ax + (x - Ax) * f
                         qy = Ay + (y - Ay) * f
-                        if in_any_disk(qx, qy, kq - j + g, rx, ry, order, bstart, bx0, by0, bs,
-                                    nbx, nby, dm2) >= 0:
+                        if in_any_disk(qx, qy, kq - j + g, rob) >= 0:
                             ok = False
                             break
                     if not ok:
                         continue
-                    if dd > 0.0 and not segment_clear(Ax, Ay, x, y, x0, y0, h, ny, nx, has, estart,
-                                               eids, E, eps):
+                    if dd > 0.0 and not segment_clear(Ax, Ay, x, y, geo):
                         continue
                     best = dd
                     bc = c2
@@ -333,9 +384,8 @@ def query_targets(px, py, kq, J, states_x, states_y, states_v, reach, ny, nx, h,
 
 
 @nb.njit(cache=True)
-def replay_chains(chains, starts_k, x_start, y_start, hx, hy, reach1, rx, ry, order, bstart, bx0,
-            by0, bs, nbx, nby, dm2, x0, y0, h, ny, nx, has, estart, eids, E, eps, delta,
-            out_x, out_y, ok_out):
+def replay_chains(chains, starts_k, x_start, y_start, hx, hy, reach1, rob, geo, delta,
+                  out_x, out_y, ok_out):
     """Recompute the vertices of traced chains forward (the search's own arithmetic).
 
     ``chains[t, k]`` is the cell at step k of target t (``-1`` before its start);
@@ -352,8 +402,7 @@ def replay_chains(chains, starts_k, x_start, y_start, hx, hy, reach1, rx, ry, or
             if c < 0:
                 break
             ok, yx, yy = _advance(out_x[t, k - 1], out_y[t, k - 1], hx[c], hy[c], reach1[k - 1],
-                                  k, rx, ry, order, bstart, bx0, by0, bs, nbx, nby, dm2,
-                                  x0, y0, h, ny, nx, has, estart, eids, E, eps, delta)
+                                  k, rob, geo, delta)
             if not ok:
                 ok_out[t] = False
                 break

@@ -7,6 +7,7 @@ from __future__ import annotations
 
 import math
 from dataclasses import dataclass, field
+from typing import NamedTuple
 
 import numba as nb
 import numpy as np
@@ -62,6 +63,12 @@ class EscapeProblem:
     mouth: BaseGeometry | None = None
     _edges: EdgeIndex | None = field(default=None, repr=False)
     _homes: tuple[np.ndarray, np.ndarray] | None = field(default=None, repr=False)
+
+    def edge_grid(self, eps: float) -> EdgeGrid:
+        """The kernels' :class:`EdgeGrid` of this problem, segments kept ``eps`` off the edges."""
+        g, ei = self.grid, self.edges
+        return EdgeGrid(float(g.x0), float(g.y0), float(g.h), int(g.ny), int(g.nx), ei.has,
+                        ei.start, ei.ids, ei.edges, float(eps))
 
     def __post_init__(self) -> None:
         self.times = np.asarray(self.times, float)
@@ -220,12 +227,33 @@ def _seg_near(ax, ay, bx, by, px, py, qx, qy, eps2):
     return False
 
 
-@nb.njit(cache=True)
-def segment_clear(ax, ay, bx, by, x0, y0, h, ny, nx, has, estart, eids, E, eps):
-    """True if the segment [a, b] stays at least ``eps`` away from every edge of O.
+class EdgeGrid(NamedTuple):
+    """The edges of O on the grid, as the kernels take them (one argument, not ten).
 
-    With ``a`` inside O this proves the whole segment inside O.
+    ``x0, y0, h, ny, nx``: the grid; ``has[c]``: cell ``c`` lists edges, which are
+    ``ids[start[c]:start[c + 1]]``, rows of ``edges`` (``(m, 4)``: ``ax, ay, bx, by``);
+    ``eps``: how far a kept segment stays from every edge.
     """
+
+    x0: float
+    y0: float
+    h: float
+    ny: int
+    nx: int
+    has: np.ndarray
+    start: np.ndarray
+    ids: np.ndarray
+    edges: np.ndarray
+    eps: float
+
+
+@nb.njit(cache=True)
+def segment_clear(ax, ay, bx, by, geo):
+    """True if the segment [a, b] stays at least ``geo.eps`` away from every edge of O.
+
+    With ``a`` inside O this proves the whole segment inside O (``geo``: :class:`EdgeGrid`).
+    """
+    x0, y0, h, ny, nx, has, estart, eids, E, eps = geo
     j0 = int(math.floor((min(ax, bx) - eps - x0) / h))
     j1 = int(math.floor((max(ax, bx) + eps - x0) / h))
     i0 = int(math.floor((min(ay, by) - eps - y0) / h))

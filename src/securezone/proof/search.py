@@ -68,6 +68,10 @@ from ..errors import InputError
 from ..world.buckets import bucket_points
 from .check import check_witness
 from .kernels import (
+    Anchors,
+    Changes,
+    Robots,
+    Seeds,
     apply_moves,
     in_any_disk,
     init_anchors,
@@ -81,6 +85,7 @@ from .problem import (
     DISK_MARGIN,
     EDGE_MARGIN,
     PULL_BACK,
+    EdgeGrid,
     EscapeProblem,
     edge_clearances,
 )
@@ -211,15 +216,14 @@ class WitnessSearch:
         r = self.r[k] if 0 <= k < len(self.r) else 0.0
         return r + self.cap_cells * self.p.grid.h
 
-    def _geo_args(self):
-        g = self.p.grid
-        ei = self.p.edges
-        return (g.x0, g.y0, g.h, ei.has, ei.start, ei.ids, ei.edges, EDGE_MARGIN * g.h,
-                PULL_BACK * g.h)
+    def _geo_args(self) -> tuple[EdgeGrid, float]:
+        """The edges of O for the kernels, and the pull-back step outside a disk."""
+        h = self.p.grid.h
+        return self.p.edge_grid(EDGE_MARGIN * h), PULL_BACK * h
 
-    def _robot_args(self):
-        return (self.rx, self.ry, self.order, self.bstart, self.bx0, self.by0, self.bs,
-                self.nbx, self.nby, self.dm * self.dm)
+    def _robot_args(self) -> Robots:
+        return Robots(self.rx, self.ry, self.order, self.bstart, float(self.bx0), float(self.by0),
+                      float(self.bs), int(self.nbx), int(self.nby), float(self.dm * self.dm))
 
     # -- the forward pass ----------------------------------------------------------
     def run(self, queries: dict[int, np.ndarray], *,
@@ -254,9 +258,11 @@ class WitnessSearch:
         ax = np.zeros(n)
         ay = np.zeros(n)
         valid = np.zeros(n, bool)
+        anchors = Anchors(ax, ay, valid)
         rob = self._robot_args()
-        x0, y0, h, has, estart, eids, E, eps, delta = self._geo_args()
-        init_anchors(hx, hy, ax, ay, valid, 0, *rob)
+        geo, delta = self._geo_args()
+        x0, y0, h = geo.x0, geo.y0, geo.h
+        init_anchors(hx, hy, anchors, 0, rob)
         # adopt neighbours' points inside the disks of t0 (no move: r = 0)
         stamp = np.zeros(n, np.int32)
         proc = np.empty(n, np.int64)
@@ -266,6 +272,9 @@ class WitnessSearch:
         out_y = np.empty(n)
         out_v = np.empty(n, np.bool_)
         out_p = np.empty(n, np.int64)
+        out = Changes(out_c, out_x, out_y, out_v, out_p)
+        no_seeds = Seeds(np.zeros(0, np.int64), np.zeros(0), np.zeros(0))
+        seeds = Seeds(self.seed_cell, self.seed_x, self.seed_y)
         rec_c = np.empty(n, np.int64)
         rec_p = np.empty(n, np.int64)
         cap0 = self.cap_cells * h + (self.r[0] if len(self.r) else 0.0)
@@ -273,13 +282,11 @@ class WitnessSearch:
         mark = 1
         nproc = mark_near_robots(0, self.off, self.rx, self.ry, p.d + cap0 + 2 * h, x0, y0, h, g.ny, g.nx,
                              hx, stamp, mark, proc, 0)
-        nout = search_step(proc, nproc, ax, ay, valid, hx, hy, g.ny, g.nx, m0, 0.0, cap0, 0, *rob,
-                     x0, y0, h, has, estart, eids, E, eps, delta,
-                     np.zeros(0, np.int64), np.zeros(0), np.zeros(0), self.max_eval,
-                     out_c, out_x, out_y, out_v, out_p)
+        nout = search_step(proc, nproc, anchors, hx, hy, m0, 0.0, cap0, 0, rob, geo, delta,
+                           no_seeds, self.max_eval, out)
         mark += 1
-        nnext, _ = apply_moves(nout, out_c, out_x, out_y, out_v, out_p, ax, ay, valid, hx, g.ny, g.nx,
-                          self._m(0), stamp, mark, nxt, 0, rec_c, rec_p)
+        nnext, _ = apply_moves(nout, out, anchors, hx, g.ny, g.nx, self._m(0), stamp, mark, nxt, 0,
+                               rec_c, rec_p)
         # entry cells (open boundary) are visited at every step
         seed_cells = np.unique(self.seed_cell)
         self.x_init = ax.copy()
@@ -324,13 +331,11 @@ class WitnessSearch:
             if len(seed_cells):
                 nproc = mark_cells(seed_cells, hx, stamp, mark, proc, nproc)
             visited += nproc
-            nout = search_step(proc, nproc, ax, ay, valid, hx, hy, g.ny, g.nx, self._m(k - 1),
-                         float(self.r[k - 1]), cap, k, *rob, x0, y0, h, has, estart, eids, E, eps,
-                         delta, self.seed_cell, self.seed_x, self.seed_y, self.max_eval,
-                         out_c, out_x, out_y, out_v, out_p)
+            nout = search_step(proc, nproc, anchors, hx, hy, self._m(k - 1), float(self.r[k - 1]),
+                               cap, k, rob, geo, delta, seeds, self.max_eval, out)
             mark += 1
-            nnext, nrec = apply_moves(nout, out_c, out_x, out_y, out_v, out_p, ax, ay, valid, hx, g.ny,
-                                 g.nx, self._m(k), stamp, mark, nxt, 0, rec_c, rec_p)
+            nnext, nrec = apply_moves(nout, out, anchors, hx, g.ny, g.nx, self._m(k), stamp, mark,
+                                      nxt, 0, rec_c, rec_p)
             o = np.argsort(rec_c[:nrec], kind="stable")
             self.records.append((rec_c[:nrec][o], rec_p[:nrec][o]))
             if k in queries:
@@ -343,18 +348,17 @@ class WitnessSearch:
     # -- answering ----------------------------------------------------------------
     def _answer(self, kq: int, targets: np.ndarray, saved) -> list[Witness | None]:
         p = self.p
-        g = p.grid
         nt = len(targets)
         res: list[Witness | None] = [None] * nt
         if nt == 0:
             return res
         inside = shapely.contains_xy(p.geometry, targets[:, 0], targets[:, 1])
         rob = self._robot_args()
-        x0, y0, h, has, estart, eids, E, eps, delta = self._geo_args()
+        geo, _ = self._geo_args()
         if kq == 0:
             # any point of O outside the disks of t0 is its own witness
             for t in range(nt):
-                if inside[t] and in_any_disk(targets[t, 0], targets[t, 1], 0, *rob) < 0:
+                if inside[t] and in_any_disk(targets[t, 0], targets[t, 1], 0, rob) < 0:
                     res[t] = Witness(points=targets[t:t + 1].copy(), times=p.times[:1].copy())
             return res
         J = 0
@@ -375,8 +379,8 @@ class WitnessSearch:
         if len(sel):
             c_sel = np.empty(len(sel), np.int64)
             j_sel = np.empty(len(sel), np.int64)
-            query_targets(np.ascontiguousarray(tx[sel]), np.ascontiguousarray(ty[sel]), kq, J, sx, sy, sv,
-                   reach, g.ny, g.nx, h, x0, y0, *rob, has, estart, eids, E, eps, c_sel, j_sel)
+            query_targets(np.ascontiguousarray(tx[sel]), np.ascontiguousarray(ty[sel]), kq, J, sx, sy,
+                          sv, reach, rob, geo, c_sel, j_sel)
             cell[sel] = c_sel
             jj[sel] = j_sel
         found = np.flatnonzero(cell >= 0)
@@ -449,14 +453,12 @@ class WitnessSearch:
             chains[t, ks[t] + 1:] = -1
         hx, hy = p.homes
         rob = self._robot_args()
-        x0, y0, h, has, estart, eids, E, eps, delta = self._geo_args()
-        g = p.grid
+        geo, delta = self._geo_args()
         out_x = np.zeros((nt, K))
         out_y = np.zeros((nt, K))
         ok = np.zeros(nt, np.bool_)
         reach1 = np.ascontiguousarray(self.r[:max(K - 1, 1)]) if len(self.r) else np.zeros(1)
-        replay_chains(chains, start_k, xs, ys, hx, hy, reach1, *rob, x0, y0, h, g.ny, g.nx, has, estart,
-                eids, E, eps, delta, out_x, out_y, ok)
+        replay_chains(chains, start_k, xs, ys, hx, hy, reach1, rob, geo, delta, out_x, out_y, ok)
         out = []
         for t in range(nt):
             if not ok[t]:
