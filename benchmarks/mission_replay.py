@@ -36,7 +36,8 @@ import cv2
 import numpy as np
 
 from securezone.io import read_tracks
-from securezone.mission.runner import observer_settings, resolve_scenario
+from securezone.mission.runner import observer_settings
+from securezone.mission.scenario import resolve_scenario
 from securezone.observer import bound as B
 from securezone.observer import kernels as K
 from securezone.observer import pipeline

@@ -88,7 +88,8 @@ def _h(t):
 
 
 def biscay(run_dir):
-    from securezone.mission.runner import resolve_scenario, run_mission
+    from securezone.mission.runner import run_mission
+    from securezone.mission.scenario import resolve_scenario
     from securezone.world.sea import load_world
 
     sc = resolve_scenario("biscay")

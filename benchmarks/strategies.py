@@ -19,7 +19,8 @@ import argparse
 import time
 
 from securezone.errors import InputError
-from securezone.mission.runner import resolve_scenario, run_mission
+from securezone.mission.runner import run_mission
+from securezone.mission.scenario import resolve_scenario
 
 #: (row, scenario, overrides)
 ROWS = [

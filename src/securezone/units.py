@@ -9,7 +9,9 @@ from __future__ import annotations
 import re
 from typing import Any
 
-__all__ = ["parse_duration", "target_column"]
+import numpy as np
+
+__all__ = ["first_time", "parse_duration", "target_column"]
 
 _UNITS = {"s": 1.0, "sec": 1.0, "min": 60.0, "h": 3600.0, "hr": 3600.0, "d": 86400.0, "day": 86400.0,
           "days": 86400.0}
@@ -38,3 +40,9 @@ def target_column(target: float) -> str:
     """``time_to_95_percent_s`` for 0.95: the name summary.json uses for such a time."""
     pct = 100.0 * target
     return f"time_to_{pct:.0f}_percent_s" if abs(pct - round(pct)) < 1e-9 else f"time_to_{pct:g}_percent_s"
+
+
+def first_time(times, fraction, level: float, tol: float = 0.0) -> float | None:
+    """The first time at which ``fraction`` reaches ``level`` (within ``tol``), or None."""
+    k = np.flatnonzero(np.asarray(fraction) >= level - tol)
+    return float(times[k[0]]) if len(k) else None

@@ -13,7 +13,8 @@ import shapely
 from securezone.commands.audit import audit_command
 from securezone.errors import InputError
 from securezone.fleet.failures import Failure, area_lost, reported_mask
-from securezone.mission.runner import Scenario, load_scenario, run_mission
+from securezone.mission.runner import run_mission
+from securezone.mission.scenario import Scenario, load_scenario
 from securezone.proof.run import Run
 
 

@@ -17,7 +17,8 @@ import shapely
 from securezone.errors import InputError
 from securezone.fleet.strategies import FrontsParams, FrontsStrategy, MissionContext, make_strategy
 from securezone.fleet.strategies.fronts import _share, arc_slots, sea_distance
-from securezone.mission.runner import Scenario, run_mission
+from securezone.mission.runner import run_mission
+from securezone.mission.scenario import Scenario
 from securezone.observer.pipeline import unpack
 from securezone.world.sea import World
 

@@ -14,16 +14,16 @@ from PIL import Image
 
 from securezone.cli import main
 from securezone.errors import InputError
-from securezone.mission.runner import (
+from securezone.fleet.strategies.barrier import barrier_arithmetic
+from securezone.mission.runner import run_mission
+from securezone.mission.scenario import (
     OutputSpec,
     Scenario,
-    barrier_arithmetic,
     builtin_scenarios,
     load_scenario,
-    parse_duration,
     resolve_scenario,
-    run_mission,
 )
+from securezone.units import parse_duration
 
 SUMMARY_KEYS = {
     "world_area_km2", "robots", "range_m", "robot_speed_mps", "intruder_speed_mps", "cell_m", "times_s",

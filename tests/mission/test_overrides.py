@@ -7,7 +7,7 @@ import pytest
 from securezone.cli import main
 from securezone.errors import InputError
 from securezone.mission.overrides import override
-from securezone.mission.runner import resolve_scenario
+from securezone.mission.scenario import resolve_scenario
 
 
 def test_override_sets_nested_keys_and_validates():

@@ -19,7 +19,7 @@ import pytest
 
 from securezone.cli import main
 from securezone.errors import InputError
-from securezone.mission.runner import builtin_scenarios
+from securezone.mission.scenario import builtin_scenarios
 from securezone.mission.sweep import (
     FIGURES,
     Study,

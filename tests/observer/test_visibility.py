@@ -294,7 +294,7 @@ def test_observe_uses_line_of_sight_by_default(tmp_path):
 
 def test_scenario_key_occlusion(tmp_path):
     from securezone.errors import InputError
-    from securezone.mission.runner import Scenario, load_scenario
+    from securezone.mission.scenario import Scenario, load_scenario
 
     assert Scenario().occlusion is True
     (tmp_path / "a.yaml").write_text("name: t\nworld: biscay\nocclusion: false\n")

@@ -154,7 +154,8 @@ def _fig5(path: Path) -> None:
 def _fig6(path: Path) -> None:
     import tempfile
 
-    from ..mission.runner import resolve_scenario, run_mission
+    from ..mission.runner import run_mission
+    from ..mission.scenario import resolve_scenario
     from ..viz import mission as vm
 
     sc = resolve_scenario("biscay-quick")

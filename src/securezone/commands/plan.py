@@ -19,7 +19,7 @@ def register(app: typer.Typer) -> None:
         shorter sample period.
         """
         from ..mission.plan import plan_scenario, plan_text
-        from ..mission.runner import resolve_scenario
+        from ..mission.scenario import resolve_scenario
 
         sc = resolve_scenario(scenario)
         typer.echo(plan_text(sc, plan_scenario(sc)))

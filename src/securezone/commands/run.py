@@ -43,7 +43,8 @@ def register(app: typer.Typer) -> None:
         """
         from ..io import check_output_folder
         from ..mission.overrides import override
-        from ..mission.runner import resolve_scenario, run_mission
+        from ..mission.runner import run_mission
+        from ..mission.scenario import resolve_scenario
 
         sc = override(resolve_scenario(scenario), assignments or [])
         check_output_folder(out)

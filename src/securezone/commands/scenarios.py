@@ -14,7 +14,7 @@ def register(app: typer.Typer) -> None:
     ) -> None:
         """List the built-in scenarios of 'securezone run' (or print one with --show)."""
         from ..errors import InputError
-        from ..mission.runner import builtin_scenarios, load_scenario
+        from ..mission.scenario import builtin_scenarios, load_scenario
 
         found = builtin_scenarios()
         if show is not None:

@@ -8,6 +8,7 @@
 - :mod:`.sweep`: ``securezone sweep`` (cases on dask.distributed).
 """
 
-from .runner import MissionResult, Scenario, load_scenario, resolve_scenario, run_mission
+from .runner import MissionResult, run_mission
+from .scenario import Scenario, load_scenario, resolve_scenario
 
 __all__ = ["MissionResult", "Scenario", "load_scenario", "resolve_scenario", "run_mission"]

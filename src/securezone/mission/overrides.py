@@ -11,7 +11,7 @@ from collections.abc import Mapping, Sequence
 from typing import Any
 
 from ..errors import InputError
-from .runner import Scenario, _validate
+from .scenario import Scenario, _validate
 
 __all__ = ["check_key", "override", "scalar", "set_key"]
 

@@ -16,7 +16,7 @@ import math
 from typing import Any
 
 from ..errors import InputError
-from .runner import Scenario
+from .scenario import Scenario
 
 __all__ = ["plan_scenario", "plan_text"]
 

@@ -11,7 +11,7 @@ The pieces, each usable on its own:
 
 - :func:`parse_vary`, :func:`load_study`: the axes (``--vary key=40:120:10``, or a
   ``sweep:`` block in a YAML scenario file, with product and zipped axes), checked
-  against the :class:`securezone.mission.runner.Scenario` schema before any case runs.
+  against the :class:`securezone.mission.scenario.Scenario` schema before any case runs.
 - :func:`plan_cases`: the cartesian product, one :class:`Case` per point, keyed by a
   hash of the resolved scenario (so a rerun finds what is done).
 - :func:`run_case`: one mission, a pure function of its scenario (no shared state, no
@@ -48,9 +48,9 @@ import yaml
 
 from ..errors import InputError
 from ..progress import Progress
-from ..units import parse_duration, target_column
+from ..units import first_time, parse_duration, target_column
 from .overrides import check_key, scalar, set_key
-from .runner import Scenario
+from .scenario import Scenario
 
 __all__ = [
     "FIGURES",
@@ -250,7 +250,7 @@ def load_study(
         Naming the key (and the file and line for a ``sweep:`` block): unknown keys,
         values of the wrong type, empty ranges, keys given twice, no axis at all.
     """
-    from .runner import _validate, _yaml_lines, builtin_scenarios, resolve_scenario
+    from .scenario import _validate, _yaml_lines, builtin_scenarios, resolve_scenario
 
     spec = "biscay" if scenario is None else str(scenario)
     p = Path(spec)
@@ -399,7 +399,7 @@ def plan_cases(study: Study) -> list[Case]:
     """
     from itertools import product
 
-    from .runner import _validate
+    from .scenario import _validate
 
     base = study.base.model_dump(mode="python")
     base_dir = study.base.base_dir
@@ -427,7 +427,7 @@ def plan_cases(study: Study) -> list[Case]:
 
 
 def _culprit(study: Study, values: dict, base: dict, base_dir) -> str:
-    from .runner import _validate
+    from .scenario import _validate
 
     for a in study.axes:
         for k in a.keys:
@@ -449,7 +449,7 @@ def run_case(scenario: Scenario, out: str | Path | None = None) -> dict[str, Any
     Parameters
     ----------
     scenario
-        The mission (:class:`securezone.mission.runner.Scenario`).
+        The mission (:class:`securezone.mission.scenario.Scenario`).
     out
         Write the mission's own outputs there (``run_mission``'s files; the folder must
         be reachable from the worker). ``None``: compute only.
@@ -473,11 +473,6 @@ def run_case(scenario: Scenario, out: str | Path | None = None) -> dict[str, Any
         error = f"{type(e).__name__}: {e}".splitlines()[0]
     return {"summary": summary, "error": error, "elapsed_s": time.perf_counter() - t0,
             "host": socket.gethostname(), "pid": os.getpid()}
-
-
-def _first_time(times: Sequence[float], frac: np.ndarray, level: float) -> float | None:
-    k = np.flatnonzero(np.asarray(frac) >= level - 1e-12)
-    return float(times[k[0]]) if len(k) else None
 
 
 def case_figures(summary: Mapping[str, Any] | None, target: float | None = None) -> dict[str, float]:
@@ -504,7 +499,7 @@ def case_figures(summary: Mapping[str, Any] | None, target: float | None = None)
         if col in summary:  # the mission's own figure (None: never reached)
             out[col] = math.nan if summary[col] is None else float(summary[col])
         elif curve is not None:
-            t = _first_time(curve[0], curve[1], level)
+            t = first_time(curve[0], curve[1], level, tol=1e-12)
             out[col] = math.nan if t is None else t
     return out
 

@@ -6,7 +6,7 @@
 # toward the inner corner at Bayonne. The guaranteed observer (eq. 2) and the smoother
 # (section 4.2) prove which part of the bay no submarine can be in.
 #
-# The arithmetic (what `securezone.mission.runner.barrier_arithmetic` checks at run time):
+# The arithmetic (what `securezone.fleet.strategies.barrier.barrier_arithmetic` checks at run time):
 # - on 1 km cells the observer is only sure of a cell when its farthest corner is within
 #   d, so a 6 km disk clears d_eff = 6 - 1.41 = 4.59 km for sure;
 # - two neighbours c apart overlap on a waist 2 sqrt(d_eff^2 - c^2/4); asking for a 5-cell

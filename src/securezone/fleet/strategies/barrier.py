@@ -897,3 +897,32 @@ def _jsonable(d: dict) -> dict:
         else:
             out[k] = v
     return out
+
+
+def barrier_arithmetic(range_m: float, cell_m: float, waist_cells: float, dt_s: float,
+                       intruder_speed: float, position_error_m: float = 0.0,
+                       scale_min: float = 1.0) -> dict[str, float]:
+    """What a closed chain needs on the raster (see :mod:`securezone.fleet.strategies.barrier`).
+
+    Returns
+    -------
+    dict
+        ``d_eff`` (m): the radius the inner observer is sure to clear around a robot,
+        ``(d - E) scale_min - sqrt(2) h``; ``waist`` (m): the overlap thickness required,
+        ``waist_cells * h``; ``max_spacing`` (m): the largest gap between neighbours of the
+        chain, ``2 sqrt(d_eff² - waist² / 4)``; ``max_advance_speed`` (m/s): the fastest
+        the front may advance so that between two samples it and an intruder close in by
+        less than the waist minus two cells, ``(waist - 2 h) / dt - vbar``.
+    """
+    d_eff = (range_m - position_error_m) * scale_min - math.sqrt(2.0) * cell_m
+    waist = waist_cells * cell_m
+    if d_eff <= 0.5 * waist:
+        raise InputError(
+            f"with cells of {cell_m:g} m a detection range of {range_m:g} m leaves an effective "
+            f"radius of {d_eff:.0f} m, too small for a {waist_cells:g}-cell waist: use smaller "
+            "cells (cell_m) or fewer waist_cells"
+        )
+    max_spacing = 2.0 * math.sqrt(d_eff**2 - 0.25 * waist**2)
+    adv = (waist - 2.0 * cell_m) / dt_s - intruder_speed
+    return {"d_eff": d_eff, "waist": waist, "max_spacing": max_spacing,
+            "max_advance_speed": adv}
