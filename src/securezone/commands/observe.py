@@ -68,6 +68,7 @@ def observe_tracks(
 
 
 def register(app: typer.Typer) -> None:
+    """Add ``securezone observe`` (long: typer reads the options from the signature)."""
     @app.command("observe")
     def observe(
         tracks: list[Path] = typer.Argument(

@@ -442,6 +442,9 @@ def simulate_convoy(
     substeps
         RK4 sub-steps per sample (the history is updated after each); default so that
         each is at most :data:`MAX_SUBSTEP`.
+
+    One function because the convoy's leader, odometer and followers share one time loop
+    (section 2.3); each step is a few vectorized lines.
     """
     base = params or ConvoyParams()
     p = replace(base, followers=followers)

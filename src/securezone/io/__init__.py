@@ -215,6 +215,8 @@ def read_tracks(path: str | Path) -> Tracks:
 
     Raises :class:`InputError` naming the file and line for a missing column, a
     non-numeric, NaN or infinite value, a duplicate (t, robot) or an empty file.
+
+    One function because every check names the file and line of the row at fault: the checks are the length.
     """
     path = Path(path)
     name = str(path)

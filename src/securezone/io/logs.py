@@ -204,6 +204,8 @@ def _utc_seconds(dt: datetime) -> float:
 
 # --- CSV ---------------------------------------------------------------------------
 def _read_csv(path: Path, opts: ReadOptions) -> Tracks:
+    """A CSV log (one function: the column mapping, time parsing and row checks share the
+    line numbers the errors name)."""
     with open(path, newline="") as f:
         reader = csv.reader(f)
         try:

@@ -59,6 +59,8 @@ def write_report(path: str | Path, *, grid, world_raster, frames, positions_at, 
         Page title.
     max_px, max_frames
         Display resolution and the most slider frames (evenly spaced, the last kept).
+
+    One function because it is the page's template: one section after the other.
     """
     import plotly.graph_objects as go
     import plotly.io as pio

@@ -194,6 +194,8 @@ def observe(tracks: Tracks, *, range_m: float, intruder_speed: float,
         A :class:`~securezone.progress.Progress` report (``None``: a bar on a terminal, a
         line every few seconds otherwise; ``False``: none), or a callable
         ``progress(k, t, secured_fraction)`` called after each sample.
+
+    Long because each input is checked, with its own one-line error, before the pass runs.
     """
     if not (math.isfinite(range_m) and range_m > 0):
         raise InputError(f"--range must be a positive number of metres, got {range_m!r}")

@@ -249,6 +249,9 @@ def load_study(
     InputError
         Naming the key (and the file and line for a ``sweep:`` block): unknown keys,
         values of the wrong type, empty ranges, keys given twice, no axis at all.
+
+    Long because every key of a ``sweep:`` block is checked with its own line-aware
+    error before any case runs.
     """
     from .scenario import _validate, _yaml_lines, builtin_scenarios, resolve_scenario
 
@@ -735,6 +738,8 @@ def run_sweep(
     Returns
     -------
     SweepResult
+
+    Long because resuming, the local or remote cluster and the tables share the records of one run.
     """
     t0 = time.perf_counter()
     out = Path(out)

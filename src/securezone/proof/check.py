@@ -53,6 +53,9 @@ def check_witness(
     -------
     list of str
         The problems found; empty when ``path`` is a witness.
+
+    One function on purpose: the independent checker is written straight from the
+    definition, rule after rule, so that it can be read against the paper.
     """
     problems: list[str] = []
     q = np.asarray(path, dtype=float)

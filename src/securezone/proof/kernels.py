@@ -151,6 +151,9 @@ def search_step(proc, nproc, anchors, hx, hy, m, r, cap, k, rob, geo, delta, see
     ``rob``: :class:`Robots`; ``geo``: :class:`~.problem.EdgeGrid`; ``delta``: pull-back
     step; ``seeds``: :class:`Seeds`. At most ``max_eval`` neighbour candidates are fully
     evaluated per cell, best first by their distance to the home ignoring disks and coast.
+
+    One numba kernel because the candidate search, the moves and the entries through the
+    mouth share per-cell state in registers (a split costs calls per cell).
     """
     ax, ay, valid = anchors
     ny, nx = geo.ny, geo.nx

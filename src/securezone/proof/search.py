@@ -242,6 +242,8 @@ class WitnessSearch:
         -------
         dict
             ``{k: [Witness or None per target]}``.
+
+        Long because the forward pass, the saved states the queries need and the answers share the step loop.
         """
         p = self.p
         g = p.grid

@@ -40,6 +40,8 @@ def save_sweep_plot(path: str | Path, study, rows: Sequence[Mapping[str, Any]],
         The sweep's rows (:attr:`securezone.mission.sweep.SweepResult.rows`).
     answer
         :func:`securezone.mission.sweep.smallest_meeting`, marked with stars.
+
+    One function: the two panels of one figure.
     """
     first = study.axes[0]
     xkey = ",".join(first.keys)
