@@ -16,13 +16,13 @@ import shapely
 from shapely.geometry.base import BaseGeometry
 
 from ..errors import InputError
+from ..world.grid import polygon_rings
 from .rounding import (
     Bounds,
     _as_poses,
     _check_range,
     _in_codac_mode,
     _outward,
-    _rings,
     codac_rounding,
     require_codac,
 )
@@ -277,7 +277,7 @@ class LineOfSight(_FootprintBase):
 
     def __post_init__(self) -> None:
         segs = []
-        for ring in _rings(self.world):
+        for ring in polygon_rings(self.world):
             a, b = ring[:-1], ring[1:]
             keep = np.any(a != b, axis=1)
             segs.append(np.hstack([a[keep], b[keep]]))

@@ -10,7 +10,6 @@ from collections.abc import Callable, Sequence
 from typing import TYPE_CHECKING, Any
 
 import numpy as np
-from shapely.geometry.base import BaseGeometry
 
 from ..errors import InputError
 
@@ -207,16 +206,3 @@ def _as_poses(robots: Any) -> np.ndarray:
     if not np.isfinite(p).all():
         raise InputError("robot positions must be finite numbers")
     return p
-
-
-def _rings(geom: BaseGeometry) -> list[np.ndarray]:
-    out = []
-    for poly in getattr(geom, "geoms", [geom]):
-        if poly.is_empty:
-            continue
-        if poly.geom_type != "Polygon":
-            out.extend(_rings(poly))
-            continue
-        out.append(np.asarray(poly.exterior.coords)[:, :2])
-        out.extend(np.asarray(r.coords)[:, :2] for r in poly.interiors)
-    return out

@@ -10,6 +10,7 @@ import shapely
 from shapely.geometry.base import BaseGeometry
 
 from ..errors import InputError
+from ..world.grid import polygon_rings
 from .footprints import Disk, Footprint
 from .rounding import (
     _as_poses,
@@ -17,7 +18,6 @@ from .rounding import (
     _check_range,
     _in_codac_mode,
     _nearest,
-    _rings,
     codac_rounding,
     require_codac,
 )
@@ -37,7 +37,7 @@ def _make_world_sep_class(c: Any) -> type:
             self.geom = geom
             shapely.prepare(geom)
             segs = []
-            for ring in _rings(geom):
+            for ring in polygon_rings(geom):
                 a, b = ring[:-1], ring[1:]
                 keep = np.any(a != b, axis=1)
                 segs.append(np.hstack([a[keep], b[keep]]))

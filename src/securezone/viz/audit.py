@@ -60,11 +60,7 @@ def save_audit_png(path: Path, res, prob, sets, *, shown: int = 80, seed: int = 
     ax.set_ylim(g.y0, g.y0 + g.ny * g.h)
     ax.set_aspect("equal")
     add_scale_bar(ax)
-    if world is not None:
-        draw_graticule(ax, world)
-    else:
-        ax.set_xlabel("x (m)", fontsize=8)
-        ax.set_ylabel("y (m)", fontsize=8)
+    draw_graticule(ax, world, fontsize=8)
     handles = [Line2D([], [], color=COLOURS.get(n, "k"), label=n) for n in names]
     handles.append(Line2D([], [], color="red", label=f"inside the secure zone ({res.inside_secure_zone})"))
     ax.legend(handles=handles, loc="upper right", fontsize=7, framealpha=0.85)

@@ -55,11 +55,7 @@ def draw_escape_map(path: Path, emap, *, paths: int = 12, world=None) -> None:
     ax.set_ylim(g.y0, g.y0 + g.ny * g.h)
     ax.set_aspect("equal")
     add_scale_bar(ax)
-    if world is not None:
-        draw_graticule(ax, world)
-    else:
-        ax.set_xlabel("x (m)")
-        ax.set_ylabel("y (m)")
+    draw_graticule(ax, world, fontsize=9)
     handles = [
         Patch(color=X_BLUE, label="X: possible (raster)"),
         Patch(color=SECURE, label="secure (guaranteed)"),

@@ -109,18 +109,18 @@ def _fmt(v: float, pos: str, neg: str) -> str:
     return f"{s}°{h}"
 
 
-def draw_graticule(ax, world: World, step: float | None = None) -> None:
+def draw_graticule(ax, world: World | None, step: float | None = None, fontsize: float = 7) -> None:
     """Meridians and parallels of a geographic world, labelled where they leave the axes.
 
-    Does nothing but label the axes in kilometres for a metric world.
+    Does nothing but label the axes in metres for a metric world (or no world).
     """
     x0, x1 = ax.get_xlim()
     y0, y1 = ax.get_ylim()
-    fr = world.frame
-    if not fr.geographic:
-        ax.set_xlabel("x (m)", fontsize=7)
-        ax.set_ylabel("y (m)", fontsize=7)
+    if world is None or not world.frame.geographic:
+        ax.set_xlabel("x (m)", fontsize=fontsize)
+        ax.set_ylabel("y (m)", fontsize=fontsize)
         return
+    fr = world.frame
     bx, by = np.meshgrid(np.linspace(x0, x1, 9), np.linspace(y0, y1, 9))
     lon, lat = fr.to_input(bx.ravel(), by.ravel())
     lon0, lon1 = float(np.min(lon)), float(np.max(lon))

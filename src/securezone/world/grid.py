@@ -156,13 +156,14 @@ def available_memory() -> int:
 
 
 # --- exact rasterization -----------------------------------------------------------
-def _rings(geom: BaseGeometry) -> list[np.ndarray]:
+def polygon_rings(geom: BaseGeometry) -> list[np.ndarray]:
+    """Every ring (exteriors and holes) of a (multi)polygon, as ``(k, 2)`` coordinates."""
     rings = []
     for poly in getattr(geom, "geoms", [geom]):
         if poly.is_empty:
             continue
         if poly.geom_type != "Polygon":
-            rings.extend(_rings(poly))
+            rings.extend(polygon_rings(poly))
             continue
         rings.append(np.asarray(poly.exterior.coords)[:, :2])
         rings.extend(np.asarray(r.coords)[:, :2] for r in poly.interiors)
@@ -181,7 +182,7 @@ def boundary_cells(grid: Grid, geom: BaseGeometry) -> np.ndarray:
     mask = np.zeros(grid.shape, dtype=bool)
     h = grid.h
     eps = 1e-9
-    for ring in _rings(geom):
+    for ring in polygon_rings(geom):
         u = (ring[:, 0] - grid.x0) / h  # column coordinate
         v = (ring[:, 1] - grid.y0) / h  # row coordinate
         pu, pv = u[:-1], v[:-1]
@@ -237,7 +238,7 @@ def boundary_cells(grid: Grid, geom: BaseGeometry) -> np.ndarray:
 
 def _center_fill(grid: Grid, geom: BaseGeometry) -> np.ndarray:
     """Cells whose centre lies inside ``geom`` (even-odd rule over all rings)."""
-    rings = _rings(geom)
+    rings = polygon_rings(geom)
     if not rings:
         return np.zeros(grid.shape, dtype=bool)
     segs = np.concatenate([np.column_stack([r[:-1], r[1:]]) for r in rings])
