@@ -159,7 +159,8 @@ def _mouth(ax, world: World, open_boundary: bool) -> None:
         ax.plot(c[:, 0], c[:, 1], color="k", lw=0.8, ls="--", zorder=4)
 
 
-def _legend(ax, open_boundary: bool, has_anti: bool, has_band: bool, mouth: bool, loc="upper left"):
+def _legend(ax, open_boundary: bool, has_anti: bool, has_band: bool, mouth: bool, loc="upper left",
+            fontsize: float = 6.5, below: bool = False):
     h = [Patch(color=X_BLUE, label="X: an intruder may be here"),
          Patch(color=SECURE, label="secure (guaranteed, causal)")]
     if has_anti:
@@ -174,7 +175,11 @@ def _legend(ax, open_boundary: bool, has_anti: bool, has_band: bool, mouth: bool
             h.append(plt.Line2D([], [], color="k", lw=0.8, ls="--", label="mouth (closed)"))
     h.append(Patch(color=LAND, label="land"))
     h.append(Patch(color=OCEAN, label="sea outside O"))
-    ax.legend(handles=h, loc=loc, fontsize=6.5, framealpha=0.9)
+    if below:  # under the map, where it hides nothing
+        ax.legend(handles=h, loc="upper center", bbox_to_anchor=(0.5, -0.08), ncol=2,
+                  fontsize=fontsize, frameon=False)
+    else:
+        ax.legend(handles=h, loc=loc, fontsize=fontsize, framealpha=0.9)
 
 
 def _days(t: float) -> str:
@@ -259,19 +264,23 @@ def _render_frames(world: World, wr: WorldRaster, times: Array, positions: Array
     g = wr.grid
     ocean = _ocean_mask(world, wr)
     aspect = g.ny / g.nx
-    fig, ax = plt.subplots(figsize=(size, size * aspect + 0.45), dpi=dpi)
+    fig, ax = plt.subplots(figsize=(size, size * aspect + 0.45 + 0.22 * size), dpi=dpi)
     try:
         causal, anti = masks(int(idx[0]))
         im = ax.imshow(class_raster(wr, causal, None, anti, ocean), origin="lower", extent=g.extent,
                        cmap=_CMAP, vmin=0, vmax=5, interpolation="nearest", zorder=1)
         _mouth(ax, world, open_boundary)
         (line,) = ax.plot([], [], color="k", lw=0.5, alpha=0.7, zorder=5)
-        (dots,) = ax.plot([], [], "o", ms=2.2, mfc=ROBOT, mec="k", mew=0.25, zorder=6)
+        # robots large enough to see at the frame size (a few hundred pixels for a sea)
+        (dots,) = ax.plot([], [], "o", ms=max(2.5, 0.6 * size), mfc=ROBOT, mec="k", mew=0.3, zorder=6)
         ax.set_xlim(g.x0, g.x0 + g.nx * g.h)
         ax.set_ylim(g.y0, g.y0 + g.ny * g.h)
         ax.set_aspect("equal")
         draw_graticule(ax, world)
         add_scale_bar(ax)
+        # every frame says what its colours are (a frame is often seen alone)
+        _legend(ax, open_boundary, anti is not None, False, world.mouth is not None,
+                fontsize=max(4.5, 1.1 * size), below=True)
         ttl = ax.set_title("", fontsize=7.5)
         fig.tight_layout()
         frames = []
