@@ -61,6 +61,17 @@ def draw_static(
     x0, y0, x1, y1 = world_geom.bounds
     ax1.set_xlim(x0 - d * 0.05, x1 + d * 0.05)
     ax1.set_ylim(y0 - d * 0.05, y1 + d * 0.05)
+    from matplotlib.lines import Line2D
+    from matplotlib.patches import Patch
+
+    legend = [Patch(color="#8fb8e8", label="X: an intruder may be here (eq. 12)"),
+              Patch(color="#ffe14d", label="undecided: band (raster) / boundary boxes (codac)"),
+              Patch(color="#e040e0", label="secure (guaranteed inner)"),
+              Line2D([], [], ls="", marker=".", color="k", label="robots")]
+    fig.legend(handles=legend, loc="lower center", ncol=4, fontsize=8, frameon=False)
+    for ax in (ax1, ax2):
+        ax.set_xlabel("x (m)", fontsize=8)
+    ax1.set_ylabel("y (m)", fontsize=8)
     verdict = "OK" if check.ok else "FAILED"
     fig.suptitle(
         f"Static secure zone at t={t:g} (eq. 12, figure 5a), range {d:g} m, "
