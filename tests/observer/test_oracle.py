@@ -133,7 +133,8 @@ def test_rasterization_is_exact_on_the_scenarios(name):
 # --- the paper's baseline -------------------------------------------------------------
 @pytest.mark.parametrize(("name", "c"), CASES, ids=IDS)
 def test_baseline_is_measured(name, c, record_property):
-    """Record (not assert) the baseline's violation and missed band beside the observer's."""
+    """The oracle catches the paper's plain recipe (not guaranteed) claiming area that is not
+    secure, on every scenario, where the guaranteed observer claims none: the oracle can fail."""
     r = result(name, c)
     b, g = r.last.baseline, r.last.inner
     print(
@@ -142,7 +143,8 @@ def test_baseline_is_measured(name, c, record_property):
     )
     record_property("baseline_violation_pct", b.violation_pct)
     record_property("baseline_band_cells", b.band)
-    assert math.isfinite(b.violation_pct) and math.isfinite(b.band)
+    assert b.violation_pct > 0.1, "the oracle no longer sees the baseline's violations"
+    assert g.violation_pct < 1e-9  # GEOS rounding only
 
 
 @pytest.mark.parametrize(
