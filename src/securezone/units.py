@@ -11,7 +11,7 @@ from typing import Any
 
 import numpy as np
 
-__all__ = ["first_time", "parse_duration", "target_column"]
+__all__ = ["first_time", "format_area", "parse_duration", "target_column"]
 
 _UNITS = {"s": 1.0, "sec": 1.0, "min": 60.0, "h": 3600.0, "hr": 3600.0, "d": 86400.0, "day": 86400.0,
           "days": 86400.0}
@@ -46,3 +46,14 @@ def first_time(times, fraction, level: float, tol: float = 0.0) -> float | None:
     """The first time at which ``fraction`` reaches ``level`` (within ``tol``), or None."""
     k = np.flatnonzero(np.asarray(fraction) >= level - tol)
     return float(times[k[0]]) if len(k) else None
+
+
+def format_area(m2: float) -> str:
+    """One format for areas in every message: km² with thousands separators, 4 significant
+    digits below 1,000 km², m² below 0.01 km²."""
+    km2 = m2 / 1e6
+    if abs(km2) >= 1000:
+        return f"{km2:,.0f} km²"
+    if abs(km2) >= 0.01 or km2 == 0:
+        return f"{km2:.4g} km²"
+    return f"{m2:.4g} m²"

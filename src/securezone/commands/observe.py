@@ -14,6 +14,7 @@ import typer
 from ..io import check_output_folder
 from ..io.logs import ReadOptions, parse_columns, read_logs
 from ..mission.observe import check_crs, observe, write_observation
+from ..units import format_area
 from ._args import parse_bbox, parse_floats
 
 __all__ = ["register", "observe_tracks"]
@@ -154,7 +155,8 @@ def register(app: typer.Typer) -> None:
             open_boundary=open_boundary, log_format=log_format, columns=columns, topic=topic,
             origin=origin, sample_period=sample_period, crs=crs, gis=gis, occlusion=occlusion)
         typer.echo(
-            f"secure zone at t={s['times_s'][-1]:g} s: {s['secure_area_km2'][-1]:.6g} km² guaranteed, "
-            f"{s['secure_area_outer_km2'][-1]:.6g} km² at most, of {s['world_area_km2']:.6g} km² "
+            f"secure zone at t={s['times_s'][-1]:g} s: {format_area(s['secure_area_km2'][-1] * 1e6)} "
+            f"guaranteed, {format_area(s['secure_area_outer_km2'][-1] * 1e6)} at most, of "
+            f"{format_area(s['world_area_km2'] * 1e6)} "
             f"({s['samples']} samples, {s['elapsed_s']:.1f} s) -> {out}"
         )

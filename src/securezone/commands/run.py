@@ -45,6 +45,7 @@ def register(app: typer.Typer) -> None:
         from ..mission.overrides import override
         from ..mission.runner import run_mission
         from ..mission.scenario import resolve_scenario
+        from ..units import format_area
 
         sc = override(resolve_scenario(scenario), assignments or [])
         check_output_folder(out)
@@ -53,8 +54,9 @@ def register(app: typer.Typer) -> None:
         res = run_mission(sc, out, progress=progress)
         s = res.summary
         frac = s["secured_fraction_final"]
-        msg = (f"{sc.name}: {100 * frac:.1f}% of {s['world_area_km2']:,.0f} km² proven secure after "
-               f"{s['duration_s'] / 86400:.2f} days ({s['robots']} robots, {s['samples']} samples, "
+        msg = (f"{sc.name}: {100 * frac:.1f}% of {format_area(s['world_area_km2'] * 1e6)} proven "
+               f"secure after {s['duration_s'] / 86400:.2f} days ({s['robots']} robots, "
+               f"{s['samples']} samples, "
                f"{s['elapsed_s']:.0f} s, {'line-of-sight' if s.get('occlusion') else 'plain-disk'} "
                f"footprints) -> {out}")
         typer.echo(msg)

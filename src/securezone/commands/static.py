@@ -26,6 +26,7 @@ import typer
 from ..errors import InputError
 from ..io import check_output_folder, read_tracks, write_json
 from ..mission.static import CrossCheck, positions_at, static_case
+from ..units import format_area
 from ..viz.static import draw_static
 from ..world.sea import World, load_world
 from ._args import parse_bbox
@@ -59,14 +60,14 @@ def run_static(
     write_json(out / "static.json", case.summary(at, d, geom.area, occlusion))
     grid = case.raster.world.grid
     echo(f"static secure zone at t={at:g}: {len(positions)} robots, range {d_eff:g} m, "
-         f"world {geom.area:.6g} m²")
-    echo(f"  raster ({raster}, cell {grid.h:g} m): inner {check.raster_inner:.6g} m², "
-         f"outer {check.raster_outer:.6g} m²")
-    echo(f"  codac  (eps {case.eps_m:g} m):  inner {check.codac_inner:.6g} m², "
-         f"outer {check.codac_outer:.6g} m² ({case.paving.n_inner} inner + "
+         f"world {format_area(geom.area)}")
+    echo(f"  raster ({raster}, cell {grid.h:g} m): inner {format_area(check.raster_inner)}, "
+         f"outer {format_area(check.raster_outer)}")
+    echo(f"  codac  (eps {case.eps_m:g} m):  inner {format_area(check.codac_inner)}, "
+         f"outer {format_area(check.codac_outer)} ({case.paving.n_inner} inner + "
          f"{case.paving.n_boundary} boundary boxes, {case.paving.elapsed_s:.2f} s)")
-    echo(f"  disagreement: raster inner outside codac outer {check.raster_outside_codac:.3g} m², "
-         f"codac inner outside raster outer {check.codac_outside_raster:.3g} m² -> "
+    echo(f"  disagreement: raster inner outside codac outer {format_area(check.raster_outside_codac)}, "
+         f"codac inner outside raster outer {format_area(check.codac_outside_raster)} -> "
          + ("OK" if check.ok else "CROSS-CHECK FAILED"))
     return check
 
