@@ -8,9 +8,11 @@ reaches it, never the observer itself:
 - ``silent``: the robot keeps moving but its positions are lost during the span;
 - ``drift``: its position error grows to ``error_m`` during the span. A detection disk
   of eq. (11) of a robot known to within ``error_m`` is certain only within
-  ``d - error_m``; the observer has one position-error bound for the whole fleet, so
-  a drifting robot's reports are dropped for the span (the safe side: fewer detections
-  can only shrink the inner approximation of S).
+  ``d - error_m``: the observer raises the inner bound on that shrunk disk (nothing when
+  ``error_m >= d``) and the outer approximation keeps ``d + error_m``
+  (:func:`position_errors`, ``errors=`` of :func:`securezone.observer.bound.step`). The
+  simulation reports the true position during a drift (only the bound grows), so the
+  run record's full-range disks (``escape``, ``audit``) are the truth.
 
 :func:`reported_mask` says, per sample and robot, whether the position reaches the
 observer, the run record (``escape``, ``audit``) and ``tracks.csv``.
@@ -79,11 +81,24 @@ class Failure(BaseModel):
 
 
 def reported_mask(failures, times: np.ndarray, n: int) -> np.ndarray:
-    """``(K, n)`` booleans: robot ``i``'s position at ``times[k]`` reaches the observer."""
+    """``(K, n)`` booleans: robot ``i``'s position at ``times[k]`` reaches the observer
+    (``stop`` and ``silent`` spans drop it; a ``drift`` reports with a larger error)."""
     rep = np.ones((len(times), n), bool)
     for f in failures:
-        rep[:, f.robot] &= ~f.active(times)
+        if f.kind != "drift":
+            rep[:, f.robot] &= ~f.active(times)
     return rep
+
+
+def position_errors(failures, times: np.ndarray, n: int, base_m: float = 0.0) -> np.ndarray:
+    """``(K, n)`` position-error bounds (m) of each report: ``base_m`` (the scenario's
+    ``position_error_m``), or a drift's ``error_m`` during its span if larger."""
+    err = np.full((len(times), n), float(base_m))
+    for f in failures:
+        if f.kind == "drift":
+            on = f.active(times)
+            err[on, f.robot] = np.maximum(err[on, f.robot], f.error_m)
+    return err
 
 
 def stopped_mask(failures, t: float, n: int) -> np.ndarray:

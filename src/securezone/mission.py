@@ -643,9 +643,15 @@ def run_mission(
     positions = np.empty((nsamp + 1, n, 2))
     positions[0] = x[:, :2]
     # what reaches the observer and the run record (failures: securezone.failures)
-    from .failures import reported_mask, stopped_mask
+    from .failures import position_errors, reported_mask, stopped_mask
 
     reported = reported_mask(sc.failures, times, n)
+    # per-report error bounds: a drifting robot sees a disk of d - error_m (None: none drift)
+    errors = (position_errors(sc.failures, times, n, sc.position_error_m)
+              if any(f.kind == "drift" for f in sc.failures) else None)
+
+    def errs(k: int):
+        return None if errors is None else errors[k][reported[k]]
     track_err = 0.0
     online = None
     view = None
@@ -653,7 +659,7 @@ def run_mission(
         from .observer.bound import Observer
 
         online = Observer(wr, settings)
-        online.start(0.0, x[reported[0], :2])
+        online.start(0.0, x[reported[0], :2], errors=errs(0))
     t0_fleet = time.perf_counter()
     try:
         for k in range(nsamp):
@@ -672,7 +678,7 @@ def run_mission(
                     x[held] = x_held
             positions[k + 1] = x[:, :2]
             if online is not None:
-                online.update(float(times[k + 1]), x[reported[k + 1], :2])
+                online.update(float(times[k + 1]), x[reported[k + 1], :2], errors=errs(k + 1))
             if bar is not None:
                 bar.set_postfix_str(f"fleet t={times[k + 1] / 3600:.1f} h", refresh=False)
                 bar.update(1)
@@ -700,14 +706,15 @@ def run_mission(
                                           .tolist()))
         t0_obs = time.perf_counter()
         pos_list = [positions[k][reported[k]] for k in range(nsamp + 1)]
+        err_list = None if errors is None else [errs(k) for k in range(nsamp + 1)]
         if sc.smoother:
             res = run_smoother(wr, settings, times, pos_list, keep=keep,
-                               progress=lambda stage, k, t, f: cb(stage)(k, t, f))
+                               progress=lambda stage, k, t, f: cb(stage)(k, t, f), errors=err_list)
             fwd, bwd = res.forward, res.backward
             smoothed = res.smoothed_area
         else:
             fwd = run_pass(wr, settings, times, pos_list, keep=keep, store_possible=True,
-                           progress=cb("forward"))
+                           progress=cb("forward"), errors=err_list)
             bwd, smoothed = None, None
         observer_s = time.perf_counter() - t0_obs
     finally:

@@ -63,6 +63,7 @@ def run_pass(
     keep: Sequence[int] = (),
     store_possible: bool = False,
     progress: Callable[[int, float, float], None] | None = None,
+    errors: Sequence[np.ndarray | None] | None = None,
 ) -> PassResult:
     """Run the observer over every sample.
 
@@ -82,6 +83,9 @@ def run_pass(
         Keep the packed possible set of every sample.
     progress
         Called as ``progress(k, t, secured_fraction)`` after each sample.
+    errors
+        Optional per-sample ``(n_k,)`` position-error bounds of the robots in
+        ``positions`` (a drifting robot sees a disk of ``d - E_i``, :func:`observer.bound.step`).
     """
     t0 = _time.perf_counter()
     times = np.asarray(times, dtype=float)
@@ -98,10 +102,11 @@ def run_pass(
     state = None
     for idx in order:
         t = -times[idx] if reverse else times[idx]
+        err = None if errors is None else errors[idx]
         if state is None:
-            state = init(model, t, positions[idx])
+            state = init(model, t, positions[idx], errors=err)
         else:
-            state = step(model, state, t, positions[idx], inplace=True)
+            state = step(model, state, t, positions[idx], inplace=True, errors=err)
         area_in[idx] = state.area_in.sum() * world.grid.cell_area
         area_out[idx] = state.area_out.sum() * world.grid.cell_area
         if possible is not None or idx in keep:
@@ -148,6 +153,7 @@ def run_smoother(
     *,
     keep: Sequence[int] = (),
     progress: Callable[[str, int, float, float], None] | None = None,
+    errors: Sequence[np.ndarray | None] | None = None,
 ) -> SmootherResult:
     """Forward-backward smoother of section 4.2.
 
@@ -163,6 +169,7 @@ def run_smoother(
         keep=keep,
         store_possible=True,
         progress=(lambda k, t, f: progress("forward", k, t, f)) if progress else None,
+        errors=errors,
     )
     K = len(times)
     nx = world.grid.nx
@@ -184,6 +191,7 @@ def run_smoother(
         keep=keep,
         store_possible=True,
         progress=_bwd_progress,
+        errors=errors,
     )
     bwd_possible = bwd.possible
     for k in range(K):

@@ -13,7 +13,7 @@ import oracle as orc
 import pytest
 import shapely
 
-from securezone.failures import Failure, reported_mask
+from securezone.failures import Failure, position_errors, reported_mask
 from securezone.grid import Grid, rasterize
 from securezone.observer import ObserverSettings
 from securezone.pipeline import run_pass, unpack
@@ -36,12 +36,16 @@ def _fleet() -> np.ndarray:
 POS = _fleet()
 
 
-def _observe(failures):
+def _observe(failures, *, with_errors=True):
+    """The observer on the reported positions, with each report's error bound (a
+    drifting robot: ``error_m``); ``with_errors=False`` forgets the bounds (wrong)."""
     grid = Grid.covering(WORLD.bounds, H)
     wr = rasterize(grid, WORLD)
     rep = reported_mask(failures, TIMES, POS.shape[1])
+    err = position_errors(failures, TIMES, POS.shape[1])
     res = run_pass(wr, ObserverSettings(range=D, intruder_speed=VBAR), TIMES,
-                   [POS[k][rep[k]] for k in range(len(TIMES))], store_possible=True)
+                   [POS[k][rep[k]] for k in range(len(TIMES))], store_possible=True,
+                   errors=[err[k][rep[k]] for k in range(len(TIMES))] if with_errors else None)
     return wr, rep, res
 
 
@@ -53,7 +57,9 @@ class _FailureOracle(orc.Oracle):
     def see(self, k: int, rep: np.ndarray) -> shapely.Geometry:
         t = TIMES[k]
         shrunk = {f.robot: f.error_m for f in self.failures if f.kind == "drift" and f.active(t)}
-        parts = [orc.disks(POS[k][rep[k]], self.d, self.quad_segs)]
+        plain = rep[k].copy()
+        plain[list(shrunk)] = False
+        parts = [orc.disks(POS[k][plain], self.d, self.quad_segs)]
         for i, e in shrunk.items():
             if e < self.d:
                 parts.append(orc.disks(POS[k][i:i + 1], self.d - e, self.quad_segs))
@@ -83,6 +89,8 @@ CASES = {
     "silent": [Failure(robot=i, at=900, kind="silent", **{"for": 900}) for i in (1, 2, 3, 4)],
     "stop": [Failure(robot=i, at=900, kind="stop") for i in (2, 3)],
     "drift": [Failure(robot=i, at=900, kind="drift", error_m=400, **{"for": 900}) for i in (2, 3)],
+    # a drift as large as the range: that robot sees nothing certain
+    "drift-blind": [Failure(robot=i, at=900, kind="drift", error_m=D, **{"for": 900}) for i in (2, 3)],
 }
 KEEP = [10, 15, 20, 25, 30, 40, 50, 60]
 
@@ -138,3 +146,24 @@ def test_silent_span_shrinks_where_an_intruder_could_pass_and_grows_back():
     s40 = secure(40)
     assert not (s14 & ~s40).any()
     assert wr.area_of(s40) >= 0.99 * wr.area
+
+
+def test_a_drifting_robot_observes_a_shrunk_disk():
+    """Drift keeps the robot's ``d - error_m`` disk: between the zone of dropped reports
+    (a blind drift) and the zone of the exact positions, strictly; forgetting the error
+    bound (full disks around the drifting robots) overclaims against the oracle."""
+    g = None
+    areas = {}
+    for kind in ("drift", "drift-blind"):
+        wr, _, res = _observe(CASES[kind])
+        g = wr.grid
+        areas[kind] = res.secure_area[25]
+    wr, _, exact = _observe([])
+    assert areas["drift-blind"] < areas["drift"] < exact.secure_area[25]
+    # the shrunk disks seal more than nothing: at least a few cells
+    assert areas["drift"] - areas["drift-blind"] > 10 * g.h ** 2
+    want = _oracle(CASES["drift"], {25})
+    wr, _, wrong = _observe(CASES["drift"], with_errors=False)
+    inner = wr.outer & ~unpack(wrong.possible[25], g.nx)
+    c = orc.compare(inner, g.x0, g.y0, g.h, WORLD, want[25])
+    assert c.violation > 1e-3 * c.oracle_area

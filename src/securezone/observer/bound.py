@@ -364,12 +364,39 @@ def _outer_sources(model: ObserverModel, state: ObserverState, px, py, dirty) ->
         )
 
 
+def _error_groups(settings: ObserverSettings, n: int, errors) -> list[tuple[np.ndarray, float]]:
+    """Robots grouped by position error: ``[(index array, error_m), ...]``.
+
+    ``errors`` (``(n,)`` metres or ``None``) are per-robot bounds for this sample (a
+    drifting robot, :mod:`securezone.failures`); each robot uses
+    ``max(settings.position_error, errors[i])``.
+    """
+    if errors is None or n == 0:
+        return [(np.arange(n), settings.position_error)]
+    e = np.maximum(np.asarray(errors, np.float64).reshape(-1), settings.position_error)
+    if e.shape != (n,) or not np.isfinite(e).all():
+        raise InputError(f"position errors must be {n} finite numbers of metres, one a robot")
+    return [(np.flatnonzero(e == v), float(v)) for v in np.unique(e)]
+
+
+def _group(settings: ObserverSettings, px, py, idx, err: float, ngroups: int):
+    """Settings with this group's position error, and its robots' coordinates."""
+    s = settings if err == settings.position_error else replace(settings, position_error=err)
+    if ngroups == 1:
+        return s, px, py
+    return s, np.ascontiguousarray(px[idx]), np.ascontiguousarray(py[idx])
+
+
 def _observe_disks(
-    model: ObserverModel, state: ObserverState, px, py, footprints
+    model: ObserverModel, state: ObserverState, px, py, footprints, errors=None
 ) -> tuple[np.ndarray, np.ndarray]:
-    """Apply the detections of one sample to both bounds; return touched tile masks."""
+    """Apply the detections of one sample to both bounds; return touched tile masks.
+
+    A robot known to within ``E_i`` (``errors``) raises the inner bound on its disk of
+    ``(d - E_i) scale_min`` (nothing when ``E_i >= d``) and cuts the outer bound with
+    ``(d + E_i) scale_max`` (eq. 11 on the safe side of each approximation).
+    """
     g = model.grid
-    s = model.settings
     touched = np.zeros(model.ntiles, dtype=bool)
     dirty = np.zeros(model.ntiles, dtype=bool)
     # The open boundary is a permanent source of X for the inner bound (an intruder
@@ -377,50 +404,59 @@ def _observe_disks(
     ci, cj = model.mouth_i, model.mouth_j
     if len(ci):
         K.apply_sources(state.E, state.R, ci, cj, touched, state.bmin)
-    dpx, dpy = px, py  # robots whose footprint is the plain disk
-    if len(px) and s.inner_range > 0 and s.occlusion is not None:
-        dpx, dpy = _observe_visible(model, state, px, py, touched)
-    if len(dpx) and s.inner_range > 0:
-        order, bstart, bend, bsize, bx0, by0 = _buckets(dpx, dpy, s.inner_range, g)
-        sval = 2 * (state.k % 32767) + 1
-        K.seen_raise(
-            state.E,
-            state.R,
-            dpx,
-            dpy,
-            s.inner_range,
-            g.x0,
-            g.y0,
-            g.h,
-            touched,
-            ci,
-            cj,
-            order,
-            bstart,
-            bend,
-            bsize,
-            bx0,
-            by0,
-            model.stamp,
-            np.uint16(sval),
-            model.coast,
-        )
+    groups = _error_groups(model.settings, len(px), errors)
+    sval = 2 * (state.k % 32767) + 1
+    for gi, (idx, err) in enumerate(groups):
+        s, gx, gy = _group(model.settings, px, py, idx, err, len(groups))
+        if gi:  # the stamp says "done at this step": another group's radius must redo the cells
+            model.stamp[:] = 0
+        dpx, dpy = gx, gy  # robots whose footprint is the plain disk
+        if len(gx) and s.inner_range > 0 and s.occlusion is not None:
+            dpx, dpy = _observe_visible(model, state, gx, gy, touched, s)
+        if len(dpx) and s.inner_range > 0:
+            order, bstart, bend, bsize, bx0, by0 = _buckets(dpx, dpy, s.inner_range, g)
+            K.seen_raise(
+                state.E,
+                state.R,
+                dpx,
+                dpy,
+                s.inner_range,
+                g.x0,
+                g.y0,
+                g.h,
+                touched,
+                ci,
+                cj,
+                order,
+                bstart,
+                bend,
+                bsize,
+                bx0,
+                by0,
+                model.stamp,
+                np.uint16(sval),
+                model.coast,
+            )
     _outer_sources(model, state, px, py, dirty)
-    if len(px):
-        K.outer_cut(
-            state.G, model.Kp, state.left, state.Ro, px, py, s.outer_range, model.K, g.x0, g.y0, g.h,
-            dirty,
-        )
+    for idx, err in groups:
+        s, gx, gy = _group(model.settings, px, py, idx, err, len(groups))
+        if len(gx):
+            K.outer_cut(
+                state.G, model.Kp, state.left, state.Ro, gx, gy, s.outer_range, model.K, g.x0, g.y0, g.h,
+                dirty,
+            )
     for fp in footprints or ():
         _apply_footprint(model, state, fp, touched, dirty)
     return touched, dirty
 
 
-def _observe_visible(model: ObserverModel, state: ObserverState, px, py, touched):
-    """Line-of-sight raise for the robots with land within reach; returns the others."""
+def _observe_visible(model: ObserverModel, state: ObserverState, px, py, touched, s=None):
+    """Line-of-sight raise for the robots with land within reach; returns the others.
+
+    ``s``: the settings with these robots' position error (default the model's)."""
     from .visibility import los_raise
 
-    s = model.settings
+    s = model.settings if s is None else s
     g = model.grid
     coast = s.occlusion.coast
     err = s.position_error * s.scale_max  # the position error in the metric frame
@@ -577,8 +613,11 @@ def _recount(model: ObserverModel, state: ObserverState, tiles: np.ndarray) -> N
         )
 
 
-def init(model: ObserverModel, t0: float, positions, footprints=None) -> ObserverState:
-    """The observer at the first sample: ``X(t0) = O`` minus what is seen at ``t0``."""
+def init(model: ObserverModel, t0: float, positions, footprints=None, *, errors=None) -> ObserverState:
+    """The observer at the first sample: ``X(t0) = O`` minus what is seen at ``t0``.
+
+    ``errors``: optional ``(n,)`` per-robot position-error bounds (m) at ``t0``, see
+    :func:`step`."""
     w = model.world
     # zeros are X(t0) = O on cells wholly in O: only tiles with other cells are written
     E = lazy_zeros(model.grid.shape, np.float32)
@@ -613,7 +652,7 @@ def init(model: ObserverModel, t0: float, positions, footprints=None) -> Observe
     state.fmin[:] = np.inf
     state.nxin[:] = model.n_outer
     px, py = _positions(positions)
-    touched, dirty = _observe_disks(model, state, px, py, footprints)
+    touched, dirty = _observe_disks(model, state, px, py, footprints, errors)
     _recount(model, state, touched)
     _retighten_near(model, state, px, py, touched)
     passes = 2
@@ -630,6 +669,7 @@ def step(
     footprints=None,
     *,
     inplace: bool = False,
+    errors=None,
 ) -> ObserverState:
     """One sample of eq. (2): dilate by ``vbar (t - t_prev)``, intersect with O, remove
     what the robots see at ``t``.
@@ -648,6 +688,11 @@ def step(
         Optional non-disk sensors, objects with ``cells(grid) -> (i0, j0, inside, touch)``.
     inplace
         Update ``state``'s arrays instead of copying them (what the runner does).
+    errors
+        Optional ``(n,)`` position-error bounds (m) of these robots at ``t`` (e.g. a
+        drifting robot, :mod:`securezone.failures`); each robot uses the larger of its
+        own and ``settings.position_error``: its inner disk shrinks to ``d - E_i``
+        (none when ``E_i >= d``), its outer disk grows to ``d + E_i``.
     """
     if not t > state.t:
         raise InputError(f"sample times must increase: got t={t!r} after t={state.t!r}")
@@ -682,7 +727,7 @@ def step(
     st.ro_last = ro
     # 3. detections, then the eager re-tightening around the robots
     px, py = _positions(positions)
-    touched, dirty = _observe_disks(model, st, px, py, footprints)
+    touched, dirty = _observe_disks(model, st, px, py, footprints, errors)
     _retighten_near(model, st, px, py, touched)
     passes = max(1, int(math.ceil(ro / (2 * g.h))))  # a pass carries bounds 2 cells
     changed = _relax(model, st, dirty, passes)
@@ -773,14 +818,14 @@ class Observer:
     def grid(self) -> Grid:
         return self.model.grid
 
-    def start(self, t0: float, positions, footprints=None) -> ObserverState:
-        self.state = init(self.model, t0, positions, footprints)
+    def start(self, t0: float, positions, footprints=None, *, errors=None) -> ObserverState:
+        self.state = init(self.model, t0, positions, footprints, errors=errors)
         return self.state
 
-    def update(self, t: float, positions, footprints=None) -> ObserverState:
+    def update(self, t: float, positions, footprints=None, *, errors=None) -> ObserverState:
         if self.state is None:
-            return self.start(t, positions, footprints)
-        self.state = step(self.model, self.state, t, positions, footprints, inplace=True)
+            return self.start(t, positions, footprints, errors=errors)
+        self.state = step(self.model, self.state, t, positions, footprints, inplace=True, errors=errors)
         return self.state
 
     def _need(self) -> ObserverState:
