@@ -655,6 +655,11 @@ def run_mission(
     track_err = 0.0
     online = None
     view = None
+    # what the strategy may read: the last *reported* state of each robot (a silent robot's
+    # last report, nothing new from a stopped one); each robot's own state enters only its
+    # own tracking law (step_tracking)
+    known = x.copy()
+    strategy.report(0.0, reported[0].copy(), known.copy())
     if strategy.needs_secure_zone:
         from .observer.bound import Observer
 
@@ -668,7 +673,7 @@ def run_mission(
                 if online is not None:
                     view = SecureZoneView(t=online.state.t, grid=grid, secure=online.secure_inner(),
                                           fraction=online.secure_area() / world_area)
-                ref = strategy.references(float(t), x, view)
+                ref = strategy.references(float(t), known.copy(), view)
                 if j == 0:
                     track_err = max(track_err, float(np.max(np.linalg.norm(ref.w - x[:, :2], axis=1))))
                 held = stopped_mask(sc.failures, float(t), n) if sc.failures else None
@@ -677,6 +682,8 @@ def run_mission(
                 if x_held is not None:  # a stopped robot holds its position
                     x[held] = x_held
             positions[k + 1] = x[:, :2]
+            known[reported[k + 1]] = x[reported[k + 1]]
+            strategy.report(float(times[k + 1]), reported[k + 1].copy(), known.copy())
             if online is not None:
                 online.update(float(times[k + 1]), x[reported[k + 1], :2], errors=errs(k + 1))
             if bar is not None:

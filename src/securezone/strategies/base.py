@@ -12,8 +12,9 @@ Life cycle, as :func:`securezone.mission.run_mission` drives it::
 
     x = strategy.reset(world, robots, t0=0.0)      # plan; initial (n, 4) states
     for each control step t:
-        ref = strategy.references(t, x, zone)      # Reference(w, dw, ddw), each (n, 2)
+        ref = strategy.references(t, known, zone)  # Reference(w, dw, ddw), each (n, 2)
         x = step_tracking(x, t, dt, ref, dynamics, gains)
+        at each sample: known[reported] = x[reported]; strategy.report(t, reported, known)
 """
 
 from __future__ import annotations
@@ -141,11 +142,31 @@ class Strategy(abc.ABC):
         t
             Time (s).
         fleet_state
-            ``(n, 4)`` current states.
+            ``(n, 4)`` the last *reported* states (:meth:`report`): a strategy never
+            reads the true state of a robot that did not report.
         secure_zone
             The current guaranteed secure zone, or ``None`` when
             :attr:`needs_secure_zone` is false.
         """
+
+    def report(self, t: float, reported: Array, fleet_state: Array) -> None:
+        """The fleet's reports at sample time ``t`` (called once a sample, before the
+        next :meth:`references`).
+
+        Parameters
+        ----------
+        t
+            Sample time (s).
+        reported
+            ``(n,)`` booleans: robot ``i`` reported at ``t`` (a stopped or silent robot
+            did not, :mod:`securezone.failures`).
+        fleet_state
+            ``(n, 4)`` last reported states (a robot that did not report keeps its last
+            report): the same rows :meth:`references` receives until the next sample.
+
+        The default ignores them (an open-loop plan).
+        """
+        return None
 
     @property
     def duration(self) -> float | None:
