@@ -674,9 +674,12 @@ def run_mission(
                     view = SecureZoneView(t=online.state.t, grid=grid, secure=online.secure_inner(),
                                           fraction=online.secure_area() / world_area)
                 ref = strategy.references(float(t), known.copy(), view)
-                if j == 0:
-                    track_err = max(track_err, float(np.max(np.linalg.norm(ref.w - x[:, :2], axis=1))))
                 held = stopped_mask(sc.failures, float(t), n) if sc.failures else None
+                if j == 0:  # a stopped robot is not tracking: leave it out
+                    off = np.linalg.norm(ref.w - x[:, :2], axis=1)
+                    if held is not None:
+                        off = off[~held]
+                    track_err = max(track_err, float(np.max(off, initial=0.0)))
                 x_held = x[held].copy() if held is not None and held.any() else None
                 x = step_tracking(x, float(t), sc.control_dt_s, ref, dyn, gains, sub)
                 if x_held is not None:  # a stopped robot holds its position

@@ -72,6 +72,33 @@ def make_strategy(name: str, params: Mapping[str, Any] | None = None) -> Strateg
         For an unknown name or parameter (naming the valid ones) or a value out of range;
         its ``key`` names the parameter.
     """
+    params = dict(params or {})
+    loop = params.pop("closed_loop", None)
+    if loop is not None and loop is not False:  # a wrapper around the plan (closed_loop.py)
+        from .closed_loop import ClosedLoop, ClosedLoopParams
+
+        if loop is True:
+            loop = {}
+        if not isinstance(loop, Mapping):
+            raise StrategyParamError("closed_loop must be true, false or a mapping of its settings "
+                                     "(lost_after, leak_cells, margin_m, duration_factor, shifts)",
+                                     "closed_loop")
+        known_loop = {f.name for f in fields(ClosedLoopParams)}
+        bad = sorted(set(loop) - known_loop)
+        if bad:
+            raise StrategyParamError(f"unknown closed_loop setting {bad[0]!r} (known: "
+                                     f"{', '.join(sorted(known_loop))})", "closed_loop")
+        try:
+            lp = ClosedLoopParams(**loop)
+        except (InputError, TypeError) as e:
+            raise StrategyParamError(str(e), "closed_loop") from None
+        inner = make_strategy(name, params)
+        from .closed_loop import FORMATIONS
+
+        if not any(isinstance(inner, c) for c in FORMATIONS):
+            raise StrategyParamError(f"closed_loop works with the {', '.join(c.name for c in FORMATIONS)} "
+                                     f"strategy, not {name!r}", "closed_loop")
+        return ClosedLoop(inner, lp)
     try:
         cls, ptype = STRATEGIES[name]
     except KeyError:

@@ -1,0 +1,463 @@
+"""Closed loop: a plan-based strategy that reads the secure zone and survives losses.
+
+The paper's conclusion asks for "a law which motivates each robot to follow a leader
+(chain building law), and another law to follow the boundary of the computed secure
+zone (boundary following law)". :class:`ClosedLoop` wraps a strategy whose robots keep
+*slots* of a formation that moves with a plan time ``tau`` (the barrier's flat ellipse
+of section 4.3; any strategy with a :class:`Formation` adapter), and adds both laws:
+
+Loss detection and re-spacing (chain building)
+    A robot that has not reported for ``lost_after`` samples is presumed lost. The
+    formation is re-spread over the ``m`` survivors: ``m`` slots evenly spaced by arc
+    length along the front (the convoy's spacing, section 2.3) with the phase shift
+    that moves the robots least, the robots assigned to them by
+    :func:`scipy.optimize.linear_sum_assignment` on squared distances from their
+    reported positions. The robots glide from their old slots to the new ones along a
+    smoothstep blend whose peak speed is at most the reference speed, while the front
+    holds (``tau`` stands still). A presumed-lost robot that reports again is counted
+    back in (the formation is re-spread over ``m + 1``).
+Plan-time warp (boundary following)
+    The plan time advances at rate 1 while the zone behind the front is secure. At each
+    observer sample the strategy compares the guaranteed secure zone ``S`` (eq. 3) with
+    the plan's arrival raster (when the front passes each cell, :meth:`Formation.arrival`):
+    cells of ``X = O \\ S`` that the plan says were swept more than ``margin`` ago have
+    *leaked* (X flowed back through a gap). When a connected leak holds more than
+    ``leak_cells`` cells, ``tau`` runs backwards (rate -1: the front retreats at the
+    plan's own speeds, never faster than the reference speed) until the front stands
+    ``margin`` before the earliest leaked cell, then advances again and re-sweeps what
+    leaked. Small leaks (the raster's coastal stragglers) are ignored.
+
+What a robot must know
+    Its own state (its tracking law, eq. 1), the shared secure zone ``S`` at the last
+    sample (a ``grid.shape`` bit raster) and the reported positions of the fleet at the
+    last sample (who reported, for loss detection; where, for the assignment). ``tau``,
+    the layout and the assignment are deterministic functions of these shared inputs, so
+    every robot computes the same ones (see docs/mission.md, "Closed loop").
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import asdict, dataclass, field
+from typing import Any, Protocol
+
+import numpy as np
+from scipy import ndimage
+from scipy.optimize import linear_sum_assignment
+
+from ..control.tracking import Reference
+from ..world import World
+from .barrier import BarrierStrategy, ellipse_perimeter_points
+from .base import MissionContext, SecureZoneView, Strategy
+
+__all__ = ["BarrierFormation", "ClosedLoop", "ClosedLoopParams", "Formation", "formation_of"]
+
+Array = np.ndarray
+
+
+@dataclass(frozen=True)
+class ClosedLoopParams:
+    """Settings of the closed loop (scenario ``strategy.closed_loop: {...}``).
+
+    Attributes
+    ----------
+    lost_after
+        Samples without a report after which a robot is presumed lost.
+    leak_cells
+        A connected leak (cells of X the plan says were swept) must hold more cells than
+        this to make the front retreat.
+    margin_m
+        How far (m) behind the front a cell of X counts as leaked, and how far before the
+        earliest leaked cell the front retreats; default ``2 b + d + 2 h`` (the ellipse's
+        width, a detection range and two cells).
+    duration_factor
+        The mission's ``auto`` duration is the plan times this factor, plus ``hold_s``.
+    shifts
+        Phase shifts tried for the re-spread slots (fractions of a spacing).
+    """
+
+    lost_after: int = 2
+    leak_cells: int = 12
+    margin_m: float | None = None
+    duration_factor: float = 1.5
+    shifts: int = 8
+
+    def __post_init__(self) -> None:
+        from ..errors import InputError
+
+        if self.lost_after < 1:
+            raise InputError("closed_loop.lost_after must be at least 1 (samples)")
+        if self.leak_cells < 0:
+            raise InputError("closed_loop.leak_cells must be >= 0")
+        if self.margin_m is not None and not self.margin_m > 0:
+            raise InputError("closed_loop.margin_m must be positive (m)")
+        if not self.duration_factor >= 1:
+            raise InputError("closed_loop.duration_factor must be >= 1")
+        if self.shifts < 1:
+            raise InputError("closed_loop.shifts must be >= 1")
+
+
+class Formation(Protocol):
+    """What :class:`ClosedLoop` needs of a plan-based strategy."""
+
+    #: robots that keep slots (the first ``robots`` rows); the others follow the plan
+    robots: int
+    #: plan times of the start and the end of the formation's motion (s)
+    t_start: float
+    t_end: float
+    #: how far the formation reaches on either side of its front line (m)
+    half_width_m: float
+
+    def slots(self, tau: float, m: int, shift: float) -> Array:
+        """``(m, 2)`` slots of ``m`` robots at plan time ``tau``, phase ``shift`` (0-1)."""
+
+    def arrival(self, points: Array, lag_m: float) -> Array:
+        """``(N,)`` plan times when the front is ``lag_m`` past each point (``inf``: never)."""
+
+    def curve(self, tau: float) -> Array | None:
+        """A polyline of the formation at ``tau`` (for drawing)."""
+
+
+class BarrierFormation:
+    """The barrier's flat ellipse (:class:`securezone.strategies.barrier.BarrierPlan`)."""
+
+    def __init__(self, strategy: BarrierStrategy):
+        self.strategy = strategy
+        plan = strategy._need()
+        self.plan = plan
+        self.robots = plan.robots
+        self.t_start = float(plan.t0)
+        self.t_end = float(plan.knots[-1])
+        self.half_width_m = float(plan.minor_axis)
+        self._k_end = int(np.searchsorted(plan.s, plan.s_end))
+
+    def slots(self, tau: float, m: int, shift: float) -> Array:
+        c, u, nrm, a, b = self.plan.geometry_at(float(tau))
+        xi, eta = ellipse_perimeter_points(np.array([a]), np.array([b]), int(m), self.plan.phase + shift)
+        return c + xi[0][:, None] * u - eta[0][:, None] * nrm
+
+    def arrival(self, points: Array, lag_m: float) -> Array:
+        """First front ``s`` with ``n(s) . x <= offset(s) - lag`` (binary search: every point
+        of a chord moves forward, so ``n(s) . x - offset(s)`` decreases along the plan)."""
+        p = self.plan
+        pts = np.asarray(points, float).reshape(-1, 2)
+        ke = self._k_end
+        nrm, off = p.normal[: ke + 1], p.offset[: ke + 1]
+
+        def ahead(sel, k):  # points sel are still ahead of fronts k (by more than -lag)
+            return np.einsum("ij,ij->i", pts[sel], nrm[k]) - off[k] + lag_m > 0
+
+        lo = np.zeros(len(pts), np.int64)
+        hi = np.full(len(pts), ke + 1, np.int64)  # ke + 1: never
+        for _ in range(int(math.ceil(math.log2(ke + 2))) + 1):
+            mid = (lo + hi) // 2
+            ok = mid <= ke
+            a = np.ones(len(pts), bool)
+            a[ok] = ahead(ok, mid[ok])
+            lo = np.where(ok & a, mid + 1, lo)
+            hi = np.where(ok & ~a, mid, hi)
+            if (lo >= hi).all():
+                break
+        out = np.full(len(pts), np.inf)
+        got = hi <= ke
+        out[got] = p.t0 + p.t_of_s[hi[got]]
+        region = self.strategy.swept_region
+        if region is not None and got.any():  # what the sentinels seal is never swept
+            import shapely
+
+            inside = shapely.contains_xy(region.buffer(1.0), pts[got, 0], pts[got, 1])
+            idx = np.flatnonzero(got)
+            out[idx[~inside]] = np.inf
+        return out
+
+    def curve(self, tau: float) -> Array | None:
+        c, u, nrm, a, b = self.plan.geometry_at(float(tau))
+        phi = np.linspace(0, 2 * np.pi, 201)
+        return c + np.outer(a * np.cos(phi), u) - np.outer(b * np.sin(phi), nrm)
+
+
+#: adapters by strategy class (the fronts strategy can register its own)
+FORMATIONS: dict[type, type] = {BarrierStrategy: BarrierFormation}
+
+
+def formation_of(strategy: Strategy) -> Formation:
+    """The :class:`Formation` adapter of a planned strategy."""
+    for cls, adapter in FORMATIONS.items():
+        if isinstance(strategy, cls):
+            return adapter(strategy)
+    from ..errors import InputError
+
+    raise InputError(f"strategy {strategy.name!r} has no closed-loop formation: closed_loop works with "
+                     f"{', '.join(c.name for c in FORMATIONS)}")
+
+
+@dataclass
+class _Layout:
+    """``m`` slots with phase ``shift``; formation robot ``i`` keeps slot ``slot[i]``."""
+
+    m: int
+    shift: float
+    slot: Array
+
+    def at(self, form: Formation, tau: float, t: float) -> Array:
+        return form.slots(tau, self.m, self.shift)[self.slot]
+
+
+@dataclass
+class _Blend:
+    """From ``old`` to ``new`` over ``[t0, t0 + length]`` (smoothstep: peak speed 1.5
+    times the mean)."""
+
+    old: Any
+    new: _Layout
+    t0: float
+    length: float
+
+    def weight(self, t: float) -> float:
+        x = min(max((t - self.t0) / max(self.length, 1e-9), 0.0), 1.0)
+        return x * x * (3.0 - 2.0 * x)
+
+    def at(self, form: Formation, tau: float, t: float) -> Array:
+        w = self.weight(t)
+        a = self.old.at(form, tau, t)
+        return a + w * (self.new.at(form, tau, t) - a)
+
+
+@dataclass
+class _Events:
+    lost: list = field(default_factory=list)
+    back: list = field(default_factory=list)
+    respaced: list = field(default_factory=list)
+    retreats: list = field(default_factory=list)
+
+
+class ClosedLoop(Strategy):
+    """A plan-based strategy in closed loop with the secure zone (module docstring).
+
+    Parameters
+    ----------
+    inner
+        The planned strategy (the barrier).
+    params
+        :class:`ClosedLoopParams`.
+    """
+
+    needs_secure_zone = True
+
+    def __init__(self, inner: Strategy, params: ClosedLoopParams | None = None):
+        self.inner = inner
+        self.params = params or ClosedLoopParams()
+        self.name = inner.name  # type: ignore[misc]
+        self.context: MissionContext | None = None
+
+    # ---------------------------------------------------------------- set-up
+    def configure(self, context: MissionContext) -> None:
+        self.context = context
+        self.inner.configure(context)
+
+    def reset(self, world: World, robots: int, *, t0: float = 0.0) -> Array:
+        x = self.inner.reset(world, robots, t0=t0)
+        self.world = world
+        self.form = formation_of(self.inner)
+        nf = self.form.robots
+        self.n = int(robots)
+        self.tau = float(self.form.t_start)
+        self.rate = 1.0
+        self.retreat_to: float | None = None
+        self.t_prev: float | None = None
+        self.layout: Any = _Layout(nf, 0.0, np.arange(nf))
+        self.alive = np.ones(nf, bool)
+        self.last_report = np.full(self.n, float(t0))
+        self.known = np.array(x, float)
+        self.view_t: float | None = None
+        self.sea = None
+        self.hold_since: float | None = None
+        self.events = _Events()
+        self.retreat_s = 0.0
+        self.hold_s = 0.0
+        self.tau_log: list[tuple[float, float]] = []
+        return x
+
+    @property
+    def margin(self) -> float:
+        p, c = self.params, self.context
+        if p.margin_m is not None:
+            return p.margin_m
+        d = c.range_m if c is not None else 0.0
+        h = c.cell_m if c is not None else 0.0
+        return 2.0 * self.form.half_width_m + d + 2.0 * h
+
+    @property
+    def reference_speed(self) -> float:
+        v = getattr(getattr(self.inner, "params", None), "reference_speed", None)
+        if v is None and self.context is not None:
+            v = 0.85 * self.context.speed_max_mps
+        return float(v or 1.0)
+
+    # ---------------------------------------------------------------- reports
+    def report(self, t: float, reported: Array, fleet_state: Array) -> None:
+        """Loss detection: ``lost_after`` samples without a report (robots of the formation)."""
+        self.inner.report(t, reported, fleet_state)
+        rep = np.asarray(reported, bool)
+        self.last_report[rep] = t
+        self.known = np.array(fleet_state, float)
+        dt = self.context.dt_s if self.context is not None else 1.0
+        nf = self.form.robots
+        silent_for = t - self.last_report[:nf]
+        alive = silent_for < self.params.lost_after * dt - 1e-6
+        if (alive != self.alive).any() and alive.any():
+            for i in np.flatnonzero(self.alive & ~alive):
+                self.events.lost.append({"robot": int(i), "t_s": float(t)})
+            for i in np.flatnonzero(~self.alive & alive):
+                self.events.back.append({"robot": int(i), "t_s": float(t)})
+            self.alive = alive
+            self._respace(t)
+
+    def _respace(self, t: float) -> None:
+        """Re-spread the slots over the survivors (least squared motion) and blend to them."""
+        form, nf = self.form, self.form.robots
+        live = np.flatnonzero(self.alive)
+        m = len(live)
+        here = self.known[:nf, :2]
+        now = self.layout.at(form, self.tau, t)  # where the references are now
+        best = None
+        for shift in np.arange(self.params.shifts) / self.params.shifts:
+            P = form.slots(self.tau, m, float(shift))
+            cost = ((here[live, None, :] - P[None, :, :]) ** 2).sum(-1)
+            r, c = linear_sum_assignment(cost)
+            total = float(cost[r, c].sum())
+            if best is None or total < best[0]:
+                best = (total, float(shift), P, c)
+        _, shift, P, cols = best
+        slot = np.empty(nf, np.int64)
+        slot[live] = cols
+        dead = np.flatnonzero(~self.alive)  # a presumed-lost robot: the slot nearest its last report
+        if len(dead):
+            slot[dead] = np.argmin(((here[dead, None, :] - P[None, :, :]) ** 2).sum(-1), axis=1)
+        new = _Layout(m, shift, slot)
+        move = float(np.max(np.linalg.norm(P[slot[live]] - now[live], axis=1), initial=0.0))
+        length = 1.5 * move / self.reference_speed  # smoothstep peak 1.5 x mean <= reference speed
+        self.layout = _Blend(self.layout, new, float(t), length)
+        self.events.respaced.append({"t_s": float(t), "robots": m, "move_max_m": move,
+                                     "length_s": length})
+
+    # ---------------------------------------------------------------- the warp
+    def _zone(self, view: SecureZoneView) -> None:
+        """Leak check at a new sample: retreat when X is where the plan says it was swept."""
+        if self.sea is None:
+            from ..grid import rasterize
+
+            g = view.grid
+            self.sea = rasterize(g, self.world.geometry).outer
+            jj, ii = np.meshgrid(np.arange(g.nx), np.arange(g.ny))
+            pts = np.column_stack([(g.x0 + (jj.ravel() + 0.5) * g.h), (g.y0 + (ii.ravel() + 0.5) * g.h)])
+            sea = self.sea.ravel()
+            self.swept_at = np.full(len(pts), np.inf)
+            self.before_at = np.full(len(pts), np.inf)
+            self.swept_at[sea] = self.form.arrival(pts[sea], self.margin)
+            self.before_at[sea] = self.form.arrival(pts[sea], -self.margin)
+            self.swept_at = self.swept_at.reshape(g.shape)
+            self.before_at = self.before_at.reshape(g.shape)
+        leak = self.sea & ~view.secure & (self.swept_at <= self.tau)
+        if leak.sum() <= self.params.leak_cells:
+            return
+        lab, k = ndimage.label(leak, structure=np.ones((3, 3), bool))
+        sizes = np.bincount(lab.ravel(), minlength=k + 1)
+        big = np.flatnonzero(sizes > self.params.leak_cells)
+        big = big[big > 0]
+        if not len(big):
+            return
+        cells = np.isin(lab, big)
+        target = max(float(np.min(self.before_at[cells])), self.form.t_start)
+        if target < self.tau and (self.retreat_to is None or target < self.retreat_to):
+            if self.retreat_to is None:
+                self.events.retreats.append({"t_s": float(view.t), "tau_s": self.tau, "to_tau_s": target,
+                                             "leaked_cells": int(cells.sum())})
+            self.retreat_to = target
+
+    def _advance(self, t: float) -> None:
+        dt = 0.0 if self.t_prev is None else max(t - self.t_prev, 0.0)
+        self.t_prev = t
+        moving = isinstance(self.layout, _Blend) and self.layout.weight(t) < 1.0
+        if isinstance(self.layout, _Blend) and not moving:
+            self.layout = self.layout.new  # the blend is over
+        if self.retreat_to is not None:
+            self.rate = -1.0
+            self.tau = max(self.tau - dt, self.retreat_to)
+            self.retreat_s += dt
+            if self.tau <= self.retreat_to:
+                self.retreat_to = None
+        elif moving:  # the front holds while the chain re-spaces
+            self.rate = 0.0
+        else:
+            self.rate = 1.0 if self.tau < self.form.t_end else 0.0
+            self.tau = min(self.tau + dt, self.form.t_end)
+        self.hold_since = (self.hold_since if self.hold_since is not None else t) \
+            if (self.tau >= self.form.t_end and self.retreat_to is None) else None
+        if self.rate == 0.0:
+            self.hold_s += dt
+
+    # ---------------------------------------------------------------- references
+    def _slots(self, t: float, tau: float) -> Array:
+        return self.layout.at(self.form, tau, t)
+
+    def references(
+        self, t: float, fleet_state: Array, secure_zone: SecureZoneView | None = None
+    ) -> Reference:
+        """Slots at the warped plan time; rows beyond the formation follow the plan."""
+        if secure_zone is not None and secure_zone.t != self.view_t:
+            self.view_t = secure_zone.t
+            self._zone(secure_zone)
+        self._advance(float(t))
+        rate, tau, d = self.rate, self.tau, 30.0
+        if not self.tau_log or t > self.tau_log[-1][0]:
+            self.tau_log.append((float(t), tau))
+        w = self._slots(t, tau)
+        wp = self._slots(t + d, tau + rate * d)
+        wm = self._slots(t - d, tau - rate * d)
+        dw = (wp - wm) / (2 * d)
+        ddw = (wp - 2 * w + wm) / (d * d)
+        if self.hold_since is not None:  # at the end: small loiter circles (speed never 0)
+            lw, ldw, lddw = _loiter(t - self.hold_since, len(w))
+            w, dw, ddw = w + lw, dw + ldw, ddw + lddw
+        nf = self.form.robots
+        if self.n > nf:
+            rest = self.inner.references(t, fleet_state, secure_zone)
+            w = np.vstack([w, rest.w[nf:]])
+            dw = np.vstack([dw, rest.dw[nf:]])
+            ddw = np.vstack([ddw, rest.ddw[nf:]])
+        return Reference(w, dw, ddw)
+
+    # ---------------------------------------------------------------- reporting
+    @property
+    def duration(self) -> float | None:
+        d = self.inner.duration
+        return None if d is None else d * self.params.duration_factor
+
+    def info(self) -> dict[str, Any]:
+        d = self.inner.info()
+        ev = getattr(self, "events", _Events())
+        d["closed_loop"] = {
+            **asdict(self.params), "margin_m": self.margin if hasattr(self, "form") else None,
+            "lost": ev.lost, "back": ev.back, "respaced": ev.respaced, "retreats": ev.retreats,
+            "retreat_s": getattr(self, "retreat_s", 0.0), "front_held_s": getattr(self, "hold_s", 0.0),
+            "plan_time_final_s": getattr(self, "tau", None),
+        }
+        return d
+
+    def curve(self, t: float) -> Array | None:
+        """The formation at the plan time the run had reached at ``t``."""
+        if not getattr(self, "tau_log", None):
+            return None
+        ts, taus = np.array(self.tau_log).T
+        return self.form.curve(float(np.interp(t, ts, taus)))
+
+
+def _loiter(tau: float, n: int, r: float = 300.0, v: float = 0.5) -> tuple[Array, Array, Array]:
+    """Offsets of circles of radius ``r`` at speed ``v``, starting at 0 at ``tau = 0``."""
+    om = v / r
+    c, s = math.cos(om * tau), math.sin(om * tau)
+    w = np.tile([r * (c - 1.0), r * s], (n, 1))
+    dw = np.tile([-r * om * s, r * om * c], (n, 1))
+    ddw = np.tile([-r * om * om * c, -r * om * om * s], (n, 1))
+    return w, dw, ddw
