@@ -13,8 +13,9 @@ Loss detection and re-spacing (chain building)
     that moves the robots least, the robots assigned to them by
     :func:`scipy.optimize.linear_sum_assignment` on squared distances from their
     reported positions. The robots glide from their old slots to the new ones along a
-    smoothstep blend whose peak speed is at most the reference speed, while the front
-    holds (``tau`` stands still). A presumed-lost robot that reports again is counted
+    blend at a constant rate while the front slows to ``respace_rate`` (it never stops:
+    eq. (1) divides by the speed), so that no reference point moves faster than the
+    reference speed. A presumed-lost robot that reports again is counted
     back in (the formation is re-spread over ``m + 1``).
 Plan-time warp (boundary following)
     The plan time advances at rate 1 while the zone behind the front is secure. At each
@@ -74,6 +75,15 @@ class ClosedLoopParams:
         The mission's ``auto`` duration is the plan times this factor, plus ``hold_s``.
     shifts
         Phase shifts tried for the re-spread slots (fractions of a spacing).
+    respace_rate
+        Plan-time rate while the chain re-spaces (the front slows down but never stops:
+        the feedback linearization of eq. (1) divides by the speed); the re-spacing
+        motion gets the rest of the reference speed, ``(1 - respace_rate) V_ref``.
+    max_retreat_s
+        Longest retreat (plan time, s): a pocket of X that grows at ``vbar`` behind the
+        front cannot be chased further by a front that retreats no faster; after a
+        retreat the front re-advances to where it turned back before it may retreat
+        again.
     """
 
     lost_after: int = 2
@@ -81,6 +91,8 @@ class ClosedLoopParams:
     margin_m: float | None = None
     duration_factor: float = 1.5
     shifts: int = 8
+    respace_rate: float = 0.3
+    max_retreat_s: float = 3 * 3600.0
 
     def __post_init__(self) -> None:
         from ..errors import InputError
@@ -95,6 +107,10 @@ class ClosedLoopParams:
             raise InputError("closed_loop.duration_factor must be >= 1")
         if self.shifts < 1:
             raise InputError("closed_loop.shifts must be >= 1")
+        if not self.max_retreat_s > 0:
+            raise InputError("closed_loop.max_retreat_s must be positive (s)")
+        if not 0 < self.respace_rate < 1:
+            raise InputError("closed_loop.respace_rate must be between 0 and 1 (exclusive)")
 
 
 class Formation(Protocol):
@@ -205,8 +221,8 @@ class _Layout:
 
 @dataclass
 class _Blend:
-    """From ``old`` to ``new`` over ``[t0, t0 + length]`` (smoothstep: peak speed 1.5
-    times the mean)."""
+    """From ``old`` to ``new`` over ``[t0, t0 + length]`` at a constant rate (each robot
+    at most ``move / length`` faster than the formation)."""
 
     old: Any
     new: _Layout
@@ -214,8 +230,7 @@ class _Blend:
     length: float
 
     def weight(self, t: float) -> float:
-        x = min(max((t - self.t0) / max(self.length, 1e-9), 0.0), 1.0)
-        return x * x * (3.0 - 2.0 * x)
+        return min(max((t - self.t0) / max(self.length, 1e-9), 0.0), 1.0)
 
     def at(self, form: Formation, tau: float, t: float) -> Array:
         w = self.weight(t)
@@ -264,6 +279,7 @@ class ClosedLoop(Strategy):
         self.tau = float(self.form.t_start)
         self.rate = 1.0
         self.retreat_to: float | None = None
+        self.turned_at: float | None = None  # plan time where the last retreat began
         self.t_prev: float | None = None
         self.layout: Any = _Layout(nf, 0.0, np.arange(nf))
         self.alive = np.ones(nf, bool)
@@ -274,7 +290,7 @@ class ClosedLoop(Strategy):
         self.hold_since: float | None = None
         self.events = _Events()
         self.retreat_s = 0.0
-        self.hold_s = 0.0
+        self.respace_s = 0.0
         self.tau_log: list[tuple[float, float]] = []
         return x
 
@@ -335,8 +351,9 @@ class ClosedLoop(Strategy):
         if len(dead):
             slot[dead] = np.argmin(((here[dead, None, :] - P[None, :, :]) ** 2).sum(-1), axis=1)
         new = _Layout(m, shift, slot)
-        move = float(np.max(np.linalg.norm(P[slot[live]] - now[live], axis=1), initial=0.0))
-        length = 1.5 * move / self.reference_speed  # smoothstep peak 1.5 x mean <= reference speed
+        move = float(np.max(np.linalg.norm(P[slot] - now, axis=1), initial=0.0))
+        # the formation moves at <= respace_rate V_ref meanwhile: the sum stays <= V_ref
+        length = move / ((1.0 - self.params.respace_rate) * self.reference_speed)
         self.layout = _Blend(self.layout, new, float(t), length)
         self.events.respaced.append({"t_s": float(t), "robots": m, "move_max_m": move,
                                      "length_s": length})
@@ -367,35 +384,56 @@ class ClosedLoop(Strategy):
         big = big[big > 0]
         if not len(big):
             return
+        if self.retreat_to is not None or (self.turned_at is not None and self.tau < self.turned_at):
+            return  # one retreat at a time, then re-sweep up to where it began
         cells = np.isin(lab, big)
-        target = max(float(np.min(self.before_at[cells])), self.form.t_start)
-        if target < self.tau and (self.retreat_to is None or target < self.retreat_to):
-            if self.retreat_to is None:
-                self.events.retreats.append({"t_s": float(view.t), "tau_s": self.tau, "to_tau_s": target,
-                                             "leaked_cells": int(cells.sum())})
+        target = max(float(np.min(self.before_at[cells])), self.form.t_start,
+                     self.tau - self.params.max_retreat_s)
+        if target < self.tau:
+            self.events.retreats.append({"t_s": float(view.t), "tau_s": self.tau, "to_tau_s": target,
+                                         "leaked_cells": int(cells.sum())})
             self.retreat_to = target
+            self.turned_at = self.tau
+
+    def _slot_speed(self, tau: float, t: float) -> float:
+        """Fastest slot (m per second of plan time) of the layouts in use at ``tau``."""
+        d = 30.0
+        lays, lay = [], self.layout
+        while isinstance(lay, _Blend):
+            lays.append(lay.new)
+            lay = lay.old
+        lays.append(lay)
+        return max(float(np.max(np.linalg.norm(L.at(self.form, tau + d, t) - L.at(self.form, tau - d, t),
+                                               axis=1))) / (2 * d) for L in lays)
 
     def _advance(self, t: float) -> None:
+        """Move the plan time: rate 1 (forward), -1 (retreat), ``respace_rate`` while the
+        chain re-spaces; slower where the slots would outrun the reference speed (the
+        plan's time law was made for its own slots, not for re-spread ones)."""
         dt = 0.0 if self.t_prev is None else max(t - self.t_prev, 0.0)
         self.t_prev = t
         moving = isinstance(self.layout, _Blend) and self.layout.weight(t) < 1.0
         if isinstance(self.layout, _Blend) and not moving:
             self.layout = self.layout.new  # the blend is over
+        slow = self.params.respace_rate if moving else 1.0
+        if self.retreat_to is None and self.tau >= self.form.t_end:
+            slow = 0.0
+        v = self._slot_speed(self.tau, t) if slow > 0 else 0.0
+        if v > self.reference_speed:
+            slow *= self.reference_speed / v
         if self.retreat_to is not None:
-            self.rate = -1.0
-            self.tau = max(self.tau - dt, self.retreat_to)
+            self.rate = -slow
+            self.tau = max(self.tau + self.rate * dt, self.retreat_to)
             self.retreat_s += dt
             if self.tau <= self.retreat_to:
                 self.retreat_to = None
-        elif moving:  # the front holds while the chain re-spaces
-            self.rate = 0.0
         else:
-            self.rate = 1.0 if self.tau < self.form.t_end else 0.0
-            self.tau = min(self.tau + dt, self.form.t_end)
+            self.rate = slow
+            self.tau = min(self.tau + self.rate * dt, self.form.t_end)
+        if moving:
+            self.respace_s += dt
         self.hold_since = (self.hold_since if self.hold_since is not None else t) \
             if (self.tau >= self.form.t_end and self.retreat_to is None) else None
-        if self.rate == 0.0:
-            self.hold_s += dt
 
     # ---------------------------------------------------------------- references
     def _slots(self, t: float, tau: float) -> Array:
@@ -440,7 +478,7 @@ class ClosedLoop(Strategy):
         d["closed_loop"] = {
             **asdict(self.params), "margin_m": self.margin if hasattr(self, "form") else None,
             "lost": ev.lost, "back": ev.back, "respaced": ev.respaced, "retreats": ev.retreats,
-            "retreat_s": getattr(self, "retreat_s", 0.0), "front_held_s": getattr(self, "hold_s", 0.0),
+            "retreat_s": getattr(self, "retreat_s", 0.0), "respacing_s": getattr(self, "respace_s", 0.0),
             "plan_time_final_s": getattr(self, "tau", None),
         }
         return d
