@@ -141,7 +141,7 @@ def test_the_plan_time_retreats_where_x_leaked_then_advances_again(tmp_path):
     zone = SecureZoneView(t=t, grid=g, secure=secure, fraction=0.0)
     strat.references(t, x, zone)
     assert strat.retreat_to is not None and strat.retreat_to < tau0
-    back = []
+    taus = []
     prev = strat.references(t, x, zone).w
     while strat.retreat_to is not None:
         t += 60.0
@@ -149,16 +149,20 @@ def test_the_plan_time_retreats_where_x_leaked_then_advances_again(tmp_path):
         assert np.max(np.linalg.norm(ref.dw, axis=1)) <= 1.7 * (1 + 1e-2)
         assert np.max(np.linalg.norm(ref.w - prev, axis=1)) / 60.0 <= 2.0
         prev = ref.w
-        back.append(strat.tau)
-    assert np.all(np.diff(back) < 0) and back[-1] < tau0 - 0.5 * strat.params.max_retreat_s or \
-        back[-1] == pytest.approx(max(strat.form.t_start, tau0 - strat.params.max_retreat_s), abs=60)
-    # then forward again (the zone now secure everywhere behind)
+        taus.append(strat.tau)
+    rates = np.diff(taus) / 60.0
+    assert rates.min() == pytest.approx(-1.0) and np.all(np.diff(rates) <= 1e-9)  # slews down to -1
+    floor = max(strat.form.t_start, tau0 - strat.params.max_retreat_s)
+    assert taus[-1] == pytest.approx(floor, abs=61.0)
+    # then forward again (the zone now secure everywhere behind): the rate slews up to 1
     full = SecureZoneView(t=t + 60.0, grid=g, secure=sea.copy(), fraction=1.0)
-    a = strat.tau
-    for _ in range(5):
+    taus = []
+    for _ in range(int(2 * strat.params.rate_slew_s / 60) + 10):
         t += 60.0
         strat.references(t, x, full)
-    assert strat.tau == pytest.approx(a + 300.0)
+        taus.append(strat.tau)
+    assert min(taus) >= strat.form.t_start
+    assert np.diff(taus)[-1] == pytest.approx(60.0) and strat.retreat_to is None
 
 
 def test_closed_loop_settings_are_checked(tmp_path):

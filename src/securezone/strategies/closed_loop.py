@@ -79,6 +79,10 @@ class ClosedLoopParams:
         Plan-time rate while the chain re-spaces (the front slows down but never stops:
         the feedback linearization of eq. (1) divides by the speed); the re-spacing
         motion gets the rest of the reference speed, ``(1 - respace_rate) V_ref``.
+    rate_slew_s
+        Seconds the plan-time rate takes to change by 1 (from advancing to holding, say):
+        the reference velocities change gently, so the robots (accel-limited unicycles
+        under eq. (1)) never face a sudden reversal.
     max_retreat_s
         Longest retreat (plan time, s): a pocket of X that grows at ``vbar`` behind the
         front cannot be chased further by a front that retreats no faster; after a
@@ -93,6 +97,7 @@ class ClosedLoopParams:
     shifts: int = 8
     respace_rate: float = 0.3
     max_retreat_s: float = 3 * 3600.0
+    rate_slew_s: float = 1800.0
 
     def __post_init__(self) -> None:
         from ..errors import InputError
@@ -107,6 +112,8 @@ class ClosedLoopParams:
             raise InputError("closed_loop.duration_factor must be >= 1")
         if self.shifts < 1:
             raise InputError("closed_loop.shifts must be >= 1")
+        if not self.rate_slew_s > 0:
+            raise InputError("closed_loop.rate_slew_s must be positive (s)")
         if not self.max_retreat_s > 0:
             raise InputError("closed_loop.max_retreat_s must be positive (s)")
         if not 0 < self.respace_rate < 1:
@@ -221,8 +228,8 @@ class _Layout:
 
 @dataclass
 class _Blend:
-    """From ``old`` to ``new`` over ``[t0, t0 + length]`` at a constant rate (each robot
-    at most ``move / length`` faster than the formation)."""
+    """From ``old`` to ``new`` over ``[t0, t0 + length]`` (smoothstep: each robot at most
+    ``1.5 move / length`` faster than the formation, starting and ending at rest)."""
 
     old: Any
     new: _Layout
@@ -230,7 +237,8 @@ class _Blend:
     length: float
 
     def weight(self, t: float) -> float:
-        return min(max((t - self.t0) / max(self.length, 1e-9), 0.0), 1.0)
+        x = min(max((t - self.t0) / max(self.length, 1e-9), 0.0), 1.0)
+        return x * x * (3.0 - 2.0 * x)
 
     def at(self, form: Formation, tau: float, t: float) -> Array:
         w = self.weight(t)
@@ -353,7 +361,7 @@ class ClosedLoop(Strategy):
         new = _Layout(m, shift, slot)
         move = float(np.max(np.linalg.norm(P[slot] - now, axis=1), initial=0.0))
         # the formation moves at <= respace_rate V_ref meanwhile: the sum stays <= V_ref
-        length = move / ((1.0 - self.params.respace_rate) * self.reference_speed)
+        length = 1.5 * move / ((1.0 - self.params.respace_rate) * self.reference_speed)
         self.layout = _Blend(self.layout, new, float(t), length)
         self.events.respaced.append({"t_s": float(t), "robots": m, "move_max_m": move,
                                      "length_s": length})
@@ -421,15 +429,19 @@ class ClosedLoop(Strategy):
         v = self._slot_speed(self.tau, t) if slow > 0 else 0.0
         if v > self.reference_speed:
             slow *= self.reference_speed / v
+        want = -slow if self.retreat_to is not None else slow
+        step = dt / self.params.rate_slew_s  # the rate changes gently (never a sudden reversal)
+        # ... except that it may always slow down to what the slots' speed allows
+        self.rate = float(np.clip(want, self.rate - step, self.rate + step))
+        if abs(self.rate) > abs(slow):
+            self.rate = float(np.sign(self.rate) * slow)
         if self.retreat_to is not None:
-            self.rate = -slow
             self.tau = max(self.tau + self.rate * dt, self.retreat_to)
             self.retreat_s += dt
             if self.tau <= self.retreat_to:
                 self.retreat_to = None
-        else:
-            self.rate = slow
-            self.tau = min(self.tau + self.rate * dt, self.form.t_end)
+        else:  # (a rate still slewing up from a retreat goes on back a little)
+            self.tau = min(max(self.tau + self.rate * dt, self.form.t_start), self.form.t_end)
         if moving:
             self.respace_s += dt
         self.hold_since = (self.hold_since if self.hold_since is not None else t) \
