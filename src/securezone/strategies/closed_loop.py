@@ -39,6 +39,7 @@ What a robot must know
 from __future__ import annotations
 
 import math
+import zlib
 from dataclasses import asdict, dataclass, field
 from typing import Any, Protocol
 
@@ -300,6 +301,9 @@ class ClosedLoop(Strategy):
         self.retreat_s = 0.0
         self.respace_s = 0.0
         self.tau_log: list[tuple[float, float]] = []
+        self.zone_bytes: list[int] = []
+        self.delta_bytes: list[int] = []
+        self._last_bits = None
         return x
 
     @property
@@ -355,9 +359,11 @@ class ClosedLoop(Strategy):
         _, shift, P, cols = best
         slot = np.empty(nf, np.int64)
         slot[live] = cols
-        dead = np.flatnonzero(~self.alive)  # a presumed-lost robot: the slot nearest its last report
+        # a presumed-lost robot (a silent one may still listen): the slot nearest its
+        # current reference, not its last report (a stopped robot is far behind)
+        dead = np.flatnonzero(~self.alive)
         if len(dead):
-            slot[dead] = np.argmin(((here[dead, None, :] - P[None, :, :]) ** 2).sum(-1), axis=1)
+            slot[dead] = np.argmin(((now[dead, None, :] - P[None, :, :]) ** 2).sum(-1), axis=1)
         new = _Layout(m, shift, slot)
         move = float(np.max(np.linalg.norm(P[slot] - now, axis=1), initial=0.0))
         # the formation moves at <= respace_rate V_ref meanwhile: the sum stays <= V_ref
@@ -383,6 +389,13 @@ class ClosedLoop(Strategy):
             self.before_at[sea] = self.form.arrival(pts[sea], -self.margin)
             self.swept_at = self.swept_at.reshape(g.shape)
             self.before_at = self.before_at.reshape(g.shape)
+        # what a robot must receive: the zone as a compressed bit raster (whole, and as
+        # the change since the last sample)
+        bits = np.packbits(view.secure, axis=1)
+        self.zone_bytes.append(len(zlib.compress(bits.tobytes(), 6)))
+        if self._last_bits is not None:
+            self.delta_bytes.append(len(zlib.compress((bits ^ self._last_bits).tobytes(), 6)))
+        self._last_bits = bits
         leak = self.sea & ~view.secure & (self.swept_at <= self.tau)
         if leak.sum() <= self.params.leak_cells:
             return
@@ -492,6 +505,12 @@ class ClosedLoop(Strategy):
             "lost": ev.lost, "back": ev.back, "respaced": ev.respaced, "retreats": ev.retreats,
             "retreat_s": getattr(self, "retreat_s", 0.0), "respacing_s": getattr(self, "respace_s", 0.0),
             "plan_time_final_s": getattr(self, "tau", None),
+            "zone_bytes_max": max(getattr(self, "zone_bytes", []), default=None),
+            "zone_bytes_mean": (float(np.mean(self.zone_bytes)) if getattr(self, "zone_bytes", None)
+                                else None),
+            "zone_delta_bytes_max": max(getattr(self, "delta_bytes", []), default=None),
+            "zone_delta_bytes_mean": (float(np.mean(self.delta_bytes)) if getattr(self, "delta_bytes", None)
+                                      else None),
         }
         return d
 
