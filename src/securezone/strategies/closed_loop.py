@@ -84,6 +84,14 @@ class ClosedLoopParams:
         Seconds the plan-time rate takes to change by 1 (from advancing to holding, say):
         the reference velocities change gently, so the robots (accel-limited unicycles
         under eq. (1)) never face a sudden reversal.
+    max_retreats
+        Retreats allowed in a mission (0: the warp only slows the front down).
+    turn_radius_m
+        While the plan time turns round (``|rate| < 0.5``) the slots circle on loops of
+        this radius at 0.5 m/s, faded in and out with the rate: eq. (1) gives no turn
+        when the error is straight behind, so a robot whose reference reverses at low
+        speed would keep going forward (it did, in a first version); on a circle its
+        heading turns round with the reference.
     max_retreat_s
         Longest retreat (plan time, s): a pocket of X that grows at ``vbar`` behind the
         front cannot be chased further by a front that retreats no faster; after a
@@ -98,7 +106,9 @@ class ClosedLoopParams:
     shifts: int = 8
     respace_rate: float = 0.3
     max_retreat_s: float = 3 * 3600.0
-    rate_slew_s: float = 1800.0
+    rate_slew_s: float = 3600.0
+    max_retreats: int = 3
+    turn_radius_m: float = 200.0
 
     def __post_init__(self) -> None:
         from ..errors import InputError
@@ -113,6 +123,8 @@ class ClosedLoopParams:
             raise InputError("closed_loop.duration_factor must be >= 1")
         if self.shifts < 1:
             raise InputError("closed_loop.shifts must be >= 1")
+        if self.max_retreats < 0 or not self.turn_radius_m > 0:
+            raise InputError("closed_loop.max_retreats must be >= 0 and turn_radius_m positive")
         if not self.rate_slew_s > 0:
             raise InputError("closed_loop.rate_slew_s must be positive (s)")
         if not self.max_retreat_s > 0:
@@ -289,6 +301,9 @@ class ClosedLoop(Strategy):
         self.rate = 1.0
         self.retreat_to: float | None = None
         self.turned_at: float | None = None  # plan time where the last retreat began
+        self.turning: float | None = None  # when the turn aid started
+        self.rate_prev = 1.0
+        self.abs_rate_dot = 0.0
         self.t_prev: float | None = None
         self.layout: Any = _Layout(nf, 0.0, np.arange(nf))
         self.alive = np.ones(nf, bool)
@@ -407,6 +422,8 @@ class ClosedLoop(Strategy):
             return
         if self.retreat_to is not None or (self.turned_at is not None and self.tau < self.turned_at):
             return  # one retreat at a time, then re-sweep up to where it began
+        if len(self.events.retreats) >= self.params.max_retreats:
+            return
         cells = np.isin(lab, big)
         target = max(float(np.min(self.before_at[cells])), self.form.t_start,
                      self.tau - self.params.max_retreat_s)
@@ -442,12 +459,14 @@ class ClosedLoop(Strategy):
         v = self._slot_speed(self.tau, t) if slow > 0 else 0.0
         if v > self.reference_speed:
             slow *= self.reference_speed / v
+        self.rate_prev = self.rate
         want = -slow if self.retreat_to is not None else slow
         step = dt / self.params.rate_slew_s  # the rate changes gently (never a sudden reversal)
         # ... except that it may always slow down to what the slots' speed allows
         self.rate = float(np.clip(want, self.rate - step, self.rate + step))
         if abs(self.rate) > abs(slow):
             self.rate = float(np.sign(self.rate) * slow)
+        self.abs_rate_dot = (abs(self.rate) - abs(self.rate_prev)) / dt if dt > 0 else 0.0
         if self.retreat_to is not None:
             self.tau = max(self.tau + self.rate * dt, self.retreat_to)
             self.retreat_s += dt
@@ -483,6 +502,8 @@ class ClosedLoop(Strategy):
         if self.hold_since is not None:  # at the end: small loiter circles (speed never 0)
             lw, ldw, lddw = _loiter(t - self.hold_since, len(w))
             w, dw, ddw = w + lw, dw + ldw, ddw + lddw
+        elif self.turning is not None or abs(self.rate) < 0.5:  # turning round: circles
+            w, dw, ddw = self._turn_aid(t, w, dw, ddw)
         nf = self.form.robots
         if self.n > nf:
             rest = self.inner.references(t, fleet_state, secure_zone)
@@ -490,6 +511,19 @@ class ClosedLoop(Strategy):
             dw = np.vstack([dw, rest.dw[nf:]])
             ddw = np.vstack([ddw, rest.ddw[nf:]])
         return Reference(w, dw, ddw)
+
+    def _turn_aid(self, t: float, w: Array, dw: Array, ddw: Array) -> tuple[Array, Array, Array]:
+        """Loops of ``turn_radius_m`` at 0.5 m/s, weighted by ``g = 1 - 2 |rate|`` (the
+        rate slews, so ``g`` changes slowly), while the plan time is slow or turns."""
+        if self.turning is None:
+            self.turning = t
+        g = max(0.0, 1.0 - 2.0 * abs(self.rate))
+        if g <= 0.0:
+            self.turning = None
+            return w, dw, ddw
+        dg = -2.0 * self.abs_rate_dot  # d g / d t
+        lw, ldw, lddw = _loiter(t - self.turning, len(w), r=self.params.turn_radius_m)
+        return w + g * lw, dw + g * ldw + dg * lw, ddw + g * lddw + 2 * dg * ldw
 
     # ---------------------------------------------------------------- reporting
     @property
