@@ -12,11 +12,11 @@ Loss detection and re-spacing (chain building)
     length along the front (the convoy's spacing, section 2.3) with the phase shift
     that moves the robots least, the robots assigned to them by
     :func:`scipy.optimize.linear_sum_assignment` on squared distances from their
-    reported positions. The robots glide from their old slots to the new ones along a
-    blend at a constant rate while the front slows to ``respace_rate`` (it never stops:
-    eq. (1) divides by the speed), so that no reference point moves faster than the
-    reference speed. A presumed-lost robot that reports again is counted
-    back in (the formation is re-spread over ``m + 1``).
+    reported positions. The robots glide from their old slots to the new ones (a
+    smoothstep blend of length ``1.5 move / ((1 - respace_rate) V_ref)``) while the
+    plan time runs at ``respace_rate`` (it never stops: eq. (1) divides by the speed),
+    so that no reference point moves faster than the reference speed ``V_ref``. A
+    presumed-lost robot that reports again is counted back in (re-spread over ``m + 1``).
 Plan-time warp (boundary following)
     The plan time advances at rate 1 while the zone behind the front is secure. At each
     observer sample the strategy compares the guaranteed secure zone ``S`` (eq. 3) with
@@ -25,8 +25,11 @@ Plan-time warp (boundary following)
     *leaked* (X flowed back through a gap). When a connected leak holds more than
     ``leak_cells`` cells, ``tau`` runs backwards (rate -1: the front retreats at the
     plan's own speeds, never faster than the reference speed) until the front stands
-    ``margin`` before the earliest leaked cell, then advances again and re-sweeps what
-    leaked. Small leaks (the raster's coastal stragglers) are ignored.
+    ``margin`` before the earliest leaked cell (at most ``max_retreat_s`` back, at most
+    ``max_retreats`` times), then advances again and re-sweeps what leaked. Small leaks
+    (the raster's coastal stragglers) are ignored. The rate slews (``rate_slew_s``) and,
+    while it is slow or turns round, the slots circle on small loops, so that the
+    accel-limited robots turn round with their references.
 
 What a robot must know
     Its own state (its tracking law, eq. 1), the shared secure zone ``S`` at the last
