@@ -119,6 +119,13 @@ def test_respacing_spreads_the_survivors_evenly_with_the_least_motion(tmp_path):
         assert np.max(np.linalg.norm(ref.w - prev, axis=1)) / 30.0 <= 2.0
         prev = ref.w
     assert not hasattr(strat.layout, "new")  # the blend is over
+    # robot 1 was only silent: it reports again and is counted back (five slots)
+    rep[1] = True
+    t += 120.0
+    x[rep, :2] = strat.references(t, x).w[rep]
+    strat.report(t, rep, x)
+    assert strat.alive.tolist() == [True, True, True, True, False, True]
+    assert strat.layout.new.m == 5 and [e["robot"] for e in strat.events.back] == [1]
 
 
 def test_the_plan_time_retreats_where_x_leaked_then_advances_again(tmp_path):
