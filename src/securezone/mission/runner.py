@@ -196,17 +196,28 @@ def run_mission(
     positions = np.empty((nsamp + 1, n, 2))
     positions[0] = x[:, :2]
     # what reaches the observer and the run record (failures: securezone.fleet.failures)
-    from ..fleet.failures import reported_mask, stopped_mask
+    from ..fleet.failures import position_errors, reported_mask, stopped_mask
 
     reported = reported_mask(sc.failures, times, n)
+    # per-report error bounds: a drifting robot sees a disk of d - error_m (None: none drift)
+    errors = (position_errors(sc.failures, times, n, sc.position_error_m)
+              if any(f.kind == "drift" for f in sc.failures) else None)
+
+    def errs(k: int):
+        return None if errors is None else errors[k][reported[k]]
     track_err = 0.0
     online = None
     view = None
+    # what the strategy may read: the last *reported* state of each robot (a silent robot's
+    # last report, nothing new from a stopped one); each robot's own state enters only its
+    # own tracking law (step_tracking)
+    known = x.copy()
+    strategy.report(0.0, reported[0].copy(), known.copy())
     if strategy.needs_secure_zone:
         from ..observer.bound import Observer
 
         online = Observer(wr, settings)
-        online.start(0.0, x[reported[0], :2])
+        online.start(0.0, x[reported[0], :2], errors=errs(0))
     t0_fleet = time.perf_counter()
     try:
         for k in range(nsamp):
@@ -215,17 +226,22 @@ def run_mission(
                 if online is not None:
                     view = SecureZoneView(t=online.state.t, grid=grid, secure=online.secure_inner(),
                                           fraction=online.secure_area() / world_area)
-                ref = strategy.references(float(t), x, view)
-                if j == 0:
-                    track_err = max(track_err, float(np.max(np.linalg.norm(ref.w - x[:, :2], axis=1))))
+                ref = strategy.references(float(t), known.copy(), view)
                 held = stopped_mask(sc.failures, float(t), n) if sc.failures else None
+                if j == 0:  # a stopped robot is not tracking: leave it out
+                    off = np.linalg.norm(ref.w - x[:, :2], axis=1)
+                    if held is not None:
+                        off = off[~held]
+                    track_err = max(track_err, float(np.max(off, initial=0.0)))
                 x_held = x[held].copy() if held is not None and held.any() else None
                 x = step_tracking(x, float(t), sc.control_dt_s, ref, dyn, gains, sub)
                 if x_held is not None:  # a stopped robot holds its position
                     x[held] = x_held
             positions[k + 1] = x[:, :2]
+            known[reported[k + 1]] = x[reported[k + 1]]
+            strategy.report(float(times[k + 1]), reported[k + 1].copy(), known.copy())
             if online is not None:
-                online.update(float(times[k + 1]), x[reported[k + 1], :2])
+                online.update(float(times[k + 1]), x[reported[k + 1], :2], errors=errs(k + 1))
             if bar is not None:
                 bar.set_postfix_str(f"fleet t={times[k + 1] / 3600:.1f} h", refresh=False)
                 bar.update(1)
@@ -253,14 +269,15 @@ def run_mission(
                                           .tolist()))
         t0_obs = time.perf_counter()
         pos_list = [positions[k][reported[k]] for k in range(nsamp + 1)]
+        err_list = None if errors is None else [errs(k) for k in range(nsamp + 1)]
         if sc.smoother:
             res = run_smoother(wr, settings, times, pos_list, keep=keep,
-                               progress=lambda stage, k, t, f: cb(stage)(k, t, f))
+                               progress=lambda stage, k, t, f: cb(stage)(k, t, f), errors=err_list)
             fwd, bwd = res.forward, res.backward
             smoothed = res.smoothed_area
         else:
             fwd = run_pass(wr, settings, times, pos_list, keep=keep, store_possible=True,
-                           progress=cb("forward"))
+                           progress=cb("forward"), errors=err_list)
             bwd, smoothed = None, None
         observer_s = time.perf_counter() - t0_obs
     finally:
