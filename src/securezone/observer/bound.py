@@ -51,6 +51,7 @@ from scipy import ndimage
 
 from ..errors import InputError
 from ..grid import CoastCells, Grid, WorldRaster, boundary_cells, lazy_zeros
+from . import eager as EG
 from . import kernels as K
 from .kernels import TILE
 
@@ -310,7 +311,8 @@ def _retighten_near(model: ObserverModel, state: ObserverState, px, py, touched)
     state.tile_gap = tg
     reach = s.inner_range + 2 * g.h
     sval = 2 * (state.k % 32767) + 2
-    K.retighten_near(
+    # the search from each cell's exact gap to X (same bounds as K.retighten_near)
+    EG.retighten_near(
         state.E,
         state.R,
         px,
@@ -320,8 +322,10 @@ def _retighten_near(model: ObserverModel, state: ObserverState, px, py, touched)
         g.y0,
         g.h,
         tg,
-        *model.search_tables(state.bmin),
+        EG.ring_offsets(model.boff_complete),
+        model.boff_complete,
         8 * g.h,
+        EG.edt_margin(reach / g.h, model.boff_complete),
         touched,
         model.stamp,
         np.uint16(sval),

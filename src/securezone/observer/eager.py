@@ -1,0 +1,241 @@
+"""The eager re-tightening around the robots (step 3 of :mod:`securezone.observer.bound`),
+searched from an exact lower bound of each cell's gap to X.
+
+The re-tightening of eq. (2)'s raster writes, for a live cell ``c`` (``T(c) > 0``),
+
+    S(c) = min over the possible cells c' (T(c') <= 0) of dist(c, P(c')),
+
+where ``P(c')`` is the part of ``c'`` its neighbours leave free
+(:func:`securezone.observer.kernels._part_dist`); ``dist(c, P(c')) >= h * gap(c, c')``
+with ``gap = sqrt(max(|di| - 1, 0)^2 + max(|dj| - 1, 0)^2)`` (cells). The search of
+:func:`securezone.observer.kernels._search` finds ``S`` by reading every offset (or every
+4 x 4 block) in order of gap from 0 up to ``S``: on a mission, where the disks clear
+whole windows and ``S`` reaches tens of cells, that is ``(S/h)^2`` reads a cell, for
+every cell of every disk (the ``h^-4`` term of docs/observer.md).
+
+Here the possible cells do not change during the pass (only live cells are raised, and
+a raise never makes a cell possible), so the smallest gap ``Dg(c)`` from each cell of a
+robot's window to a possible cell is one exact Euclidean distance transform of that
+window (the gap to a set is the centre distance to its 3 x 3 dilation; separable:
+column distances, then the lower envelope of parabolas along rows, Felzenszwalb and
+Huttenlocher 2012). The search then reads only the offsets with gap in ``[Dg(c), S(c))``,
+a ring about a cell wide, instead of the whole disk of radius ``S``. It considers
+every possible cell that the old search considered (all of those with gap below the
+best distance found), in the same order of cells, so it writes the same bounds, to the
+bit (``tests/observer/test_eager.py`` compares both on random possible sets).
+"""
+
+from __future__ import annotations
+
+import math
+from functools import lru_cache
+
+import numba as nb
+import numpy as np
+
+from .kernels import INF32, TILE, _part_dist, _window, down32, gap_offsets
+
+
+def edt_margin(reach_cells: float, complete_cells: float) -> int:
+    """Cells around a robot's window over which :func:`retighten_near` transforms the
+    possible set: twice the window's half-width (a raised cell's distance to X is of
+    the order of the disk's diameter), and no more than the search radius."""
+    return int(min(math.ceil(complete_cells) + 1, 2 * math.ceil(reach_cells) + 4))
+
+_BIG = 1 << 28  # "no feature" in the integer column distances
+
+
+@lru_cache(maxsize=8)
+def ring_offsets(complete_cells: float) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """Cell offsets sorted by gap, every offset with gap at most ``complete_cells``
+    (see :func:`securezone.observer.kernels.gap_offsets`); cached per search radius."""
+    di, dj, g, _ = gap_offsets(int(math.ceil(complete_cells)) + 1)
+    return di, dj, g
+
+
+@nb.njit(cache=True)
+def _gap_transform(E, R, ri0, ri1, rj0, rj1, wi0, wi1, mask, col, out, v, fv, z):
+    """Squared gap (cells^2) from each cell of rows ``wi0..wi1`` (within ``ri0..ri1``)
+    to the nearest cell of the region ``ri0..ri1`` x ``rj0..rj1`` with ``E <= R``
+    (``_BIG`` or more: none), in ``out`` (region coordinates; other rows: scratch). ``mask``, ``col`` (uint8), ``v``, ``fv`` (int64)
+    and ``z`` (float64) are scratch of at least the region's size."""
+    H = ri1 - ri0 + 1
+    W = rj1 - rj0 + 1
+    # possible cells, dilated by one cell along the rows (row by row: contiguous reads)
+    for a in range(H):
+        for b in range(W):
+            mask[a, b] = 1 if E[ri0 + a, rj0 + b] <= R else 0
+        prev = 0
+        for b in range(W):
+            cur = mask[a, b]
+            nxt = mask[a, b + 1] if b + 1 < W else 0
+            col[a, b] = 1 if (prev | cur | nxt) else 0
+            prev = cur
+    # distances along the columns to that set (all columns at once, a row at a time),
+    # then less one (the dilation along the columns), squared
+    for b in range(W):
+        out[0, b] = 0 if col[0, b] else _BIG
+    for a in range(1, H):
+        for b in range(W):
+            if col[a, b]:
+                out[a, b] = 0
+            else:
+                o = out[a - 1, b]
+                out[a, b] = o + 1 if o < _BIG else _BIG
+    for a in range(H - 2, -1, -1):
+        for b in range(W):
+            o = out[a + 1, b] + 1
+            if o < out[a, b]:
+                out[a, b] = o
+    for a in range(H):
+        for b in range(W):
+            o = out[a, b]
+            if o < _BIG:
+                o = max(o - 1, 0)
+                out[a, b] = o * o
+    # along the rows asked for: the lower envelope of the parabolas (b - q)^2 + f(q)
+    for a in range(wi0 - ri0, wi1 - ri0 + 1):
+        k = -1
+        for q in range(W):
+            fq = out[a, q]
+            if fq >= _BIG:
+                continue
+            while k >= 0:
+                p = v[k]
+                s = ((fq + q * q) - (fv[k] + p * p)) / (2.0 * (q - p))
+                if s <= z[k]:
+                    k -= 1
+                else:
+                    break
+            if k < 0:
+                k = 0
+                z[0] = -np.inf
+            else:
+                k += 1
+                z[k] = s
+            v[k] = q
+            fv[k] = fq
+            z[k + 1] = np.inf
+        if k < 0:
+            continue  # no cell of X in this row's columns
+        k = 0
+        for q in range(W):
+            while z[k + 1] < q:
+                k += 1
+            p = v[k]
+            out[a, q] = (q - p) * (q - p) + fv[k]
+
+
+@nb.njit(cache=True, inline="always")
+def _ring_search(E, R, i, j, T, lb, di, dj, g, complete, h, coast, mask, ri0, rj0, H, W):
+    """:func:`securezone.observer.kernels._search`'s distance for cell (i, j), reading
+    only the offsets with gap at least ``lb`` (cells; no possible cell is nearer).
+
+    Which cells are possible is read from ``mask`` (``E <= R`` over the region of
+    ``H x W`` cells from ``(ri0, rj0)``, a few tens of kB that stay in cache), and from
+    ``E`` beyond it."""
+    ny, nx = E.shape
+    best = complete * h
+    a0 = i - ri0
+    b0 = j - rj0
+    o0 = np.searchsorted(g, lb * (1.0 - 1e-12))  # first offset at that gap
+    for o in range(o0, di.shape[0]):
+        if g[o] * h >= best:
+            break
+        a = a0 + di[o]
+        b = b0 + dj[o]
+        if a < 0 or b < 0 or a >= H or b >= W:
+            # beyond the region: the grid itself (the region is clipped to it)
+            ii = i + di[o]
+            jj = j + dj[o]
+            if ii < 0 or jj < 0 or ii >= ny or jj >= nx or not E[ii, jj] <= R:
+                continue
+        elif not mask[a, b]:
+            continue
+        d = _part_dist(E, R, i, j, i + di[o], j + dj[o], h, best, T, coast)
+        if d < best:
+            best = d
+            if best <= T:
+                return best  # the bound already holds: no raise
+    return best
+
+
+@nb.njit(cache=True)
+def retighten_near(E, R, px, py, reach, x0, y0, h, tile_gap, ring, complete, slack, margin,
+                   touched, stamp, sval, coast):
+    """Eager step 3 around the robots: every live cell within ``reach`` of a robot is
+    raised to its distance to X (the cells with ``T <= 0``, each reduced to the part its
+    neighbours leave), as :func:`securezone.observer.kernels.retighten_near` does, in
+    the same order; cells already within ``slack`` of the search radius ``complete``
+    (cells) are skipped, and the tile-level gap ``tile_gap`` bounds from below.
+
+    ``ring`` is :func:`ring_offsets`'s ``(di, dj, g)``; each window's gaps come from
+    :func:`_gap_transform` over the window grown by ``margin`` cells (beyond, a cell's
+    lower bound is its gap to the region's edge: valid, only less sharp).
+    """
+    di, dj, g = ring
+    ny, nx = E.shape
+    lim = complete * h - slack
+    side = 2 * (int(reach / h) + 2 + margin) + 1
+    mask = np.empty((side, side), np.uint8)
+    col = np.empty((side, side), np.uint8)
+    out = np.empty((side, side), np.int64)
+    v = np.empty(side, np.int64)
+    fv = np.empty(side, np.int64)
+    z = np.empty(side + 1, np.float64)
+    ri0 = ri1 = rj0 = rj1 = 0
+    for k in range(px.shape[0]):
+        i0, i1, j0, j1 = _window(px[k], py[k], reach, x0, y0, h, ny, nx)
+        if i0 > i1 or j0 > j1:
+            continue
+        need = False
+        for i in range(i0, i1 + 1):
+            for j in range(j0, j1 + 1):
+                e = E[i, j]
+                if stamp[i, j] != sval and e > R and e != INF32 and e - R < lim:
+                    need = True
+                    break
+            if need:
+                break
+        # (without one, the loop below only stamps the cells, as the cell search does)
+        if need:
+            ri0 = max(i0 - margin, 0)
+            ri1 = min(i1 + margin, ny - 1)
+            rj0 = max(j0 - margin, 0)
+            rj1 = min(j1 + margin, nx - 1)
+            _gap_transform(E, R, ri0, ri1, rj0, rj1, i0, i1, mask, col, out, v, fv, z)
+        for i in range(i0, i1 + 1):
+            # gap to the cells beyond the region's edges (none beyond the grid's)
+            gin = np.inf
+            if ri0 > 0:
+                gin = min(gin, i - ri0)
+            if ri1 < ny - 1:
+                gin = min(gin, ri1 - i)
+            for j in range(j0, j1 + 1):
+                if stamp[i, j] == sval:
+                    continue
+                stamp[i, j] = sval
+                e = E[i, j]
+                if not (e > R) or e == INF32:
+                    continue
+                T = e - R
+                if T >= lim:
+                    continue
+                best = tile_gap[i // TILE, j // TILE]
+                if best <= T:
+                    tg = best
+                    lb = gin
+                    if rj0 > 0:
+                        lb = min(lb, j - rj0)
+                    if rj1 < nx - 1:
+                        lb = min(lb, rj1 - j)
+                    q = out[i - ri0, j - rj0]
+                    if q < _BIG:
+                        lb = min(lb, math.sqrt(q))
+                    best = _ring_search(E, R, i, j, T, lb, di, dj, g, complete, h, coast, mask,
+                                        ri0, rj0, ri1 - ri0 + 1, rj1 - rj0 + 1)
+                    if best < tg:
+                        best = tg
+                if best > T:
+                    E[i, j] = down32(R + best)
+                    touched[i // TILE, j // TILE] = True

@@ -1,0 +1,146 @@
+"""The eager pass searched from each cell's exact gap to X (``observer/eager.py``).
+
+Three independent checks:
+
+- the windowed gap transform against scipy's exact Euclidean distance transform of the
+  3 x 3 dilation of the possible cells (the gap between squares, brute force below);
+- the bounds it writes against the exact distance from each square to X (shapely), on
+  random possible sets with random slack in every bound, as ``test_kernels.py`` does for
+  the cell-by-cell search;
+- the same inputs through the cell-by-cell search (``kernels.retighten_near``), which
+  the oracle suites validate: the eager pass must never write less (same bounds, or
+  larger where a raise it already knows about frees more of a possible cell).
+"""
+
+import numpy as np
+import pytest
+import shapely
+from scipy import ndimage
+
+from securezone.grid import CoastCells
+from securezone.observer import eager as EG
+from securezone.observer import kernels as K
+
+H = 2.0
+N = 40
+
+
+def _brute_gap2(possible):
+    """Squared gap (cells^2) from every cell to the nearest possible cell, brute force."""
+    pi, pj = np.nonzero(possible)
+    ii, jj = np.mgrid[0 : possible.shape[0], 0 : possible.shape[1]]
+    gi = np.maximum(np.abs(ii[..., None] - pi) - 1, 0)
+    gj = np.maximum(np.abs(jj[..., None] - pj) - 1, 0)
+    return (gi * gi + gj * gj).min(axis=-1)
+
+
+def _scratch(side):
+    return (np.empty((side, side), np.uint8), np.empty((side, side), np.uint8),
+            np.empty((side, side), np.int64), np.empty(side, np.int64),
+            np.empty(side, np.int64), np.empty(side + 1))
+
+
+@pytest.mark.parametrize("seed", range(8))
+def test_gap_transform_is_exact(seed):
+    rng = np.random.default_rng(seed)
+    ny, nx = rng.integers(5, 60, 2)
+    E = rng.uniform(0.5, 2.0, (ny, nx)).astype(np.float32)
+    possible = rng.random((ny, nx)) < rng.choice([0.002, 0.02, 0.2])
+    possible[rng.integers(ny), rng.integers(nx)] = True
+    E[possible] = 0.0
+    E[(rng.random((ny, nx)) < 0.05) & ~possible] = np.inf  # land: never possible
+    R = 0.25
+    mask, col, out, v, fv, z = _scratch(max(ny, nx) + 2)
+    # a sub-region, rows asked for inside it
+    ri0, rj0 = rng.integers(0, ny // 2 + 1), rng.integers(0, nx // 2 + 1)
+    ri1, rj1 = rng.integers(ri0, ny), rng.integers(rj0, nx)
+    wi0 = rng.integers(ri0, ri1 + 1)
+    wi1 = rng.integers(wi0, ri1 + 1)
+    EG._gap_transform(E, R, ri0, ri1, rj0, rj1, wi0, wi1, mask, col, out, v, fv, z)
+    sub = possible[ri0 : ri1 + 1, rj0 : rj1 + 1]
+    got = out[wi0 - ri0 : wi1 - ri0 + 1, : rj1 - rj0 + 1]
+    if not sub.any():
+        assert (got >= 1 << 28).all()
+        return
+    want = _brute_gap2(sub)[wi0 - ri0 : wi1 - ri0 + 1]
+    assert np.array_equal(got, want)
+    # and the same as scipy's transform of the 3 x 3 dilation
+    dil = ndimage.binary_dilation(sub, np.ones((3, 3), bool))
+    edt = ndimage.distance_transform_edt(~dil) ** 2
+    assert np.array_equal(np.rint(edt[wi0 - ri0 : wi1 - ri0 + 1]).astype(np.int64), got)
+
+
+def _random_x(rng):
+    """A union of random disks and thin slanted bars (fronts at every angle)."""
+    parts = []
+    for _ in range(rng.integers(1, 4)):
+        c = rng.uniform(0, N * H, 2)
+        parts.append(shapely.Point(c).buffer(rng.uniform(0.3, 8.0) * H, quad_segs=16))
+    for _ in range(rng.integers(0, 3)):
+        c = rng.uniform(0, N * H, 2)
+        a = rng.uniform(0, np.pi)
+        u = np.array([np.cos(a), np.sin(a)]) * rng.uniform(2, 16) * H
+        parts.append(shapely.LineString([c - u, c + u]).buffer(rng.uniform(0.05, 1.5) * H))
+    return shapely.intersection(shapely.union_all(parts), shapely.box(0, 0, N * H, N * H))
+
+
+def _case(seed):
+    """Random X, valid bounds with random slack (float32 against a reach), robots."""
+    rng = np.random.default_rng(seed)
+    x = _random_x(rng)
+    jj, ii = np.meshgrid(np.arange(N), np.arange(N))
+    true = shapely.distance(shapely.box(jj * H, ii * H, (jj + 1) * H, (ii + 1) * H), x)
+    slack = rng.choice([0.0, 0.3, 1.0], size=true.shape, p=[0.3, 0.4, 0.3])
+    near = true > 1e-3
+    T = np.where(near, true * (1 - slack * rng.random(true.shape)), 0.0)
+    T = np.where(near & (T < 1e-3), 0.5 * true, T)
+    outside = (true > 1.5 * H) & (rng.random(true.shape) < 0.1)
+    R = 123.456
+    E = (R + T).astype(np.float32)
+    E = np.where(E.astype(np.float64) > R + T, np.nextafter(E, np.float32(-np.inf)), E)
+    E[outside] = np.inf
+    robots = rng.uniform(0, N * H, (int(rng.integers(1, 5)), 2))
+    reach = float(rng.uniform(2, 12)) * H
+    return E, R, robots, reach, true, outside, near
+
+
+def _inputs(E, complete_blocks):
+    nt = -(-N // K.TILE)
+    nb_ = -(-N // K.BLOCK)
+    pad = np.full((nb_ * K.BLOCK, nb_ * K.BLOCK), np.inf, np.float32)
+    pad[:N, :N] = E
+    bmin = pad.reshape(nb_, K.BLOCK, nb_, K.BLOCK).min(axis=(1, 3))
+    di, dj, g, near = K.gap_offsets(16)
+    bdi, bdj, blb, bcomplete = K.block_offsets(complete_blocks)
+    return nt, (di, dj, g, near, bmin, bdi, bdj, blb, bcomplete), bcomplete
+
+
+@pytest.mark.parametrize("seed", range(40))
+def test_eager_pass_bounds(seed):
+    E, R, robots, reach, true, outside, near = _case(seed)
+    nt, tables, complete = _inputs(E, 4)  # a 16-cell search: the tile bound beyond
+    coast = CoastCells.empty(E.shape).tables
+    tile_gap = np.zeros((nt, nt))
+    slack = 2 * H
+    args = (R, robots[:, 0].copy(), robots[:, 1].copy(), reach, 0.0, 0.0, H, tile_gap)
+    old = E.copy()
+    K.retighten_near(old, *args, *tables, slack, np.zeros((nt, nt), bool),
+                     np.zeros(E.shape, np.uint16), np.uint16(2), coast)
+    # the transform over the whole search radius, and over 1 cell (the rest read from E)
+    margin = int(complete) if seed % 2 else 1
+    new = E.copy()
+    touched = np.zeros((nt, nt), bool)
+    EG.retighten_near(new, *args, EG.ring_offsets(complete), complete, slack,
+                      margin, touched, np.zeros(E.shape, np.uint16), np.uint16(2), coast)
+    got = new.astype(np.float64) - R
+    live = ~outside & near
+    # the guarantee: never above the exact distance from the square to X
+    over = got[live] - true[live]
+    assert over.max() <= 1e-4, f"bound above the true distance by {over.max():.3g} m"
+    # never below the cell-by-cell search (validated by the oracle suites)
+    fin = np.isfinite(old)
+    assert (new[fin] >= old[fin]).all()
+    assert np.array_equal(np.isinf(new), np.isinf(old))
+    # the raises were done: it tightens where the search did
+    raised = new != E
+    assert np.array_equal(np.nonzero(touched)[0].size > 0, raised.any())
