@@ -57,8 +57,9 @@ def ring_offsets(complete_cells: float) -> tuple[np.ndarray, np.ndarray, np.ndar
 def _gap_transform(E, R, ri0, ri1, rj0, rj1, wi0, wi1, mask, col, out, v, fv, z):
     """Squared gap (cells^2) from each cell of rows ``wi0..wi1`` (within ``ri0..ri1``)
     to the nearest cell of the region ``ri0..ri1`` x ``rj0..rj1`` with ``E <= R``
-    (``_BIG`` or more: none), in ``out`` (region coordinates; other rows: scratch). ``mask``, ``col`` (uint8), ``v``, ``fv`` (int64)
-    and ``z`` (float64) are scratch of at least the region's size."""
+    (``_BIG`` or more: none), in ``out`` (region coordinates; other rows: scratch).
+    ``mask`` (left holding ``E <= R``), ``col`` (uint8), ``v``, ``fv`` (int64) and ``z``
+    (float64) are scratch of at least the region's size."""
     H = ri1 - ri0 + 1
     W = rj1 - rj0 + 1
     # possible cells, dilated by one cell along the rows (row by row: contiguous reads)
