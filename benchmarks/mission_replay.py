@@ -28,6 +28,7 @@ from __future__ import annotations
 import argparse
 import os
 import statistics
+import sys
 import time
 from collections import defaultdict
 from pathlib import Path
@@ -40,9 +41,13 @@ from securezone.grid import Grid, rasterize
 from securezone.io import read_tracks
 from securezone.mission import observer_settings, resolve_scenario
 from securezone.observer import bound as B
+from securezone.observer import eager as EG
 from securezone.observer import kernels as K
 from securezone.observer.baseline import baseline_loop
 from securezone.world import load_world
+
+sys.path.insert(0, str(Path(__file__).parent))
+from eager_variants import cell_search  # noqa: E402
 
 # what each timed name belongs to in the docs' table
 GROUPS = {
@@ -135,6 +140,7 @@ class Timers:
 def profile(wr, settings, times, positions) -> tuple[dict[str, float], float, int]:
     """Per-group seconds over one forward pass (+ its packing), the pass's seconds, steps."""
     tm = Timers()
+    tm.wrap(EG, "retighten_near")
     for name in ("retighten_near", "seen_raise", "apply_sources", "retighten", "outer_cut",
                  "outer_sources", "tile_stats_inner", "tile_stats_outer", "rebase"):
         tm.wrap(K, name)
@@ -186,6 +192,9 @@ def main(argv=None) -> None:
     ap.add_argument("--occlusion", action=argparse.BooleanOptionalAction, default=False,
                     help="line-of-sight footprints (default: plain disks)")
     ap.add_argument("--no-profile", dest="profile", action="store_false")
+    ap.add_argument("--before", action="store_true",
+                    help="also time (and profile) the cell-by-cell eager search of before "
+                         "issue 13 (benchmarks/eager_variants.py), interleaved")
     a = ap.parse_args(argv)
     cv2.setNumThreads(1)
     wr, settings, times, positions = load_case(a.tracks, a.scenario, a.cell_m, a.occlusion)
@@ -197,12 +206,16 @@ def main(argv=None) -> None:
           f"numba threads {os.environ.get('NUMBA_NUM_THREADS', 'default')}, "
           f"load {os.getloadavg()[0]:.1f}")
     guaranteed(wr, settings, times[:3], positions[:3])  # compile / warm the caches
-    fw, bw, cv = [], [], []
-    area = None
+    fw, bw, cv, old = [], [], [], []
+    area = area_old = None
     for _ in range(a.repeat):
         f, b, area = guaranteed(wr, settings, times, positions)
         fw.append(f)
         bw.append(b)
+        if a.before:
+            with cell_search():
+                f0, b0, area_old = guaranteed(wr, settings, times, positions)
+            old.append(f0 + b0)
         cv.append(opencv_twice(wr, settings, times, positions))
     obs = [f + b for f, b in zip(fw, bw, strict=True)]
     mo, mc = statistics.median(obs), statistics.median(cv)
@@ -210,20 +223,33 @@ def main(argv=None) -> None:
     print(f"guaranteed observer, 2 passes: {mo:.2f} s (forward {statistics.median(fw):.2f}, "
           f"backward {statistics.median(bw):.2f}; {1e3 * mo / (2 * n):.2f} ms a step); "
           f"runs {', '.join(f'{v:.2f}' for v in obs)}")
+    if a.before:
+        mb = statistics.median(old)
+        print(f"same, cell-by-cell eager search (before): {mb:.2f} s "
+              f"({1e3 * mb / (2 * n):.2f} ms a step; ratio to OpenCV {mb / mc:.1f}x; "
+              f"speed-up {mb / mo:.2f}x); runs {', '.join(f'{v:.2f}' for v in old)}; "
+              f"same forward areas: {np.array_equal(area, area_old)}")
     print(f"OpenCV loop, run twice:        {mc:.2f} s ({1e3 * mc / (2 * n):.2f} ms a step); "
           f"runs {', '.join(f'{v:.2f}' for v in cv)}")
     print(f"ratio guaranteed / OpenCV: {mo / mc:.1f}x  (final forward secure area "
           f"{area[-1] / 1e6:.0f} km2)")
     if a.profile:
-        groups, wall, steps = profile(wr, settings, times, positions)
-        print(f"\nper-kernel breakdown of one forward pass ({wall:.2f} s, {steps} steps, "
-              f"load {os.getloadavg()[0]:.1f}):")
-        print("| part | ms a step | share |\n|---|---|---|")
-        for name, s in sorted(groups.items(), key=lambda kv: -kv[1]):
-            print(f"| {name} | {1e3 * s / steps:.2f} | {100 * s / wall:.0f}% |")
-        rest = wall - sum(groups.values())
-        print(f"| other (Python glue, tile masks, positions) | {1e3 * rest / steps:.2f} | "
-              f"{100 * rest / wall:.0f}% |")
+        runs = [("", None)] + ([(" (before: cell-by-cell eager search)", cell_search)]
+                               if a.before else [])
+        for label, ctx in runs:
+            if ctx is None:
+                groups, wall, steps = profile(wr, settings, times, positions)
+            else:
+                with ctx():
+                    groups, wall, steps = profile(wr, settings, times, positions)
+            print(f"\nper-kernel breakdown of one forward pass{label} ({wall:.2f} s, {steps} "
+                  f"steps, load {os.getloadavg()[0]:.1f}):")
+            print("| part | ms a step | share |\n|---|---|---|")
+            for name, s in sorted(groups.items(), key=lambda kv: -kv[1]):
+                print(f"| {name} | {1e3 * s / steps:.2f} | {100 * s / wall:.0f}% |")
+            rest = wall - sum(groups.values())
+            print(f"| other (Python glue, tile masks, positions) | {1e3 * rest / steps:.2f} | "
+                  f"{100 * rest / wall:.0f}% |")
 
 
 if __name__ == "__main__":

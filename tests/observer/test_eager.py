@@ -36,7 +36,7 @@ def _brute_gap2(possible):
 
 def _scratch(side):
     return (np.empty((side, side), np.uint8), np.empty((side, side), np.uint8),
-            np.empty((side, side), np.int64), np.empty(side, np.int64),
+            np.empty((side, side), np.int32), np.empty(side, np.int64),
             np.empty(side, np.int64), np.empty(side + 1))
 
 
@@ -137,10 +137,50 @@ def test_eager_pass_bounds(seed):
     # the guarantee: never above the exact distance from the square to X
     over = got[live] - true[live]
     assert over.max() <= 1e-4, f"bound above the true distance by {over.max():.3g} m"
-    # never below the cell-by-cell search (validated by the oracle suites)
+    # the same bounds as the cell-by-cell search (validated by the oracle suites)
+    assert np.array_equal(new, old)
+    assert touched.any() == (new != E).any()
+    # the parallel pass: the guarantee, the same or larger bounds but for the sub-box
+    # discretization of a possible cell's part (a few hundredths of a cell)
+    par = E.copy()
+    EG.retighten_near_parallel(par, *args, EG.ring_offsets(complete), complete, slack, margin,
+                               np.zeros((nt, nt), bool), np.zeros(E.shape, np.uint16),
+                               np.uint16(2), coast)
+    over = (par.astype(np.float64) - R)[live] - true[live]
+    assert over.max() <= 1e-4, f"parallel: bound above the true distance by {over.max():.3g} m"
     fin = np.isfinite(old)
-    assert (new[fin] >= old[fin]).all()
-    assert np.array_equal(np.isinf(new), np.isinf(old))
-    # the raises were done: it tightens where the search did
-    raised = new != E
-    assert np.array_equal(np.nonzero(touched)[0].size > 0, raised.any())
+    assert (par[fin].astype(np.float64) >= old[fin] - 0.05 * H).all()
+    assert np.array_equal(np.isinf(par), np.isinf(old))
+
+
+def test_observer_runs_either_eager_pass():
+    """``ObserverSettings.eager_parallel`` picks the pass; both stay within a few
+    hundredths of a cell of each other (the same bounds but for the discretization)."""
+    from securezone.grid import Grid, rasterize
+    from securezone.observer import ObserverSettings
+    from securezone.observer.bound import ObserverModel, init, step
+
+    h = 10.0
+    world = shapely.box(0, 0, 96 * h, 96 * h).difference(shapely.box(40 * h, 0, 44 * h, 50 * h))
+    wr = rasterize(Grid.covering(world.bounds, h, pad=0), world)
+    rng = np.random.default_rng(3)
+    p0 = rng.uniform(10, 86, (6, 2)) * h
+    ang = rng.uniform(0, 2 * np.pi, 6)
+    states = []
+    for parallel in (False, True):
+        model = ObserverModel.build(
+            wr, ObserverSettings(range=8 * h, intruder_speed=1.0, eager_parallel=parallel)
+        )
+        st = init(model, 0.0, p0)
+        for k in range(1, 12):
+            p = np.clip(p0 + 1.5 * h * k * np.column_stack([np.cos(ang), np.sin(ang)]), 0,
+                        96 * h)
+            st = step(model, st, k * h, p)
+        states.append(st)
+    a, b = states
+    fin = np.isfinite(a.E)
+    assert np.array_equal(fin, np.isfinite(b.E))
+    ta = a.E[fin].astype(np.float64) - a.R
+    tb = b.E[fin].astype(np.float64) - b.R
+    assert (tb >= ta - 0.05 * h).all()
+    assert (tb > ta).sum() >= (tb < ta).sum()

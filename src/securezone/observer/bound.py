@@ -92,6 +92,11 @@ class ObserverSettings:
         :class:`securezone.observer.visibility.Occlusion`: land blocks detection, and
         a robot with land within ``d`` raises the inner bound on the cells it can see
         (line of sight) instead of its whole disk; ``None``: the paper's plain disks.
+    eager_parallel
+        Run the eager re-tightening's independent searches in parallel
+        (:func:`securezone.observer.eager.retighten_near_parallel`): about twice as fast
+        on two free cores, as guaranteed, but not the same bounds to the bit (a few
+        cells a step end a few hundredths of a cell lower, more end higher).
     """
 
     range: float
@@ -103,6 +108,7 @@ class ObserverSettings:
     open_boundary_margin: float = 0.0
     search_cells: int = 64
     occlusion: object | None = None
+    eager_parallel: bool = False
 
     def __post_init__(self):
         if not (math.isfinite(self.range) and self.range > 0):
@@ -311,8 +317,10 @@ def _retighten_near(model: ObserverModel, state: ObserverState, px, py, touched)
     state.tile_gap = tg
     reach = s.inner_range + 2 * g.h
     sval = 2 * (state.k % 32767) + 2
-    # the search from each cell's exact gap to X (same bounds as K.retighten_near)
-    EG.retighten_near(
+    # the search from each cell's exact gap to X (the same bounds as the cell-by-cell
+    # K.retighten_near); optionally the searches no other one reads in parallel
+    eager = EG.retighten_near_parallel if s.eager_parallel else EG.retighten_near
+    eager(
         state.E,
         state.R,
         px,

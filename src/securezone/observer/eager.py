@@ -21,8 +21,17 @@ column distances, then the lower envelope of parabolas along rows, Felzenszwalb 
 Huttenlocher 2012). The search then reads only the offsets with gap in ``[Dg(c), S(c))``,
 a ring about a cell wide, instead of the whole disk of radius ``S``. It considers
 every possible cell that the old search considered (all of those with gap below the
-best distance found), in the same order of cells, so it writes the same bounds, to the
-bit (``tests/observer/test_eager.py`` compares both on random possible sets).
+best distance found), in the same order of cells, so :func:`retighten_near` writes the
+same bounds, to the bit (``tests/observer/test_eager.py`` compares both on random
+possible sets; the whole 1 km Biscay mission gives the same ``E`` at every sample).
+
+:func:`retighten_near_parallel` (``ObserverSettings.eager_parallel``) splits the pass: the cells
+whose raise another search can read (a bound below ``h`` next to a possible cell: the
+strips of ``_part_dist``) are raised first, in that order; the others' searches read
+nothing any of them writes and run in parallel (numba ``prange``), with every strip
+already raised: the same or larger bounds, up to the sub-box discretization of a
+possible cell's part (a few hundredths of a cell on a few cells in a thousand), and
+valid in every case (every input of a search is a valid bound at the same time).
 """
 
 from __future__ import annotations
@@ -180,7 +189,7 @@ def retighten_near(E, R, px, py, reach, x0, y0, h, tile_gap, ring, complete, sla
     side = 2 * (int(reach / h) + 2 + margin) + 1
     mask = np.empty((side, side), np.uint8)
     col = np.empty((side, side), np.uint8)
-    out = np.empty((side, side), np.int64)
+    out = np.empty((side, side), np.int32)
     v = np.empty(side, np.int64)
     fv = np.empty(side, np.int64)
     z = np.empty(side + 1, np.float64)
@@ -240,3 +249,167 @@ def retighten_near(E, R, px, py, reach, x0, y0, h, tile_gap, ring, complete, sla
                 if best > T:
                     E[i, j] = down32(R + best)
                     touched[i // TILE, j // TILE] = True
+
+
+@nb.njit(cache=True, inline="always")
+def _lower_gap(i, j, ri0, ri1, rj0, rj1, out, ny, nx):
+    """Lower bound (cells) of the gap from cell (i, j) to X: the transform's value within
+    the region, and the gap to the region's edges (no cell beyond the grid's)."""
+    lb = np.inf
+    if ri0 > 0:
+        lb = min(lb, i - ri0)
+    if ri1 < ny - 1:
+        lb = min(lb, ri1 - i)
+    if rj0 > 0:
+        lb = min(lb, j - rj0)
+    if rj1 < nx - 1:
+        lb = min(lb, rj1 - j)
+    q = out[i - ri0, j - rj0]
+    if q < _BIG:
+        lb = min(lb, math.sqrt(q))
+    return lb
+
+
+@nb.njit(cache=True, parallel=True)
+def _window_gaps(E, R, wins, regs, lim, masks, outs):
+    """:func:`_gap_transform` of every robot's region (read-only on ``E``: in parallel)."""
+    for k in nb.prange(wins.shape[0]):
+        i0, i1, j0, j1 = wins[k, 0], wins[k, 1], wins[k, 2], wins[k, 3]
+        if i0 > i1 or j0 > j1:
+            continue
+        need = False
+        for i in range(i0, i1 + 1):
+            for j in range(j0, j1 + 1):
+                e = E[i, j]
+                if e > R and e != INF32 and e - R < lim:
+                    need = True
+                    break
+            if need:
+                break
+        if not need:
+            continue
+        side = masks.shape[1]
+        col = np.empty((side, side), np.uint8)
+        v = np.empty(side, np.int64)
+        fv = np.empty(side, np.int64)
+        z = np.empty(side + 1, np.float64)
+        _gap_transform(E, R, regs[k, 0], regs[k, 1], regs[k, 2], regs[k, 3], i0, i1, masks[k],
+                       col, outs[k], v, fv, z)
+
+
+@nb.njit(cache=True, parallel=True)
+def _raise_listed(E, R, cells, lbs, T, wk, regs, di, dj, g, complete, h, coast, masks, tile_gap,
+                  touched, n):
+    """The searches of the cells listed by :func:`retighten_near_parallel`, in parallel."""
+    for c in nb.prange(n):
+        i = cells[c, 0]
+        j = cells[c, 1]
+        k = wk[c]
+        ri0 = regs[k, 0]
+        rj0 = regs[k, 2]
+        best = _ring_search(E, R, i, j, T[c], lbs[c], di, dj, g, complete, h, coast, masks[k],
+                            ri0, rj0, regs[k, 1] - ri0 + 1, regs[k, 3] - rj0 + 1)
+        tg = tile_gap[i // TILE, j // TILE]
+        if best < tg:
+            best = tg
+        if best > T[c]:
+            E[i, j] = down32(R + best)
+            touched[i // TILE, j // TILE] = True  # (the same value from every thread)
+
+
+@nb.njit(cache=True)
+def _possible_next(E, R, i, j, ny, nx):
+    """Whether an 8-neighbour of cell (i, j) may hold X (``E <= R``)."""
+    for a in range(max(i - 1, 0), min(i + 2, ny)):
+        for b in range(max(j - 1, 0), min(j + 2, nx)):
+            if (a != i or b != j) and E[a, b] <= R:
+                return True
+    return False
+
+
+def retighten_near_parallel(E, R, px, py, reach, x0, y0, h, tile_gap, ring, complete, slack,
+                            margin, touched, stamp, sval, coast):
+    """:func:`retighten_near` with the searches that cannot change one another in parallel.
+
+    A raise changes what another search reads only through the strips
+    (``kernels._strip``: a cell's bound clamped to ``[0, h]``) of the cells next to a
+    possible cell, and only when that bound was below ``h``. Those cells (and the cells
+    raised to the tile gap, which need no search) are raised first, in the order of
+    :func:`retighten_near`, so their bounds are the same to the bit; the searches of
+    every other cell read no bound another of them writes, and run in parallel after
+    them, each seeing every strip already raised (a bound at least as large, but for
+    the sub-box discretization of a possible cell's part, and valid either way: every
+    input is a valid bound at the same time). The possible cells do not change during
+    the pass, so every window's gap transform is computed first, in parallel.
+    """
+    di, dj, g = ring
+    ny, nx = E.shape
+    n = px.shape[0]
+    lim = complete * h - slack
+    wins = np.zeros((n, 4), np.int64)
+    regs = np.zeros((n, 4), np.int64)
+    half = int(reach / h) + 2
+    for k in range(n):
+        i0, i1, j0, j1 = _window(px[k], py[k], reach, x0, y0, h, ny, nx)
+        wins[k] = (i0, i1, j0, j1)
+        regs[k] = (max(i0 - margin, 0), min(i1 + margin, ny - 1), max(j0 - margin, 0),
+                   min(j1 + margin, nx - 1))
+    side = 2 * (half + margin) + 1
+    masks = np.empty((n, side, side), np.uint8)
+    outs = np.empty((n, side, side), np.int32)
+    _window_gaps(E, R, wins, regs, lim, masks, outs)
+    cells, lbs, T, wk, m = _sweep(E, R, wins, regs, lim, tile_gap, di, dj, g, complete, h, coast,
+                                  masks, outs, touched, stamp, sval)
+    _raise_listed(E, R, cells, lbs, T, wk, regs, di, dj, g, complete, h, coast, masks, tile_gap,
+                  touched, m)
+
+
+@nb.njit(cache=True)
+def _sweep(E, R, wins, regs, lim, tile_gap, di, dj, g, complete, h, coast, masks, outs, touched,
+           stamp, sval):
+    """The serial part of :func:`retighten_near_parallel`: visits the windows in order,
+    raises the cells whose raise others may read, lists the others' searches."""
+    ny, nx = E.shape
+    total = 0
+    for k in range(wins.shape[0]):
+        total += max(wins[k, 1] - wins[k, 0] + 1, 0) * max(wins[k, 3] - wins[k, 2] + 1, 0)
+    cells = np.empty((total, 2), np.int64)
+    lbs = np.empty(total, np.float64)
+    T = np.empty(total, np.float64)
+    wk = np.empty(total, np.int64)
+    m = 0
+    for k in range(wins.shape[0]):
+        i0, i1, j0, j1 = wins[k, 0], wins[k, 1], wins[k, 2], wins[k, 3]
+        ri0, ri1, rj0, rj1 = regs[k, 0], regs[k, 1], regs[k, 2], regs[k, 3]
+        for i in range(i0, i1 + 1):
+            for j in range(j0, j1 + 1):
+                if stamp[i, j] == sval:
+                    continue
+                stamp[i, j] = sval
+                e = E[i, j]
+                if not (e > R) or e == INF32:
+                    continue
+                t = e - R
+                if t >= lim:
+                    continue
+                best = tile_gap[i // TILE, j // TILE]
+                if best <= t:
+                    lb = _lower_gap(i, j, ri0, ri1, rj0, rj1, outs[k], ny, nx)
+                    if t >= h or not _possible_next(E, R, i, j, ny, nx):
+                        # its strip is h before and after, or nobody reads it: later
+                        cells[m, 0] = i
+                        cells[m, 1] = j
+                        lbs[m] = lb
+                        T[m] = t
+                        wk[m] = k
+                        m += 1
+                        continue
+                    tg = best
+                    best = _ring_search(E, R, i, j, t, lb, di, dj, g, complete, h, coast,
+                                        masks[k], ri0, rj0, ri1 - ri0 + 1, rj1 - rj0 + 1)
+                    if best < tg:
+                        best = tg
+                if best > t:
+                    E[i, j] = down32(R + best)
+                    touched[i // TILE, j // TILE] = True
+    return cells, lbs, T, wk, m
