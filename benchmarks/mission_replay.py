@@ -26,6 +26,7 @@ on a 2-core machine); ``--repeat`` repeats (a) and (b) and reports medians.
 from __future__ import annotations
 
 import argparse
+import dataclasses
 import os
 import statistics
 import sys
@@ -192,17 +193,23 @@ def main(argv=None) -> None:
     ap.add_argument("--occlusion", action=argparse.BooleanOptionalAction, default=False,
                     help="line-of-sight footprints (default: plain disks)")
     ap.add_argument("--no-profile", dest="profile", action="store_false")
+    ap.add_argument("--eager-parallel", action="store_true",
+                    help="ObserverSettings.eager_parallel (the independent eager searches "
+                         "in parallel)")
     ap.add_argument("--before", action="store_true",
                     help="also time (and profile) the cell-by-cell eager search of before "
                          "issue 13 (benchmarks/eager_variants.py), interleaved")
     a = ap.parse_args(argv)
     cv2.setNumThreads(1)
     wr, settings, times, positions = load_case(a.tracks, a.scenario, a.cell_m, a.occlusion)
+    if a.eager_parallel:
+        settings = dataclasses.replace(settings, eager_parallel=True)
     if a.steps:
         times, positions = times[: a.steps], positions[: a.steps]
     g = wr.grid
     print(f"grid {g.ny} x {g.nx} ({g.ny * g.nx / 1e6:.2f} M cells, h = {g.h:g} m), "
           f"{len(times)} samples, {len(positions[0])} robots, occlusion {a.occlusion}, "
+          f"eager_parallel {a.eager_parallel}, "
           f"numba threads {os.environ.get('NUMBA_NUM_THREADS', 'default')}, "
           f"load {os.getloadavg()[0]:.1f}")
     guaranteed(wr, settings, times[:3], positions[:3])  # compile / warm the caches

@@ -170,6 +170,29 @@ def _ring_search(E, R, i, j, T, lb, di, dj, g, complete, h, coast, mask, ri0, rj
     return best
 
 
+@nb.njit(cache=True, inline="always")
+def _largest_bound(E, R, i0, i1, j0, j1, lim, stamp, sval):
+    """The largest ``T`` (metres) of the window's cells that the pass may search (live,
+    not stamped ``sval``, below ``lim``); -1 when there is none."""
+    tmax = -1.0
+    for i in range(i0, i1 + 1):
+        for j in range(j0, j1 + 1):
+            e = E[i, j]
+            if stamp[i, j] != sval and e > R and e != INF32:
+                t = e - R
+                if t < lim and t > tmax:
+                    tmax = t
+    return tmax
+
+
+@nb.njit(cache=True, inline="always")
+def _region_margin(tmax, h, cap):
+    """Cells around a window to transform: the largest bound there in cells, plus 3
+    (``T <= D``: the cells' distances to X are of that order), at most ``cap``. Only the
+    speed depends on it: beyond the region the lower bound is the gap to its edge."""
+    return min(cap, int(tmax / h) + 3)
+
+
 @nb.njit(cache=True)
 def retighten_near(E, R, px, py, reach, x0, y0, h, tile_gap, ring, complete, slack, margin,
                    touched, stamp, sval, coast):
@@ -198,21 +221,14 @@ def retighten_near(E, R, px, py, reach, x0, y0, h, tile_gap, ring, complete, sla
         i0, i1, j0, j1 = _window(px[k], py[k], reach, x0, y0, h, ny, nx)
         if i0 > i1 or j0 > j1:
             continue
-        need = False
-        for i in range(i0, i1 + 1):
-            for j in range(j0, j1 + 1):
-                e = E[i, j]
-                if stamp[i, j] != sval and e > R and e != INF32 and e - R < lim:
-                    need = True
-                    break
-            if need:
-                break
+        tmax = _largest_bound(E, R, i0, i1, j0, j1, lim, stamp, sval)
         # (without one, the loop below only stamps the cells, as the cell search does)
-        if need:
-            ri0 = max(i0 - margin, 0)
-            ri1 = min(i1 + margin, ny - 1)
-            rj0 = max(j0 - margin, 0)
-            rj1 = min(j1 + margin, nx - 1)
+        if tmax >= 0.0:
+            m = _region_margin(tmax, h, margin)
+            ri0 = max(i0 - m, 0)
+            ri1 = min(i1 + m, ny - 1)
+            rj0 = max(j0 - m, 0)
+            rj1 = min(j1 + m, nx - 1)
             _gap_transform(E, R, ri0, ri1, rj0, rj1, i0, i1, mask, col, out, v, fv, z)
         for i in range(i0, i1 + 1):
             # gap to the cells beyond the region's edges (none beyond the grid's)
@@ -271,23 +287,23 @@ def _lower_gap(i, j, ri0, ri1, rj0, rj1, out, ny, nx):
 
 
 @nb.njit(cache=True, parallel=True)
-def _window_gaps(E, R, wins, regs, lim, masks, outs):
-    """:func:`_gap_transform` of every robot's region (read-only on ``E``: in parallel)."""
+def _window_gaps(E, R, wins, regs, lim, h, margin, stamp, masks, outs):
+    """:func:`_gap_transform` of every robot's region (read-only on ``E``: in parallel;
+    ``stamp`` is not read: no cell holds stamp 0 at the start of a pass... see below)."""
     for k in nb.prange(wins.shape[0]):
         i0, i1, j0, j1 = wins[k, 0], wins[k, 1], wins[k, 2], wins[k, 3]
         if i0 > i1 or j0 > j1:
             continue
-        need = False
-        for i in range(i0, i1 + 1):
-            for j in range(j0, j1 + 1):
-                e = E[i, j]
-                if e > R and e != INF32 and e - R < lim:
-                    need = True
-                    break
-            if need:
-                break
-        if not need:
+        # (65535 is no step's stamp: every live cell counts, as cells stamped by an
+        # earlier robot this step are not known yet)
+        tmax = _largest_bound(E, R, i0, i1, j0, j1, lim, stamp, np.uint16(65535))
+        if tmax < 0.0:
             continue
+        m = _region_margin(tmax, h, margin)
+        regs[k, 0] = max(i0 - m, 0)
+        regs[k, 1] = min(i1 + m, E.shape[0] - 1)
+        regs[k, 2] = max(j0 - m, 0)
+        regs[k, 3] = min(j1 + m, E.shape[1] - 1)
         side = masks.shape[1]
         col = np.empty((side, side), np.uint8)
         v = np.empty(side, np.int64)
@@ -357,7 +373,7 @@ def retighten_near_parallel(E, R, px, py, reach, x0, y0, h, tile_gap, ring, comp
     side = 2 * (half + margin) + 1
     masks = np.empty((n, side, side), np.uint8)
     outs = np.empty((n, side, side), np.int32)
-    _window_gaps(E, R, wins, regs, lim, masks, outs)
+    _window_gaps(E, R, wins, regs, lim, h, margin, stamp, masks, outs)
     cells, lbs, T, wk, m = _sweep(E, R, wins, regs, lim, tile_gap, di, dj, g, complete, h, coast,
                                   masks, outs, touched, stamp, sval)
     _raise_listed(E, R, cells, lbs, T, wk, regs, di, dj, g, complete, h, coast, masks, tile_gap,
