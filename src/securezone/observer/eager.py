@@ -23,10 +23,11 @@ a ring about a cell wide, instead of the whole disk of radius ``S``. It consider
 every possible cell that the old search considered (all of those with gap below the
 best distance found), in the same order of cells, so :func:`retighten_near` writes the
 same bounds, to the bit (``tests/observer/test_eager.py`` compares both on random
-possible sets; the whole 1 km Biscay mission gives the same ``E`` at every sample).
+possible sets; on the whole 1 km Biscay mission both passes give the same possible
+sets at every sample).
 
-:func:`retighten_near_parallel` (``ObserverSettings.eager_parallel``) splits the pass: the cells
-whose raise another search can read (a bound below ``h`` next to a possible cell: the
+:func:`retighten_near_parallel` (``ObserverSettings.eager_parallel``) splits the pass:
+the cells whose raise another search can read (a bound below ``h`` next to a possible cell: the
 strips of ``_part_dist``) are raised first, in that order; the others' searches read
 nothing any of them writes and run in parallel (numba ``prange``), with every strip
 already raised: the same or larger bounds, up to the sub-box discretization of a
@@ -46,9 +47,10 @@ from .kernels import INF32, TILE, _part_dist, _window, down32, gap_offsets
 
 
 def edt_margin(reach_cells: float, complete_cells: float) -> int:
-    """Cells around a robot's window over which :func:`retighten_near` transforms the
-    possible set: twice the window's half-width (a raised cell's distance to X is of
-    the order of the disk's diameter), and no more than the search radius."""
+    """The most cells around a robot's window over which :func:`retighten_near`
+    transforms the possible set (each window takes its largest bound plus 3, up to this):
+    twice the window's half-width (a raised cell's distance to X is of the order of the
+    disk's diameter), and no more than the search radius."""
     return int(min(math.ceil(complete_cells) + 1, 2 * math.ceil(reach_cells) + 4))
 
 _BIG = 1 << 28  # "no feature" in the integer column distances
