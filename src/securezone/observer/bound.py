@@ -52,6 +52,7 @@ from scipy import ndimage
 from ..errors import InputError, warn_input
 from ..world.buckets import bucket_points
 from ..world.grid import CoastCells, Grid, WorldRaster, boundary_cells, lazy_zeros
+from . import eager as EG
 from . import kernels as K
 from .kernels import TILE
 
@@ -92,6 +93,11 @@ class ObserverSettings:
         :class:`securezone.observer.visibility.Occlusion`: land blocks detection, and
         a robot with land within ``d`` raises the inner bound on the cells it can see
         (line of sight) instead of its whole disk; ``None``: the paper's plain disks.
+    eager_parallel
+        Run the eager re-tightening's independent searches in parallel
+        (:func:`securezone.observer.eager.retighten_near_parallel`): about twice as fast
+        on two free cores, as guaranteed, but not the same bounds to the bit (a few
+        cells a step end a few hundredths of a cell lower, more end higher).
     """
 
     range: float
@@ -103,6 +109,7 @@ class ObserverSettings:
     open_boundary_margin: float = 0.0
     search_cells: int = 64
     occlusion: object | None = None
+    eager_parallel: bool = False
 
     def __post_init__(self):
         if not (math.isfinite(self.range) and self.range > 0):
@@ -317,7 +324,10 @@ def _retighten_near(model: ObserverModel, state: ObserverState, px, py, touched)
     state.tile_gap = tg
     reach = s.inner_range + 2 * g.h
     sval = 2 * (state.k % 32767) + 2
-    K.retighten_near(
+    # the search from each cell's exact gap to X (the same bounds as the cell-by-cell
+    # K.retighten_near); optionally the searches no other one reads in parallel
+    eager = EG.retighten_near_parallel if s.eager_parallel else EG.retighten_near
+    eager(
         state.E,
         state.R,
         px,
@@ -327,8 +337,10 @@ def _retighten_near(model: ObserverModel, state: ObserverState, px, py, touched)
         g.y0,
         g.h,
         tg,
-        *model.search_tables(state.bmin),
+        EG.ring_offsets(model.boff_complete),
+        model.boff_complete,
         8 * g.h,
+        EG.edt_margin(reach / g.h, model.boff_complete),
         touched,
         model.stamp,
         np.uint16(sval),

@@ -1,0 +1,433 @@
+"""The eager re-tightening around the robots (step 3 of :mod:`securezone.observer.bound`),
+searched from an exact lower bound of each cell's gap to X.
+
+The re-tightening of eq. (2)'s raster writes, for a live cell ``c`` (``T(c) > 0``),
+
+    S(c) = min over the possible cells c' (T(c') <= 0) of dist(c, P(c')),
+
+where ``P(c')`` is the part of ``c'`` its neighbours leave free
+(:func:`securezone.observer.kernels._part_dist`); ``dist(c, P(c')) >= h * gap(c, c')``
+with ``gap = sqrt(max(|di| - 1, 0)^2 + max(|dj| - 1, 0)^2)`` (cells). The search of
+:func:`securezone.observer.kernels._search` finds ``S`` by reading every offset (or every
+4 x 4 block) in order of gap from 0 up to ``S``: on a mission, where the disks clear
+whole windows and ``S`` reaches tens of cells, that is ``(S/h)^2`` reads a cell, for
+every cell of every disk (the ``h^-4`` term of docs/observer.md).
+
+Here the possible cells do not change during the pass (only live cells are raised, and
+a raise never makes a cell possible), so the smallest gap ``Dg(c)`` from each cell of a
+robot's window to a possible cell is one exact Euclidean distance transform of that
+window (the gap to a set is the centre distance to its 3 x 3 dilation; separable:
+column distances, then the lower envelope of parabolas along rows, Felzenszwalb and
+Huttenlocher 2012). The search then reads only the offsets with gap in ``[Dg(c), S(c))``,
+a ring about a cell wide, instead of the whole disk of radius ``S``. It considers
+every possible cell that the old search considered (all of those with gap below the
+best distance found), in the same order of cells, so :func:`retighten_near` writes the
+same bounds, to the bit (``tests/observer/test_eager.py`` compares both on random
+possible sets; on the whole 1 km Biscay mission both passes give the same possible
+sets at every sample).
+
+:func:`retighten_near_parallel` (``ObserverSettings.eager_parallel``) splits the pass:
+the cells whose raise another search can read (a bound below ``h`` next to a possible cell: the
+strips of ``_part_dist``) are raised first, in that order; the others' searches read
+nothing any of them writes and run in parallel (numba ``prange``), with every strip
+already raised: the same or larger bounds, up to the sub-box discretization of a
+possible cell's part (a few hundredths of a cell on a few cells in a thousand), and
+valid in every case (every input of a search is a valid bound at the same time).
+"""
+
+from __future__ import annotations
+
+import math
+from functools import lru_cache
+
+import numba as nb
+import numpy as np
+
+from .kernels import INF32, TILE, _part_dist, _window, down32, gap_offsets
+
+
+def edt_margin(reach_cells: float, complete_cells: float) -> int:
+    """The most cells around a robot's window over which :func:`retighten_near`
+    transforms the possible set (each window takes its largest bound plus 3, up to this):
+    twice the window's half-width (a raised cell's distance to X is of the order of the
+    disk's diameter), and no more than the search radius."""
+    return int(min(math.ceil(complete_cells) + 1, 2 * math.ceil(reach_cells) + 4))
+
+_BIG = 1 << 28  # "no feature" in the integer column distances
+
+
+@lru_cache(maxsize=8)
+def ring_offsets(complete_cells: float) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """Cell offsets sorted by gap, every offset with gap at most ``complete_cells``
+    (see :func:`securezone.observer.kernels.gap_offsets`); cached per search radius."""
+    di, dj, g, _ = gap_offsets(int(math.ceil(complete_cells)) + 1)
+    return di, dj, g
+
+
+@nb.njit(cache=True)
+def _gap_transform(E, R, ri0, ri1, rj0, rj1, wi0, wi1, mask, col, out, v, fv, z):
+    """Squared gap (cells^2) from each cell of rows ``wi0..wi1`` (within ``ri0..ri1``)
+    to the nearest cell of the region ``ri0..ri1`` x ``rj0..rj1`` with ``E <= R``
+    (``_BIG`` or more: none), in ``out`` (region coordinates; other rows: scratch).
+    ``mask`` (left holding ``E <= R``), ``col`` (uint8), ``v``, ``fv`` (int64) and ``z``
+    (float64) are scratch of at least the region's size."""
+    H = ri1 - ri0 + 1
+    W = rj1 - rj0 + 1
+    # possible cells, dilated by one cell along the rows (row by row: contiguous reads)
+    for a in range(H):
+        for b in range(W):
+            mask[a, b] = 1 if E[ri0 + a, rj0 + b] <= R else 0
+        prev = 0
+        for b in range(W):
+            cur = mask[a, b]
+            nxt = mask[a, b + 1] if b + 1 < W else 0
+            col[a, b] = 1 if (prev | cur | nxt) else 0
+            prev = cur
+    # distances along the columns to that set (all columns at once, a row at a time),
+    # then less one (the dilation along the columns), squared
+    for b in range(W):
+        out[0, b] = 0 if col[0, b] else _BIG
+    for a in range(1, H):
+        for b in range(W):
+            if col[a, b]:
+                out[a, b] = 0
+            else:
+                o = out[a - 1, b]
+                out[a, b] = o + 1 if o < _BIG else _BIG
+    for a in range(H - 2, -1, -1):
+        for b in range(W):
+            o = out[a + 1, b] + 1
+            if o < out[a, b]:
+                out[a, b] = o
+    for a in range(H):
+        for b in range(W):
+            o = out[a, b]
+            if o < _BIG:
+                o = max(o - 1, 0)
+                out[a, b] = o * o
+    # along the rows asked for: the lower envelope of the parabolas (b - q)^2 + f(q)
+    for a in range(wi0 - ri0, wi1 - ri0 + 1):
+        k = -1
+        for q in range(W):
+            fq = out[a, q]
+            if fq >= _BIG:
+                continue
+            while k >= 0:
+                p = v[k]
+                s = ((fq + q * q) - (fv[k] + p * p)) / (2.0 * (q - p))
+                if s <= z[k]:
+                    k -= 1
+                else:
+                    break
+            if k < 0:
+                k = 0
+                z[0] = -np.inf
+            else:
+                k += 1
+                z[k] = s
+            v[k] = q
+            fv[k] = fq
+            z[k + 1] = np.inf
+        if k < 0:
+            continue  # no cell of X in this row's columns
+        k = 0
+        for q in range(W):
+            while z[k + 1] < q:
+                k += 1
+            p = v[k]
+            out[a, q] = (q - p) * (q - p) + fv[k]
+
+
+@nb.njit(cache=True, inline="always")
+def _ring_search(E, R, i, j, T, lb, di, dj, g, complete, h, coast, mask, ri0, rj0, H, W):
+    """:func:`securezone.observer.kernels._search`'s distance for cell (i, j), reading
+    only the offsets with gap at least ``lb`` (cells; no possible cell is nearer).
+
+    Which cells are possible is read from ``mask`` (``E <= R`` over the region of
+    ``H x W`` cells from ``(ri0, rj0)``, a few tens of kB that stay in cache), and from
+    ``E`` beyond it."""
+    ny, nx = E.shape
+    best = complete * h
+    a0 = i - ri0
+    b0 = j - rj0
+    o0 = np.searchsorted(g, lb * (1.0 - 1e-12))  # first offset at that gap
+    for o in range(o0, di.shape[0]):
+        if g[o] * h >= best:
+            break
+        a = a0 + di[o]
+        b = b0 + dj[o]
+        if a < 0 or b < 0 or a >= H or b >= W:
+            # beyond the region: the grid itself (the region is clipped to it)
+            ii = i + di[o]
+            jj = j + dj[o]
+            if ii < 0 or jj < 0 or ii >= ny or jj >= nx or not E[ii, jj] <= R:
+                continue
+        elif not mask[a, b]:
+            continue
+        d = _part_dist(E, R, i, j, i + di[o], j + dj[o], h, best, T, coast)
+        if d < best:
+            best = d
+            if best <= T:
+                return best  # the bound already holds: no raise
+    return best
+
+
+@nb.njit(cache=True, inline="always")
+def _largest_bound(E, R, i0, i1, j0, j1, lim, stamp, sval):
+    """The largest ``T`` (metres) of the window's cells that the pass may search (live,
+    not stamped ``sval``, below ``lim``); -1 when there is none."""
+    tmax = -1.0
+    for i in range(i0, i1 + 1):
+        for j in range(j0, j1 + 1):
+            e = E[i, j]
+            if stamp[i, j] != sval and e > R and e != INF32:
+                t = e - R
+                if t < lim and t > tmax:
+                    tmax = t
+    return tmax
+
+
+@nb.njit(cache=True, inline="always")
+def _region_margin(tmax, h, cap):
+    """Cells around a window to transform: the largest bound there in cells, plus 3
+    (``T <= D``: the cells' distances to X are of that order), at most ``cap``. Only the
+    speed depends on it: beyond the region the lower bound is the gap to its edge."""
+    return min(cap, int(tmax / h) + 3)
+
+
+@nb.njit(cache=True)
+def retighten_near(E, R, px, py, reach, x0, y0, h, tile_gap, ring, complete, slack, margin,
+                   touched, stamp, sval, coast):
+    """Eager step 3 around the robots: every live cell within ``reach`` of a robot is
+    raised to its distance to X (the cells with ``T <= 0``, each reduced to the part its
+    neighbours leave), as :func:`securezone.observer.kernels.retighten_near` does, in
+    the same order; cells already within ``slack`` of the search radius ``complete``
+    (cells) are skipped, and the tile-level gap ``tile_gap`` bounds from below.
+
+    ``ring`` is :func:`ring_offsets`'s ``(di, dj, g)``; each window's gaps come from
+    :func:`_gap_transform` over the window grown by ``margin`` cells (beyond, a cell's
+    lower bound is its gap to the region's edge: valid, only less sharp).
+    """
+    di, dj, g = ring
+    ny, nx = E.shape
+    lim = complete * h - slack
+    side = 2 * (int(reach / h) + 2 + margin) + 1
+    mask = np.empty((side, side), np.uint8)
+    col = np.empty((side, side), np.uint8)
+    out = np.empty((side, side), np.int32)
+    v = np.empty(side, np.int64)
+    fv = np.empty(side, np.int64)
+    z = np.empty(side + 1, np.float64)
+    ri0 = ri1 = rj0 = rj1 = 0
+    for k in range(px.shape[0]):
+        i0, i1, j0, j1 = _window(px[k], py[k], reach, x0, y0, h, ny, nx)
+        if i0 > i1 or j0 > j1:
+            continue
+        tmax = _largest_bound(E, R, i0, i1, j0, j1, lim, stamp, sval)
+        # (without one, the loop below only stamps the cells, as the cell search does)
+        if tmax >= 0.0:
+            m = _region_margin(tmax, h, margin)
+            ri0 = max(i0 - m, 0)
+            ri1 = min(i1 + m, ny - 1)
+            rj0 = max(j0 - m, 0)
+            rj1 = min(j1 + m, nx - 1)
+            _gap_transform(E, R, ri0, ri1, rj0, rj1, i0, i1, mask, col, out, v, fv, z)
+        for i in range(i0, i1 + 1):
+            # gap to the cells beyond the region's edges (none beyond the grid's)
+            gin = np.inf
+            if ri0 > 0:
+                gin = min(gin, i - ri0)
+            if ri1 < ny - 1:
+                gin = min(gin, ri1 - i)
+            for j in range(j0, j1 + 1):
+                if stamp[i, j] == sval:
+                    continue
+                stamp[i, j] = sval
+                e = E[i, j]
+                if not (e > R) or e == INF32:
+                    continue
+                T = e - R
+                if T >= lim:
+                    continue
+                best = tile_gap[i // TILE, j // TILE]
+                if best <= T:
+                    tg = best
+                    lb = gin
+                    if rj0 > 0:
+                        lb = min(lb, j - rj0)
+                    if rj1 < nx - 1:
+                        lb = min(lb, rj1 - j)
+                    q = out[i - ri0, j - rj0]
+                    if q < _BIG:
+                        lb = min(lb, math.sqrt(q))
+                    best = _ring_search(E, R, i, j, T, lb, di, dj, g, complete, h, coast, mask,
+                                        ri0, rj0, ri1 - ri0 + 1, rj1 - rj0 + 1)
+                    if best < tg:
+                        best = tg
+                if best > T:
+                    E[i, j] = down32(R + best)
+                    touched[i // TILE, j // TILE] = True
+
+
+@nb.njit(cache=True, inline="always")
+def _lower_gap(i, j, ri0, ri1, rj0, rj1, out, ny, nx):
+    """Lower bound (cells) of the gap from cell (i, j) to X: the transform's value within
+    the region, and the gap to the region's edges (no cell beyond the grid's)."""
+    lb = np.inf
+    if ri0 > 0:
+        lb = min(lb, i - ri0)
+    if ri1 < ny - 1:
+        lb = min(lb, ri1 - i)
+    if rj0 > 0:
+        lb = min(lb, j - rj0)
+    if rj1 < nx - 1:
+        lb = min(lb, rj1 - j)
+    q = out[i - ri0, j - rj0]
+    if q < _BIG:
+        lb = min(lb, math.sqrt(q))
+    return lb
+
+
+@nb.njit(cache=True, parallel=True)
+def _window_gaps(E, R, wins, regs, lim, h, margin, stamp, masks, outs):
+    """:func:`_gap_transform` of every robot's region (read-only on ``E``: in parallel;
+    ``stamp`` is not read: no cell holds stamp 0 at the start of a pass... see below)."""
+    for k in nb.prange(wins.shape[0]):
+        i0, i1, j0, j1 = wins[k, 0], wins[k, 1], wins[k, 2], wins[k, 3]
+        if i0 > i1 or j0 > j1:
+            continue
+        # (65535 is no step's stamp: every live cell counts, as cells stamped by an
+        # earlier robot this step are not known yet)
+        tmax = _largest_bound(E, R, i0, i1, j0, j1, lim, stamp, np.uint16(65535))
+        if tmax < 0.0:
+            continue
+        m = _region_margin(tmax, h, margin)
+        regs[k, 0] = max(i0 - m, 0)
+        regs[k, 1] = min(i1 + m, E.shape[0] - 1)
+        regs[k, 2] = max(j0 - m, 0)
+        regs[k, 3] = min(j1 + m, E.shape[1] - 1)
+        side = masks.shape[1]
+        col = np.empty((side, side), np.uint8)
+        v = np.empty(side, np.int64)
+        fv = np.empty(side, np.int64)
+        z = np.empty(side + 1, np.float64)
+        _gap_transform(E, R, regs[k, 0], regs[k, 1], regs[k, 2], regs[k, 3], i0, i1, masks[k],
+                       col, outs[k], v, fv, z)
+
+
+@nb.njit(cache=True, parallel=True)
+def _raise_listed(E, R, cells, lbs, T, wk, regs, di, dj, g, complete, h, coast, masks, tile_gap,
+                  touched, n):
+    """The searches of the cells listed by :func:`retighten_near_parallel`, in parallel."""
+    for c in nb.prange(n):
+        i = cells[c, 0]
+        j = cells[c, 1]
+        k = wk[c]
+        ri0 = regs[k, 0]
+        rj0 = regs[k, 2]
+        best = _ring_search(E, R, i, j, T[c], lbs[c], di, dj, g, complete, h, coast, masks[k],
+                            ri0, rj0, regs[k, 1] - ri0 + 1, regs[k, 3] - rj0 + 1)
+        tg = tile_gap[i // TILE, j // TILE]
+        if best < tg:
+            best = tg
+        if best > T[c]:
+            E[i, j] = down32(R + best)
+            touched[i // TILE, j // TILE] = True  # (the same value from every thread)
+
+
+@nb.njit(cache=True)
+def _possible_next(E, R, i, j, ny, nx):
+    """Whether an 8-neighbour of cell (i, j) may hold X (``E <= R``)."""
+    for a in range(max(i - 1, 0), min(i + 2, ny)):
+        for b in range(max(j - 1, 0), min(j + 2, nx)):
+            if (a != i or b != j) and E[a, b] <= R:
+                return True
+    return False
+
+
+def retighten_near_parallel(E, R, px, py, reach, x0, y0, h, tile_gap, ring, complete, slack,
+                            margin, touched, stamp, sval, coast):
+    """:func:`retighten_near` with the searches that cannot change one another in parallel.
+
+    A raise changes what another search reads only through the strips
+    (``kernels._strip``: a cell's bound clamped to ``[0, h]``) of the cells next to a
+    possible cell, and only when that bound was below ``h``. Those cells (and the cells
+    raised to the tile gap, which need no search) are raised first, in the order of
+    :func:`retighten_near`, so their bounds are the same to the bit; the searches of
+    every other cell read no bound another of them writes, and run in parallel after
+    them, each seeing every strip already raised (a bound at least as large, but for
+    the sub-box discretization of a possible cell's part, and valid either way: every
+    input is a valid bound at the same time). The possible cells do not change during
+    the pass, so every window's gap transform is computed first, in parallel.
+    """
+    di, dj, g = ring
+    ny, nx = E.shape
+    n = px.shape[0]
+    lim = complete * h - slack
+    wins = np.zeros((n, 4), np.int64)
+    regs = np.zeros((n, 4), np.int64)
+    half = int(reach / h) + 2
+    for k in range(n):
+        i0, i1, j0, j1 = _window(px[k], py[k], reach, x0, y0, h, ny, nx)
+        wins[k] = (i0, i1, j0, j1)
+        regs[k] = (max(i0 - margin, 0), min(i1 + margin, ny - 1), max(j0 - margin, 0),
+                   min(j1 + margin, nx - 1))
+    side = 2 * (half + margin) + 1
+    masks = np.empty((n, side, side), np.uint8)
+    outs = np.empty((n, side, side), np.int32)
+    _window_gaps(E, R, wins, regs, lim, h, margin, stamp, masks, outs)
+    cells, lbs, T, wk, m = _sweep(E, R, wins, regs, lim, tile_gap, di, dj, g, complete, h, coast,
+                                  masks, outs, touched, stamp, sval)
+    _raise_listed(E, R, cells, lbs, T, wk, regs, di, dj, g, complete, h, coast, masks, tile_gap,
+                  touched, m)
+
+
+@nb.njit(cache=True)
+def _sweep(E, R, wins, regs, lim, tile_gap, di, dj, g, complete, h, coast, masks, outs, touched,
+           stamp, sval):
+    """The serial part of :func:`retighten_near_parallel`: visits the windows in order,
+    raises the cells whose raise others may read, lists the others' searches."""
+    ny, nx = E.shape
+    total = 0
+    for k in range(wins.shape[0]):
+        total += max(wins[k, 1] - wins[k, 0] + 1, 0) * max(wins[k, 3] - wins[k, 2] + 1, 0)
+    cells = np.empty((total, 2), np.int64)
+    lbs = np.empty(total, np.float64)
+    T = np.empty(total, np.float64)
+    wk = np.empty(total, np.int64)
+    m = 0
+    for k in range(wins.shape[0]):
+        i0, i1, j0, j1 = wins[k, 0], wins[k, 1], wins[k, 2], wins[k, 3]
+        ri0, ri1, rj0, rj1 = regs[k, 0], regs[k, 1], regs[k, 2], regs[k, 3]
+        for i in range(i0, i1 + 1):
+            for j in range(j0, j1 + 1):
+                if stamp[i, j] == sval:
+                    continue
+                stamp[i, j] = sval
+                e = E[i, j]
+                if not (e > R) or e == INF32:
+                    continue
+                t = e - R
+                if t >= lim:
+                    continue
+                best = tile_gap[i // TILE, j // TILE]
+                if best <= t:
+                    lb = _lower_gap(i, j, ri0, ri1, rj0, rj1, outs[k], ny, nx)
+                    if t >= h or not _possible_next(E, R, i, j, ny, nx):
+                        # its strip is h before and after, or nobody reads it: later
+                        cells[m, 0] = i
+                        cells[m, 1] = j
+                        lbs[m] = lb
+                        T[m] = t
+                        wk[m] = k
+                        m += 1
+                        continue
+                    tg = best
+                    best = _ring_search(E, R, i, j, t, lb, di, dj, g, complete, h, coast,
+                                        masks[k], ri0, rj0, ri1 - ri0 + 1, rj1 - rj0 + 1)
+                    if best < tg:
+                        best = tg
+                if best > t:
+                    E[i, j] = down32(R + best)
+                    touched[i // TILE, j // TILE] = True
+    return cells, lbs, T, wk, m
