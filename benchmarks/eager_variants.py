@@ -22,13 +22,13 @@ def _cell_search_pass(model, state, px, py, touched) -> None:
     if not len(px):
         return
     g = model.grid
-    tg = B._tile_gap(model, state.tmin, state.R)
+    tg = B._tile_gap(model, state.tile_inner_min, state.inner_reach)
     state.tile_gap = tg
     reach = model.settings.inner_range + 2 * g.h
     sval = 2 * (state.k % 32767) + 2
     K.retighten_near(
-        state.E, state.R, px, py, reach, g.x0, g.y0, g.h, tg,
-        *model.search_tables(state.bmin), 8 * g.h, touched, model.stamp, np.uint16(sval),
+        state.inner_field, state.inner_reach, px, py, reach, g.x0, g.y0, g.h, tg,
+        *model.search_tables(state.block_min), 8 * g.h, touched, model.stamp, np.uint16(sval),
         model.coast,
     )
 

@@ -109,12 +109,39 @@ def test_step_is_pure_unless_in_place():
         rasterize(grid, WORLD), ObserverSettings(range=150, intruder_speed=1)
     )
     s0 = init(model, 0.0, np.array([[400.0, 400.0]]))
-    E0 = s0.E.copy()
+    E0 = s0.inner_field.copy()
     s1 = step(model, s0, 5.0, np.array([[420.0, 400.0]]))
-    np.testing.assert_array_equal(s0.E, E0)
+    np.testing.assert_array_equal(s0.inner_field, E0)
     assert s1.t == 5.0 and s0.t == 0.0
     with pytest.raises(InputError, match="increase"):
         step(model, s1, 5.0, np.zeros((0, 2)))
+
+
+def test_step_leaves_its_inputs_and_the_model_untouched():
+    """A robot standing still: two steps from the same state agree, and neither the state
+    nor the frozen model changes (the visit stamps are the state's, per sample)."""
+    import dataclasses
+
+    grid = Grid.covering(WORLD.bounds, H)
+    model = ObserverModel.build(rasterize(grid, WORLD), ObserverSettings(range=150, intruder_speed=1))
+    still = np.array([[400.0, 400.0]])
+    s0 = init(model, 0.0, still)
+    snap = {f.name: np.copy(v) for f in dataclasses.fields(s0)
+            if isinstance(v := getattr(s0, f.name), np.ndarray)}
+    msnap = {f.name: np.copy(v) for f in dataclasses.fields(model)
+             if isinstance(v := getattr(model, f.name), np.ndarray)}
+    a = step(model, s0, 5.0, still)
+    b = step(model, s0, 5.0, still)
+    for name, v in snap.items():
+        np.testing.assert_array_equal(getattr(s0, name), v, err_msg=name)
+    for name, v in msnap.items():
+        np.testing.assert_array_equal(getattr(model, name), v, err_msg=name)
+    np.testing.assert_array_equal(a.inner_field, b.inner_field)
+    np.testing.assert_array_equal(a.outer_field, b.outer_field)
+    assert (a.k, s0.k) == (1, 0)
+    # the first step stamps with its own values, not init's: the cells init visited are
+    # visited again (a robot standing still keeps its disk proven)
+    assert 4 in np.unique(a.stamp) and not (set(np.unique(s0.stamp)) - {0, 1, 2})
 
 
 @pytest.mark.parametrize(

@@ -178,9 +178,9 @@ def test_observer_runs_either_eager_pass():
             st = step(model, st, k * h, p)
         states.append(st)
     a, b = states
-    fin = np.isfinite(a.E)
-    assert np.array_equal(fin, np.isfinite(b.E))
-    ta = a.E[fin].astype(np.float64) - a.R
-    tb = b.E[fin].astype(np.float64) - b.R
+    fin = np.isfinite(a.inner_field)
+    assert np.array_equal(fin, np.isfinite(b.inner_field))
+    ta = a.inner_field[fin].astype(np.float64) - a.inner_reach
+    tb = b.inner_field[fin].astype(np.float64) - b.inner_reach
     assert (tb >= ta - 0.05 * h).all()
     assert (tb > ta).sum() >= (tb < ta).sum()

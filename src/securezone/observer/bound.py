@@ -148,10 +148,10 @@ class ObserverModel:
 
     world: WorldRaster
     settings: ObserverSettings
-    Kp: np.ndarray  # uint8 level of the clamp (lower bound of centre-to-outside-of-O
+    clamp_level: np.ndarray  # uint8 level of the clamp (lower bound of centre-to-outside-of-O
     # distance, see kernels.kp_of)
-    K: float
-    thr: float
+    clamp_max: float  # positive outer bounds are stored below clamp_level <= clamp_max
+    xin_threshold: float
     tiles_i: np.ndarray
     tiles_j: np.ndarray
     ntiles: tuple[int, int]
@@ -168,11 +168,9 @@ class ObserverModel:
     off_near: float
     boff_di: np.ndarray
     boff_dj: np.ndarray
-    boff_lb: np.ndarray
+    block_offset_gap: np.ndarray
     boff_complete: float
     coast_cells: CoastCells
-    stamp: np.ndarray  # uint16 scratch: cells already visited at this step (values recycle
-    # every 32,767 steps; a stale match only skips a raise, which is safe)
 
     @property
     def grid(self) -> Grid:
@@ -187,7 +185,7 @@ class ObserverModel:
         """The arguments of the kernels' re-tightening search (``kernels._search``)."""
         return (
             self.off_di, self.off_dj, self.off_g, self.off_near,
-            bmin, self.boff_di, self.boff_dj, self.boff_lb, self.boff_complete,
+            bmin, self.boff_di, self.boff_dj, self.block_offset_gap, self.boff_complete,
         )
 
     @classmethod
@@ -238,20 +236,19 @@ class ObserverModel:
             ),
             coastal_tiles=coastal_tiles,
             coast_cells=world.coast if world.coast is not None else CoastCells.empty(grid.shape),
-            stamp=np.zeros(grid.shape, np.uint16),
             off_di=di,
             off_dj=dj,
             off_g=gg,
             off_near=near,
             boff_di=bdi,
             boff_dj=bdj,
-            boff_lb=blb,
+            block_offset_gap=blb,
             boff_complete=bcomplete,
             world=world,
             settings=settings,
-            Kp=Kp,
-            K=2.5 * h,
-            thr=h / math.sqrt(2.0) * (1 + 1e-9),
+            clamp_level=Kp,
+            clamp_max=2.5 * h,
+            xin_threshold=h / math.sqrt(2.0) * (1 + 1e-9),
             tiles_i=ti.ravel().astype(np.int64),
             tiles_j=tj.ravel().astype(np.int64),
             ntiles=(nti, ntj),
@@ -271,36 +268,42 @@ class ObserverState:
 
     t: float
     k: int
-    R: float  # cumulative inner reach (metres)
-    Ro: float  # cumulative outer reach (metres)
-    ro_last: float  # outer reach of the last step (the Y-clamp of the Xin test)
-    E: np.ndarray
-    G: np.ndarray  # the outer bound F stored as F + Kp (see kernels)
-    tmin: np.ndarray
-    tmax: np.ndarray
-    area_in: np.ndarray
-    fmin: np.ndarray
-    area_out: np.ndarray
-    nxin: np.ndarray
-    left: np.ndarray  # uint8: 0 while the cell's sea part is known wholly in X, 1 once touched
+    inner_reach: float  # cumulative inner reach (metres)
+    outer_reach: float  # cumulative outer reach (metres)
+    outer_step_last: float  # outer reach of the last step (the Y-clamp of the Xin test)
+    inner_field: np.ndarray
+    outer_field: np.ndarray  # the outer bound F stored as F + Kp (see kernels)
+    tile_inner_min: np.ndarray
+    tile_inner_max: np.ndarray
+    tile_area_inner: np.ndarray
+    tile_outer_min: np.ndarray
+    tile_area_outer: np.ndarray
+    tile_cells_in_x: np.ndarray
+    left_x: np.ndarray  # uint8: 0 while the cell's sea part is known wholly in X, 1 once touched
     dirty: np.ndarray
-    bmin: np.ndarray | None = None  # smallest E per block (<= the truth; see kernels)
+    block_min: np.ndarray | None = None  # smallest E per block (<= the truth; see kernels)
     tile_gap: np.ndarray | None = None  # tile gaps to X at the end of the last step
+    #: uint16 scratch: cells already visited at this step (stamped ``2 k + 1`` and
+    #: ``2 k + 2`` at sample k; values recycle every 32,767 samples: a stale match only
+    #: skips a raise, which is safe). Owned by the state, so that a step with
+    #: ``inplace=False`` leaves its input (and the frozen model) untouched.
+    stamp: np.ndarray | None = None
 
     def copy(self) -> ObserverState:
         return replace(
             self,
-            E=self.E.copy(),
-            G=self.G.copy(),
-            tmin=self.tmin.copy(),
-            tmax=self.tmax.copy(),
-            area_in=self.area_in.copy(),
-            fmin=self.fmin.copy(),
-            area_out=self.area_out.copy(),
-            nxin=self.nxin.copy(),
-            left=self.left.copy(),
+            inner_field=self.inner_field.copy(),
+            outer_field=self.outer_field.copy(),
+            tile_inner_min=self.tile_inner_min.copy(),
+            tile_inner_max=self.tile_inner_max.copy(),
+            tile_area_inner=self.tile_area_inner.copy(),
+            tile_outer_min=self.tile_outer_min.copy(),
+            tile_area_outer=self.tile_area_outer.copy(),
+            tile_cells_in_x=self.tile_cells_in_x.copy(),
+            left_x=self.left_x.copy(),
             dirty=self.dirty.copy(),
-            bmin=self.bmin.copy(),
+            block_min=self.block_min.copy(),
+            stamp=None if self.stamp is None else self.stamp.copy(),
         )
 
 
@@ -319,7 +322,7 @@ def _retighten_near(model: ObserverModel, state: ObserverState, px, py, touched)
         return
     g = model.grid
     s = model.settings
-    tg = _tile_gap(model, state.tmin, state.R)  # stale tmin only flags more tiles: safe
+    tg = _tile_gap(model, state.tile_inner_min, state.inner_reach)  # stale tmin only flags more tiles: safe
     # the next step's lazy pass needs the same set (tmin only grows until then: safe)
     state.tile_gap = tg
     reach = s.inner_range + 2 * g.h
@@ -328,8 +331,8 @@ def _retighten_near(model: ObserverModel, state: ObserverState, px, py, touched)
     # K.retighten_near); optionally the searches no other one reads in parallel
     eager = EG.retighten_near_parallel if s.eager_parallel else EG.retighten_near
     eager(
-        state.E,
-        state.R,
+        state.inner_field,
+        state.inner_reach,
         px,
         py,
         reach,
@@ -342,7 +345,7 @@ def _retighten_near(model: ObserverModel, state: ObserverState, px, py, touched)
         8 * g.h,
         EG.edt_margin(reach / g.h, model.boff_complete),
         touched,
-        model.stamp,
+        state.stamp,
         np.uint16(sval),
         model.coast,
     )
@@ -371,9 +374,9 @@ def _outer_sources(model: ObserverModel, state: ObserverState, px, py, dirty) ->
     if len(pts):
         g = model.grid
         K.outer_sources(
-            state.G,
-            model.Kp,
-            state.Ro,
+            state.outer_field,
+            model.clamp_level,
+            state.outer_reach,
             np.ascontiguousarray(pts[:, 0]),
             np.ascontiguousarray(pts[:, 1]),
             g.x0,
@@ -422,21 +425,21 @@ def _observe_disks(
     # may arrive there at any step): never raised, and it caps every raise.
     ci, cj = model.mouth_i, model.mouth_j
     if len(ci):
-        K.apply_sources(state.E, state.R, ci, cj, touched, state.bmin)
+        K.apply_sources(state.inner_field, state.inner_reach, ci, cj, touched, state.block_min)
     groups = _error_groups(model.settings, len(px), errors)
     sval = 2 * (state.k % 32767) + 1
     for gi, (idx, err) in enumerate(groups):
         s, gx, gy = _group(model.settings, px, py, idx, err, len(groups))
         if gi:  # the stamp says "done at this step": another group's radius must redo the cells
-            model.stamp[:] = 0
+            state.stamp[:] = 0
         dpx, dpy = gx, gy  # robots whose footprint is the plain disk
         if len(gx) and s.inner_range > 0 and s.occlusion is not None:
             dpx, dpy = _observe_visible(model, state, gx, gy, touched, s)
         if len(dpx) and s.inner_range > 0:
             order, bstart, bend, bsize, bx0, by0 = _buckets(dpx, dpy, s.inner_range, g)
             K.seen_raise(
-                state.E,
-                state.R,
+                state.inner_field,
+                state.inner_reach,
                 dpx,
                 dpy,
                 s.inner_range,
@@ -452,7 +455,7 @@ def _observe_disks(
                 bsize,
                 bx0,
                 by0,
-                model.stamp,
+                state.stamp,
                 np.uint16(sval),
                 model.coast,
             )
@@ -461,8 +464,8 @@ def _observe_disks(
         s, gx, gy = _group(model.settings, px, py, idx, err, len(groups))
         if len(gx):
             K.outer_cut(
-                state.G, model.Kp, state.left, state.Ro, gx, gy, s.outer_range, model.K, g.x0, g.y0, g.h,
-                dirty,
+                state.outer_field, model.clamp_level, state.left_x, state.outer_reach, gx, gy,
+                s.outer_range, model.clamp_max, g.x0, g.y0, g.h, dirty,
             )
     for fp in footprints or ():
         _apply_footprint(model, state, fp, touched, dirty)
@@ -483,7 +486,7 @@ def _observe_visible(model: ObserverModel, state: ObserverState, px, py, touched
     if not near.any():
         return px, py
     los_raise(
-        state.E, state.R, np.ascontiguousarray(px[near]), np.ascontiguousarray(py[near]),
+        state.inner_field, state.inner_reach, np.ascontiguousarray(px[near]), np.ascontiguousarray(py[near]),
         s.inner_range, err, g.x0, g.y0, g.h, touched, model.mouth_i, model.mouth_j,
         *coast.args(), coast.estamp,
     )
@@ -530,32 +533,32 @@ def _apply_footprint(model: ObserverModel, state: ObserverState, fp, touched, di
         notseen = ~pad
         dil = ndimage.binary_dilation(notseen, structure=np.ones((3, 3), bool))
         gap = ndimage.distance_transform_edt(~dil)[1:-1, 1:-1] * g.h
-        sub = state.E[ia:ib, ja:jb]
+        sub = state.inner_field[ia:ib, ja:jb]
         val = np.where(ins & (sub != np.inf), gap, 0.0)
-        cand = (state.R + val).astype(np.float32)
-        cand = np.where(cand.astype(np.float64) > state.R + val, np.nextafter(cand, -np.inf), cand)
+        cand = (state.inner_reach + val).astype(np.float32)
+        cand = np.where(cand.astype(np.float64) > state.inner_reach + val, np.nextafter(cand, -np.inf), cand)
         upd = ins & (val > 0) & (cand > sub)
         if len(model.mouth_i):
             upd &= ~_window_mask(model.mouth_i, model.mouth_j, ia, ib, ja, jb)
         sub[upd] = cand[upd]
         touched[ia // TILE : (ib - 1) // TILE + 1, ja // TILE : (jb - 1) // TILE + 1] = True
     if tou.any():
-        kpad = int(math.ceil(model.K / g.h)) + 1
+        kpad = int(math.ceil(model.clamp_max / g.h)) + 1
         pa, pb = max(ia - kpad, 0), min(ib + kpad, g.ny)
         qa, qb = max(ja - kpad, 0), min(jb + kpad, g.nx)
         big = np.zeros((pb - pa, qb - qa), bool)
         big[ia - pa : ib - pa, ja - qa : jb - qa] = tou
         # centre-to-square distance >= centre-to-centre distance - h/sqrt(2)
         dist = ndimage.distance_transform_edt(~big) * g.h - g.h / math.sqrt(2.0)
-        xs = state.left[pa:pb, qa:qb]
+        xs = state.left_x[pa:pb, qa:qb]
         xs[big] = 1  # touched cells are no longer known wholly in X
-        Gs = state.G[pa:pb, qa:qb]  # F + Kp
-        lev = model.Kp[pa:pb, qa:qb]
+        Gs = state.outer_field[pa:pb, qa:qb]  # F + Kp
+        lev = model.clamp_level[pa:pb, qa:qb]
         kpm = np.where(lev > 0, (lev.astype(np.float64) - 0.5) * g.h, 0.0)
         fin = (lev > 0) & (Gs != np.inf)
         Gs[fin & big] = np.inf
-        ring = fin & ~big & (dist < model.K)
-        want = state.Ro - np.maximum(dist, 0.0) + kpm  # G for U >= -(distance to the cells)
+        ring = fin & ~big & (dist < model.clamp_max)
+        want = state.outer_reach - np.maximum(dist, 0.0) + kpm  # G for U >= -(distance to the cells)
         lb = want.astype(np.float32)
         lb = np.where(lb.astype(np.float64) < want, np.nextafter(lb, np.inf), lb)
         upd = ring & (lb > Gs)
@@ -576,7 +579,7 @@ def _relax(
     """Lipschitz relaxation of the outer bound; returns the tiles where values changed."""
     # the front of Xin (tiles holding both Xin and other cells of O), where positive
     # bounds must be re-derived at every step, plus what changed or was cut
-    front = (state.nxin > 0) & (state.nxin < model.n_inner)
+    front = (state.tile_cells_in_x > 0) & (state.tile_cells_in_x < model.n_inner)
     cur = dirty | state.dirty | front
     changed_any = np.zeros(model.ntiles, bool)
     changed = np.zeros(model.ntiles, bool)
@@ -587,7 +590,8 @@ def _relax(
         if not cur.any():
             break
         ti, tj = _tiles(cur)
-        K.outer_relax(state.G, model.Kp, state.Ro, ti, tj, model.grid.h, changed, edge)
+        K.outer_relax(state.outer_field, model.clamp_level, state.outer_reach, ti, tj, model.grid.h,
+            changed, edge)
         changed &= cur
         edge &= cur
         changed_any |= changed
@@ -605,24 +609,24 @@ def _recount(model: ObserverModel, state: ObserverState, tiles: np.ndarray) -> N
     if tiles.any():
         ti, tj = _tiles(tiles)
         K.tile_stats_inner(
-            state.E, state.R, ti, tj, w.inner, w.boundary_fraction, state.tmin, state.tmax,
-            state.area_in, state.bmin,
+            state.inner_field, state.inner_reach, ti, tj, w.inner, w.boundary_fraction,
+            state.tile_inner_min, state.tile_inner_max, state.tile_area_inner, state.block_min,
         )
         K.tile_stats_outer(
-            state.G,
-            model.Kp,
-            state.left,
-            state.Ro,
-            model.thr,
-            state.ro_last,
+            state.outer_field,
+            model.clamp_level,
+            state.left_x,
+            state.outer_reach,
+            model.xin_threshold,
+            state.outer_step_last,
             ti,
             tj,
             w.inner,
             w.boundary_fraction,
             w.outer,
-            state.fmin,
-            state.area_out,
-            state.nxin,
+            state.tile_outer_min,
+            state.tile_area_outer,
+            state.tile_cells_in_x,
             model.grid.h,
         )
 
@@ -638,33 +642,34 @@ def init(model: ObserverModel, t0: float, positions, footprints=None, *, errors=
     G = lazy_zeros(model.grid.shape, np.float32)
     left = lazy_zeros(model.grid.shape, np.uint8)
     ti, tj = _tiles(model.n_inner < model.tile_cells)
-    K.initial_fields(w.outer, model.Kp, E, G, ti, tj)
+    K.initial_fields(w.outer, model.clamp_level, E, G, ti, tj)
     nt = model.ntiles
     state = ObserverState(
         t=float(t0),
         k=0,
-        R=0.0,
-        Ro=0.0,
-        ro_last=0.0,
-        E=E,
-        G=G,
-        tmin=np.zeros(nt),
-        tmax=np.zeros(nt),
-        area_in=np.zeros(nt),
-        fmin=np.zeros(nt),
-        area_out=np.zeros(nt),
-        nxin=np.zeros(nt, np.int64),
-        left=left,
+        inner_reach=0.0,
+        outer_reach=0.0,
+        outer_step_last=0.0,
+        inner_field=E,
+        outer_field=G,
+        tile_inner_min=np.zeros(nt),
+        tile_inner_max=np.zeros(nt),
+        tile_area_inner=np.zeros(nt),
+        tile_outer_min=np.zeros(nt),
+        tile_area_outer=np.zeros(nt),
+        tile_cells_in_x=np.zeros(nt, np.int64),
+        left_x=left,
         dirty=np.zeros(nt, bool),
         # 0 is below every E (E >= 0): valid until the tiles are first counted
-        bmin=np.zeros((-(-model.grid.ny // K.BLOCK), -(-model.grid.nx // K.BLOCK)), np.float32),
+        block_min=np.zeros((-(-model.grid.ny // K.BLOCK), -(-model.grid.nx // K.BLOCK)), np.float32),
+        stamp=lazy_zeros(model.grid.shape, np.uint16),
     )
     # tile statistics of X(t0) = O before detections, without reading the cells
     has = model.n_outer > 0
-    state.tmin[:] = np.where(has, 0.0, np.inf)
-    state.tmax[:] = np.where(has, 0.0, -np.inf)
-    state.fmin[:] = np.inf
-    state.nxin[:] = model.n_outer
+    state.tile_inner_min[:] = np.where(has, 0.0, np.inf)
+    state.tile_inner_max[:] = np.where(has, 0.0, -np.inf)
+    state.tile_outer_min[:] = np.inf
+    state.tile_cells_in_x[:] = model.n_outer
     px, py = _positions(positions)
     touched, dirty = _observe_disks(model, state, px, py, footprints, errors)
     _recount(model, state, touched)
@@ -711,34 +716,35 @@ def step(
     if not t > state.t:
         raise InputError(f"sample times must increase: got t={t!r} after t={state.t!r}")
     st = state if inplace else state.copy()
+    st.k += 1  # the sample this step computes (init is sample 0): its own stamp values
     s = model.settings
     g = model.grid
     dt = float(t) - st.t
     r = s.inner_speed * dt
     ro = s.outer_speed * dt
     # 1. re-tighten the cells that this dilation would bring into X (lazy step 3)
-    risky = (st.tmin - st.R <= r) & (st.tmax > st.R)
+    risky = (st.tile_inner_min - st.inner_reach <= r) & (st.tile_inner_max > st.inner_reach)
     if risky.any():
-        tg = st.tile_gap if st.tile_gap is not None else _tile_gap(model, st.tmin, st.R)
+        tg = st.tile_gap if st.tile_gap is not None else _tile_gap(model, st.tile_inner_min, st.inner_reach)
         ti, tj = _tiles(risky)
         K.retighten(
-            st.E,
-            st.R,
+            st.inner_field,
+            st.inner_reach,
             r,
             ti,
             tj,
             tg,
-            *model.search_tables(st.bmin),
+            *model.search_tables(st.block_min),
             g.h,
             model.coast,
         )
     # 2. the dilation itself is free: only the cumulative reach moves
-    st.R += r
-    st.Ro += ro
+    st.inner_reach += r
+    st.outer_reach += ro
     # coastal cells (Kp = h/2) pass the Xin test only when the last reach exceeds
     # thr - h/2: when that flips, their tiles must be recounted
-    flip = (st.ro_last > model.thr - 0.5 * g.h) != (ro > model.thr - 0.5 * g.h)
-    st.ro_last = ro
+    flip = (st.outer_step_last > model.xin_threshold - 0.5 * g.h) != (ro > model.xin_threshold - 0.5 * g.h)
+    st.outer_step_last = ro
     # 3. detections, then the eager re-tightening around the robots
     px, py = _positions(positions)
     touched, dirty = _observe_disks(model, st, px, py, footprints, errors)
@@ -746,16 +752,15 @@ def step(
     passes = max(1, int(math.ceil(ro / (2 * g.h))))  # a pass carries bounds 2 cells
     changed = _relax(model, st, dirty, passes)
     # 4. tiles where the outer front crosses cells during this step
-    crossing = st.fmin - st.Ro < -model.thr
+    crossing = st.tile_outer_min - st.outer_reach < -model.xin_threshold
     recount = risky | touched | changed | dirty | crossing
     if flip:
         recount |= model.coastal_tiles
-    if max(st.R, st.Ro) > REBASE_CELLS * g.h:
+    if max(st.inner_reach, st.outer_reach) > REBASE_CELLS * g.h:
         _rebase(model, st)
         recount = model.n_outer > 0
     _recount(model, st, recount)
     st.t = float(t)
-    st.k += 1
     return st
 
 
@@ -763,11 +768,11 @@ def _rebase(model: ObserverModel, state: ObserverState) -> None:
     """Store both fields against zero reach again (the band must not depend on the
     mission's length: float32 against a reach of 1e7 cells keeps no sub-cell digit)."""
     ti, tj = _tiles(model.n_outer > 0)
-    K.rebase(state.E, state.G, state.R, state.Ro, ti, tj)
+    K.rebase(state.inner_field, state.outer_field, state.inner_reach, state.outer_reach, ti, tj)
     # block minima may only be low: E moved down by R, so start them from zero
-    state.bmin[:] = 0.0
-    state.R = 0.0
-    state.Ro = 0.0
+    state.block_min[:] = 0.0
+    state.inner_reach = 0.0
+    state.outer_reach = 0.0
     state.tile_gap = None
 
 
@@ -777,20 +782,20 @@ def secure_masks(model: ObserverModel, state: ObserverState) -> tuple[np.ndarray
     inner = lazy_zeros(model.grid.shape, np.bool_)
     outer = lazy_zeros(model.grid.shape, np.bool_)
     K.masks(
-        state.E,
-        state.G,
-        model.Kp,
-        state.left,
-        state.R,
-        state.Ro,
-        model.thr,
-        state.ro_last,
+        state.inner_field,
+        state.outer_field,
+        model.clamp_level,
+        state.left_x,
+        state.inner_reach,
+        state.outer_reach,
+        model.xin_threshold,
+        state.outer_step_last,
         model.world.outer,
         inner,
         outer,
         model.grid.h,
-        state.tmax,
-        state.nxin,
+        state.tile_inner_max,
+        state.tile_cells_in_x,
         model.n_outer,
     )
     return inner, outer
@@ -859,8 +864,8 @@ class Observer:
 
     def secure_area(self) -> float:
         """Area (m²) of O covered by the guaranteed secure cells."""
-        return float(self._need().area_in.sum() * self.grid.cell_area)
+        return float(self._need().tile_area_inner.sum() * self.grid.cell_area)
 
     def secure_area_outer(self) -> float:
         """Area (m²) of O covered by the outer approximation of S."""
-        return float(self._need().area_out.sum() * self.grid.cell_area)
+        return float(self._need().tile_area_outer.sum() * self.grid.cell_area)

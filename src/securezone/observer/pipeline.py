@@ -106,8 +106,8 @@ def run_pass(
             state = init(model, t, positions[idx], errors=err)
         else:
             state = step(model, state, t, positions[idx], inplace=True, errors=err)
-        area_in[idx] = state.area_in.sum() * world.grid.cell_area
-        area_out[idx] = state.area_out.sum() * world.grid.cell_area
+        area_in[idx] = state.tile_area_inner.sum() * world.grid.cell_area
+        area_out[idx] = state.tile_area_outer.sum() * world.grid.cell_area
         if possible is not None or idx in keep:
             inner, outer = secure_masks(model, state)
             if possible is not None:
