@@ -28,7 +28,7 @@ def _cell_search_pass(model, state, px, py, touched) -> None:
     sval = 2 * (state.k % 32767) + 2
     K.retighten_near(
         state.inner_field, state.inner_reach, px, py, reach, g.x0, g.y0, g.h, tg,
-        *model.search_tables(state.block_min), 8 * g.h, touched, model.stamp, np.uint16(sval),
+        model.search_tables(state.block_min), 8 * g.h, touched, state.stamp, np.uint16(sval),
         model.coast,
     )
 

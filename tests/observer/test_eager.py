@@ -112,7 +112,7 @@ def _inputs(E, complete_blocks):
     bmin = pad.reshape(nb_, K.BLOCK, nb_, K.BLOCK).min(axis=(1, 3))
     di, dj, g, near = K.gap_offsets(16)
     bdi, bdj, blb, bcomplete = K.block_offsets(complete_blocks)
-    return nt, (di, dj, g, near, bmin, bdi, bdj, blb, bcomplete), bcomplete
+    return nt, K.SearchTables(di, dj, g, float(near), bmin, bdi, bdj, blb, float(bcomplete)), bcomplete
 
 
 @pytest.mark.parametrize("seed", range(40))
@@ -124,7 +124,7 @@ def test_eager_pass_bounds(seed):
     slack = 2 * H
     args = (R, robots[:, 0].copy(), robots[:, 1].copy(), reach, 0.0, 0.0, H, tile_gap)
     old = E.copy()
-    K.retighten_near(old, *args, *tables, slack, np.zeros((nt, nt), bool),
+    K.retighten_near(old, *args, tables, slack, np.zeros((nt, nt), bool),
                      np.zeros(E.shape, np.uint16), np.uint16(2), coast)
     # the transform over the whole search radius, and over 1 cell (the rest read from E)
     margin = int(complete) if seed % 2 else 1

@@ -68,19 +68,15 @@ def test_retightened_bounds_stay_below_the_true_distance(seed):
     pad = np.full((nb_ * K.BLOCK, nb_ * K.BLOCK), np.inf, np.float32)
     pad[:N, :N] = E
     bmin = pad.reshape(nb_, K.BLOCK, nb_, K.BLOCK).min(axis=(1, 3))
+    tables = K.SearchTables(di, dj, g, float(reach), bmin, bdi, bdj, blb, float(bcomplete))
     # the eager pass's search, cell by cell, on a copy (every input a valid bound)
     eager = E.copy()
     for i, j in zip(*np.nonzero(np.isfinite(E) & (E.astype(np.float64) > R)), strict=True):
         t = float(eager[i, j]) - R
-        b = K._search(
-            eager, R, i, j, t, 0.0, di, dj, g, reach, bmin, bdi, bdj, blb, bcomplete, H, coast
-        )
+        b = K._search(eager, R, i, j, t, 0.0, tables, H, coast)
         assert b <= true[i, j] + 1e-4, f"eager search: cell {i, j} bound {b:.4f} > {true[i, j]:.4f}"
     # the lazy pass: every live cell (r covers all bounds), no tile shortcut
-    K.retighten(
-        E, R, 1e9, ti, tj, np.zeros((nt, nt)), di, dj, g, reach, bmin, bdi, bdj, blb, bcomplete, H,
-        coast,
-    )
+    K.retighten(E, R, 1e9, ti, tj, np.zeros((nt, nt)), tables, H, coast)
     got = E.astype(np.float64) - R
     live = ~outside & near
     over = got[live] - true[live]

@@ -181,12 +181,11 @@ class ObserverModel:
         """The coastal-cell tables the kernels take (:class:`securezone.world.grid.CoastCells`)."""
         return self.coast_cells.tables
 
-    def search_tables(self, bmin: np.ndarray) -> tuple:
-        """The arguments of the kernels' re-tightening search (``kernels._search``)."""
-        return (
-            self.off_di, self.off_dj, self.off_g, self.off_near,
-            bmin, self.boff_di, self.boff_dj, self.block_offset_gap, self.boff_complete,
-        )
+    def search_tables(self, bmin: np.ndarray) -> K.SearchTables:
+        """The re-tightening search's tables (:class:`~.kernels.SearchTables`)."""
+        return K.SearchTables(self.off_di, self.off_dj, self.off_g, float(self.off_near), bmin,
+                              self.boff_di, self.boff_dj, self.block_offset_gap,
+                              float(self.boff_complete))
 
     @classmethod
     def build(cls, world: WorldRaster, settings: ObserverSettings) -> ObserverModel:
@@ -734,7 +733,7 @@ def step(
             ti,
             tj,
             tg,
-            *model.search_tables(st.block_min),
+            model.search_tables(st.block_min),
             g.h,
             model.coast,
         )

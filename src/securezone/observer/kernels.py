@@ -20,6 +20,7 @@ so that float32 storage stays on the safe side.
 from __future__ import annotations
 
 import math
+from typing import NamedTuple
 
 import numba as nb
 import numpy as np
@@ -601,14 +602,35 @@ def _tile_block_min(E, ti, tj, bmin):
             bmin[bi, bj] = lo
 
 
+class SearchTables(NamedTuple):
+    """What the re-tightening search reads besides the field (one argument, not nine).
+
+    ``di, dj, g``: cell offsets in order of gap (cells), up to ``near`` cells; ``bmin``:
+    the smallest ``E`` per block of ``BLOCK x BLOCK`` cells; ``bdi, bdj, blb``: block
+    offsets in order of their lower-bound gap (cells); ``complete``: the search radius
+    (cells) beyond which the tile-level gap is used.
+    """
+
+    di: np.ndarray
+    dj: np.ndarray
+    g: np.ndarray
+    near: float
+    bmin: np.ndarray
+    bdi: np.ndarray
+    bdj: np.ndarray
+    blb: np.ndarray
+    complete: float
+
+
 @nb.njit(cache=True, inline="always")
-def _block_search(E, R, i, j, T, tg, bmin, bdi, bdj, blb, complete, h, coast):
+def _block_search(E, R, i, j, T, tg, tables, h, coast):
     """Lower bound of the distance from cell (i, j) to X: the cells with ``E <= R`` may
     hold X, each only in the part its neighbours leave (:func:`_part_dist`). Searched
     block by block in order of gap, up to ``complete`` cells; blocks whose smallest
     ``E`` exceeds ``R`` hold no such cell and are skipped whole (``bmin`` may be stale
     low, as ``E`` only grows between its updates: safe). At least ``tg`` (the
-    tile-level gap); stops as soon as ``T`` holds."""
+    tile-level gap); stops as soon as ``T`` holds (``tables``: :class:`SearchTables`)."""
+    bmin, bdi, bdj, blb, complete = tables.bmin, tables.bdi, tables.bdj, tables.blb, tables.complete
     ny, nx = E.shape
     nby, nbx = bmin.shape
     best = tg
@@ -653,10 +675,11 @@ def _block_search(E, R, i, j, T, tg, bmin, bdi, bdj, blb, complete, h, coast):
 
 
 @nb.njit(cache=True, inline="always")
-def _search(E, R, i, j, T, tg, di, dj, g, near, bmin, bdi, bdj, blb, complete, h, coast):
+def _search(E, R, i, j, T, tg, tables, h, coast):
     """Lower bound of the distance from cell (i, j) to X (see :func:`_block_search`):
-    cell by cell in order of gap up to ``near`` cells (the offsets ``di, dj, g``), and
-    block by block beyond when nothing nearer may hold X."""
+    cell by cell in order of gap up to ``near`` cells (the offsets ``di, dj, g`` of
+    ``tables``), and block by block beyond when nothing nearer may hold X."""
+    di, dj, g, near, bmin = tables.di, tables.dj, tables.g, tables.near, tables.bmin
     ny, nx = E.shape
     best = tg
     if best <= T:
@@ -695,17 +718,15 @@ def _search(E, R, i, j, T, tg, di, dj, g, near, bmin, bdi, bdj, blb, complete, h
                     if best <= T:
                         return best  # the bound already holds: no raise
         if best >= near * h:
-            best = _block_search(E, R, i, j, T, 0.0, bmin, bdi, bdj, blb, complete, h, coast)
+            best = _block_search(E, R, i, j, T, 0.0, tables, h, coast)
         if best < tg:
             best = tg
     return best
 
 
 @nb.njit(cache=True)
-def retighten_near(
-    E, R, px, py, reach, x0, y0, h, tile_gap, di, dj, g, near, bmin, bdi, bdj, blb, complete, slack,
-    touched, stamp, sval, coast,
-):
+def retighten_near(E, R, px, py, reach, x0, y0, h, tile_gap, tables, slack, touched, stamp, sval,
+                   coast):
     """Eager step 3 around the robots: every live cell within ``reach`` of a robot is
     raised to its gap to X (the cells with ``T <= 0``).
 
@@ -715,7 +736,7 @@ def retighten_near(
     Cells already within ``slack`` of the search radius are skipped.
     """
     ny, nx = E.shape
-    lim = complete * h - slack
+    lim = tables.complete * h - slack
     for k in range(px.shape[0]):
         ax = px[k]
         ay = py[k]
@@ -732,16 +753,14 @@ def retighten_near(
                 if T >= lim:
                     continue
                 tg = tile_gap[i // TILE, j // TILE]
-                best = _search(E, R, i, j, T, tg, di, dj, g, near, bmin, bdi, bdj, blb, complete, h,
-                               coast)
+                best = _search(E, R, i, j, T, tg, tables, h, coast)
                 if best > T:
                     E[i, j] = down32(R + best)
                     touched[i // TILE, j // TILE] = True
 
 
 @nb.njit(cache=True, parallel=True)
-def retighten(E, R, r, tiles_i, tiles_j, tile_gap, di, dj, g, near, bmin, bdi, bdj, blb, complete, h,
-              coast):
+def retighten(E, R, r, tiles_i, tiles_j, tile_gap, tables, h, coast):
     """Raise the cells this step would bring into X (``0 < T <= r``) to their distance
     to X (see :func:`_search`; ``bmin`` must be current on the tiles around these),
     and at least the gap between their tile and the
@@ -770,8 +789,7 @@ def retighten(E, R, r, tiles_i, tiles_j, tile_gap, di, dj, g, near, bmin, bdi, b
                 if prev_j == j - 1 and prev_b - h >= far and prev_b - h > T:
                     best = max(prev_b - h, tg)
                 else:
-                    best = _search(E, R, i, j, T, tg, di, dj, g, near, bmin, bdi, bdj, blb, complete, h,
-                                   coast)
+                    best = _search(E, R, i, j, T, tg, tables, h, coast)
                 if best > T:
                     E[i, j] = down32(R + best)
                 # a coastal cell's bound is about its sea part only: no shortcut from it
