@@ -74,6 +74,18 @@ from ..errors import InputError
 from ..grid import Grid, rasterize
 from ..world import World
 from .base import MissionContext, SecureZoneView, Strategy
+from .chains import (
+    LinearPath,
+    SeaPaths,
+    SeaSnap,
+    advance_along,
+    chain_gaps,
+    chain_slots,
+    narrows,
+    open_sea,
+    simultaneous_peaks,
+    smooth_polyline,
+)
 
 __all__ = [
     "FrontsParams",
@@ -148,7 +160,8 @@ class FrontsParams:
     end_cells
         How far (planning cells) a contour may stop short of the coast (it ends between
         the centres of the last cells that touch O): the end robots are placed so that
-        their disks reach that far.
+        their disks reach that far, plus ``opening_m`` (a front on the opened sea ends
+        that far short of the coast in a cove).
     pocket_fraction
         A front that vanishes within this fraction of ``d_eff`` of advance (a small
         pocket: a cove, a short inlet) gets no robot of its own; the chain passing its
@@ -163,9 +176,36 @@ class FrontsParams:
     loiter_radius, loiter_speed
         Circle (m) and speed (m/s) of a robot that holds (its front has vanished).
     spline
-        ``"pchip"`` (shape-preserving: no overshoot onto land, but the velocity drops to
-        zero at every pause) or ``"cubic"`` (clamped cubic: smooth velocities, may
-        overshoot between unevenly spaced knots).
+        ``"linear"`` (piecewise linear in time: no reference point ever faster than the
+        plan's step allows, no overshoot; the velocity jumps at the knots), ``"pchip"``
+        (shape-preserving cubic: its slope reaches up to three times a step's mean speed,
+        faster than a robot follows) or ``"cubic"`` (clamped cubic: smooth velocities,
+        may overshoot between unevenly spaced knots).
+    smooth_m
+        The chains' slots are at equal arc length along the front smoothed over this
+        window (m; ``None``: half the spacing; 0: the raw contour). The raw level set has
+        a tongue in every cove it passes, and equal arc length on it shifts the whole
+        chain at each cove (:func:`securezone.strategies.chains.smooth_slots`).
+    recycle
+        Robots whose front vanished (a swept pocket) travel through the sea to the
+        nearest front and join its chain (:class:`~securezone.strategies.chains.SeaPaths`),
+        and a lineage is given the largest number of robots its fronts need at the same
+        time (:func:`~securezone.strategies.chains.simultaneous_peaks`); ``False``: they
+        hold and every descendant's peak is counted.
+    opening_m
+        The fronts are planned on the sea opened by a disk of this radius (m; ``None``:
+        a quarter of the spacing; 0: the whole sea): coves, inlets and straits narrower
+        than twice it are left out (:func:`~securezone.strategies.chains.open_sea`). A
+        left-out part within ``0.8 d_eff`` of the planned sea is seen by the chains
+        passing it; a deeper one (an estuary, a lagoon) is closed off by a sentinel at
+        its entrance and stays unproven (:func:`~securezone.strategies.chains.narrows`).
+    max_sentinels
+        At most this many sentinels.
+    respace_budget
+        Largest speed (m/s) of a slot along its front toward the equal spacing
+        (:func:`~securezone.strategies.chains.chain_slots`); ``None``: none (the robots
+        move toward the equal spacing at ``reference_speed``, lagging behind the front
+        while their chain stays closed).
     """
 
     reference_speed: float | None = None
@@ -186,8 +226,13 @@ class FrontsParams:
     max_wait: float = 1000.0
     lag_cells: float = 2.0
     loiter_radius: float = 200.0
-    spline: str = "pchip"
+    spline: str = "linear"
     loiter_speed: float = 0.3
+    smooth_m: float | None = None
+    recycle: bool = True
+    opening_m: float | None = None
+    max_sentinels: int = 12
+    respace_budget: float | None = None
 
     def __post_init__(self) -> None:
         checks = {
@@ -206,6 +251,9 @@ class FrontsParams:
             "lag_cells": self.lag_cells >= 0,
             "loiter_radius": self.loiter_radius > 0,
             "loiter_speed": self.loiter_speed > 0,
+            "smooth_m": self.smooth_m is None or self.smooth_m >= 0,
+            "opening_m": self.opening_m is None or self.opening_m >= 0,
+            "max_sentinels": self.max_sentinels >= 0,
         }
         for key, ok in checks.items():
             if not ok:
@@ -238,16 +286,16 @@ class FrontsParams:
                 except (TypeError, ValueError, IndexError):
                     raise InputError("seeds must be 'auto' or a list of [x, y] points") from None
             elif key == "spline":
-                if value not in ("pchip", "cubic"):
-                    raise InputError(f"spline must be 'pchip' or 'cubic', got {value!r}")
+                if value not in ("linear", "pchip", "cubic"):
+                    raise InputError(f"spline must be 'linear', 'pchip' or 'cubic', got {value!r}")
                 kw[key] = value
             elif key in ("seeds", "seed_speed_fraction") and isinstance(value, str):
                 kw[key] = value
-            elif key == "from_mouth":
+            elif key in ("from_mouth", "recycle"):
                 if not isinstance(value, bool):
-                    raise InputError(f"from_mouth must be true or false, got {value!r}")
+                    raise InputError(f"{key} must be true or false, got {value!r}")
                 kw[key] = value
-            elif key in ("max_seeds", "fill_islets_cells"):
+            elif key in ("max_seeds", "fill_islets_cells", "max_sentinels"):
                 if isinstance(value, bool) or not isinstance(value, int):
                     raise InputError(f"{key} must be a whole number, got {value!r}")
                 kw[key] = value
@@ -320,6 +368,33 @@ def _mainland_coast(sea: Array) -> Array:
     return sea & binary_dilation(big[lab])
 
 
+def sea_graph(sea: Array, h: float) -> tuple[Array, Array, Array, Array]:
+    """Edges of the 16-neighbour graph of the sea cells (no cutting corners of land).
+
+    Returns
+    -------
+    rows, cols, lengths, index
+        One row per edge (node numbers, step length in metres) and the ``(ny, nx)`` node
+        of each sea cell (``-1`` elsewhere).
+    """
+    ny, nx = sea.shape
+    idx = -np.ones((ny, nx), np.int64)
+    nn = int(sea.sum())
+    idx[sea] = np.arange(nn)
+    rows, cols, wts = [], [], []
+    pad = np.zeros((ny + 4, nx + 4), bool)
+    pad[2:-2, 2:-2] = sea
+    for di, dj, via in _STEPS:
+        ok = sea.copy()
+        for vi, vj in ((di, dj), *via):
+            ok &= pad[2 + vi: 2 + vi + ny, 2 + vj: 2 + vj + nx]
+        i, j = np.nonzero(ok)
+        rows.append(idx[i, j])
+        cols.append(idx[i + di, j + dj])
+        wts.append(np.full(len(i), h * math.hypot(di, dj)))
+    return np.concatenate(rows), np.concatenate(cols), np.concatenate(wts), idx
+
+
 def sea_distance(sea: Array, h: float, sources: Array, offsets: Array | None = None) -> Array:
     """Shortest-path length through the sea cells from the nearest source cell (m).
 
@@ -339,24 +414,8 @@ def sea_distance(sea: Array, h: float, sources: Array, offsets: Array | None = N
     numpy.ndarray
         ``(ny, nx)`` distances, ``inf`` on land and where the sea is not reachable.
     """
-    ny, nx = sea.shape
-    idx = -np.ones((ny, nx), np.int64)
+    r, c, w, idx = sea_graph(sea, h)
     nn = int(sea.sum())
-    idx[sea] = np.arange(nn)
-    rows, cols, wts = [], [], []
-    pad = np.zeros((ny + 4, nx + 4), bool)
-    pad[2:-2, 2:-2] = sea
-    for di, dj, via in _STEPS:
-        ok = sea.copy()
-        for vi, vj in ((di, dj), *via):
-            ok &= pad[2 + vi: 2 + vi + ny, 2 + vj: 2 + vj + nx]
-        i, j = np.nonzero(ok)
-        rows.append(idx[i, j])
-        cols.append(idx[i + di, j + dj])
-        wts.append(np.full(len(i), h * math.hypot(di, dj)))
-    r = np.concatenate(rows)
-    c = np.concatenate(cols)
-    w = np.concatenate(wts)
     # a virtual node nn joined to every source by its offset
     src = idx[sources & sea]
     off = np.zeros(len(src)) if offsets is None else offsets[sources & sea]
@@ -366,7 +425,7 @@ def sea_distance(sea: Array, h: float, sources: Array, offsets: Array | None = N
     G = coo_matrix((np.concatenate([w, w]), (np.concatenate([r, c]), np.concatenate([c, r]))),
                    shape=(nn + 1, nn + 1)).tocsr()
     dist = dijkstra(G, directed=False, indices=nn)
-    out = np.full((ny, nx), np.inf)
+    out = np.full(sea.shape, np.inf)
     out[sea] = dist[:nn]
     return out
 
@@ -498,6 +557,7 @@ class FrontsStrategy(Strategy):
         self.world: World | None = None
         self._arith: dict[str, float] | None = None
         self._seeds_m: Array = np.zeros((0, 2))
+        self._sentinels: Array = np.zeros((0, 2))
         self._info: dict[str, Any] = {}
 
     @classmethod
@@ -574,10 +634,21 @@ class FrontsStrategy(Strategy):
             dm = shapely.distance(world.mouth, shapely.points(X.ravel(), Y.ravel())).reshape(sea.shape)
             mouth_src = sea & (dm <= 1.5 * cell)
         seeds = self._explicit_seeds(world, grid, sea)
+        # the fronts are planned on the opened sea (no tongue up every inlet); what it
+        # leaves out is seen by the chains passing it, or closed off by sentinels
+        full_sea = sea
+        opening = 0.25 * spacing if self.params.opening_m is None else float(self.params.opening_m)
+        sea = open_sea(full_sea, grid.h, opening)
+        mouth_full = mouth_src.copy()
+        mouth_src &= sea
+        if seeds is not None and len(seeds):
+            seeds = self._snap_seeds(grid, sea, seeds)
         if seeds is not None and not len(seeds) and not mouth_src.any():
             raise InputError(f"world {world.name!r} has no mouth line and the fronts have no seeds: "
                              "give strategy.seeds (points in the sea) or seeds: auto")
-        end_ext = self.params.end_cells * cell
+        # a front ends on the opened sea's edge, up to `opening` short of the coast in a
+        # cove: its end robots sit that much closer to its ends, so their disks reach it
+        end_ext = self.params.end_cells * cell + opening
         fc = self.params.far_coast
         ff = self.params.seed_speed_fraction
         fs = [1.0, 0.6] if ff == "auto" else [float(ff)]
@@ -616,7 +687,27 @@ class FrontsStrategy(Strategy):
             )
         seeds, _, f_best, q_best = best
         T = self._arrival(grid, sea, mouth_src, seeds, r0, v, f_best, q_best)
-        self._grid, self._T, self._sea = grid, T, sea
+        if opening > 0:
+            T = self._reach_through_narrows(grid, full_sea, T, mouth_full, seeds, r0, v, f_best, q_best,
+                                            4.0 * spacing**2)
+        # a left-out cell is seen by an end robot passing it when it lies within what the
+        # end disk reaches beyond the front's end: d_eff - (spacing / 2 - end_ext), less a cell
+        reach = max(0.0, self._arith["d_eff"] - (0.5 * spacing - end_ext) - cell)
+        sentinels, guarded, seen = narrows(full_sea, np.isfinite(T), grid, reach,
+                                           0.5 * spacing, self.params.max_sentinels)
+        need = self._needs(self._trace(grid, T, spacing, end_ext)[0])
+        if need + len(sentinels) > robots:
+            raise InputError(
+                f"the fronts need at least {need} robots to stay closed and {len(sentinels)} sentinels "
+                f"close off the inlets they leave out, got {robots}: use at least "
+                f"{need + len(sentinels)} robots, a longer range or smaller cells")
+        self._sentinels = sentinels
+        self._grid, self._T, self._sea = grid, T, full_sea
+        self._plan_sea = sea
+        # cells the robots may be over: the opened sea and what the fronts reach through narrows
+        self._sea_swept = full_sea & np.isfinite(T)
+        self._snap = SeaSnap(grid, sea | self._sea_swept)
+        self._smooth = 0.5 * spacing if self.params.smooth_m is None else float(self.params.smooth_m)
         self._seeds_m = seeds
         self.plan = self._build(grid, T, spacing, end_ext, robots, vref, float(t0))
         self.plan.info.update({
@@ -632,12 +723,54 @@ class FrontsStrategy(Strategy):
             "deploy_radius_m": r0,
             "plan_cell_m": cell,
             "from_mouth": bool(mouth_src.any()),
+            "opening_m": opening,
+            "end_extension_m": end_ext,
+            "seen_reach_m": reach,
+            "sentinels": len(sentinels),
+            "sentinels_m": [[float(a), float(b)] for a, b in sentinels],
+            "guarded_fraction": float(guarded.sum() / max(1, int(full_sea.sum()))),
+            "seen_fraction": float(seen.sum() / max(1, int(full_sea.sum()))),
             **{f"arithmetic_{k}": float(x) for k, x in self._arith.items()},
         })
         ref = self.references(t0, np.zeros((robots, 4)))
         sp = np.linalg.norm(ref.dw, axis=1)
         theta = np.arctan2(ref.dw[:, 1], ref.dw[:, 0])
         return np.column_stack([ref.w, theta, np.maximum(sp, 0.05)])
+
+    def _reach_through_narrows(self, grid, full_sea, T, mouth_src, seeds, r0, v, f, q, big_m2) -> Array:
+        """Arrival times through narrow passages into large parts the opened sea cuts off.
+
+        A part of the sea that the opened sea does not reach (a basin behind a strait
+        narrower than twice the opening) and larger than ``big_m2`` is swept, not closed
+        off: there the arrival times are those through the whole sea.
+        """
+        from scipy.ndimage import label
+
+        rest = full_sea & ~np.isfinite(T)
+        if not rest.any():
+            return T
+        lab, k = label(rest, structure=np.ones((3, 3), bool))
+        size = np.bincount(lab.ravel(), minlength=k + 1) * grid.h**2
+        big = np.flatnonzero(size[1:] > big_m2) + 1
+        if not len(big):
+            return T
+        T_full = self._arrival(grid, full_sea, mouth_src, seeds, r0, v, f, q)
+        sel = np.isin(lab, big) & np.isfinite(T_full)
+        out = T.copy()
+        out[sel] = T_full[sel]
+        return out
+
+    @staticmethod
+    def _snap_seeds(grid: Grid, sea: Array, seeds: Array) -> Array:
+        """Seeds moved to the nearest cell of the (opened) planning sea."""
+        from scipy.ndimage import distance_transform_edt
+
+        _, ind = distance_transform_edt(~sea, return_indices=True)
+        xc, yc = grid.centers()
+        i, j = grid.cell_of(seeds[:, 0], seeds[:, 1])
+        i = np.clip(i, 0, grid.ny - 1)
+        j = np.clip(j, 0, grid.nx - 1)
+        return np.column_stack([xc[ind[1][i, j]], yc[ind[0][i, j]]])
 
     def _explicit_seeds(self, world: World, grid: Grid, sea: Array) -> Array | None:
         p = self.params
@@ -754,6 +887,13 @@ class FrontsStrategy(Strategy):
         # peak needs, backwards: what a component's descendants need; a merged front's
         # need is shared among its parents in proportion to theirs (the robots it gets
         # come from all of them)
+        if self.params.recycle:  # freed robots rejoin: the simultaneous need counts
+            peaks = simultaneous_peaks([np.array([c.need for c in cs], float) for cs in comps],
+                                       [[c.parents for c in cs] for cs in comps])
+            for k in range(K):
+                for i, c in enumerate(comps[k]):
+                    c.peak = float(peaks[k][i])
+            return comps, knots
         for k in range(K - 1, -1, -1):
             for c in comps[k]:
                 down = 0.0
@@ -771,6 +911,41 @@ class FrontsStrategy(Strategy):
         self._needs_cache = need
         return need
 
+    def _paths(self) -> SeaPaths:
+        """Shortest paths through the planning sea (built on first use)."""
+        sea = self._plan_sea | self._sea_swept
+        rr, cc, ww, idx = sea_graph(sea, self._grid.h)
+        nn = int(sea.sum())
+        G = coo_matrix((np.concatenate([ww, ww]), (np.concatenate([rr, cc]), np.concatenate([cc, rr]))),
+                       shape=(nn, nn)).tocsr()
+        return SeaPaths(self._grid, G, idx)
+
+    def _crossing_land(self, a: Array, b: Array) -> list[int]:
+        """Robots whose straight move from ``a`` to ``b`` passes over a cell off the planning sea."""
+        g = self._grid
+        sea = self._plan_sea | self._sea_swept
+        bad = np.zeros(len(a), bool)
+        for u in np.linspace(0.0, 1.0, 9)[1:]:
+            p = a + u * (b - a)
+            i, j = g.cell_of(p[:, 0], p[:, 1])
+            i = np.clip(i, 0, g.ny - 1)
+            j = np.clip(j, 0, g.nx - 1)
+            bad |= ~sea[i, j]
+        return [int(q) for q in np.flatnonzero(bad)]
+
+    def _slots(self, comp: _Comp, m: int, end_ext: float) -> tuple[Array, float]:
+        """``m`` slots on a front (smoothed, off land) and the chain's largest gap (m)."""
+        w = self._smooth
+        if w > 0 and m > 0:
+            curve = smooth_polyline(comp.pts, comp.closed, w, 0.5 * self._grid.h)
+            S = arc_slots(curve, comp.closed, m, end_ext)
+            L = _length(curve)
+        else:
+            S = arc_slots(comp.pts, comp.closed, m, end_ext)
+            L = comp.length
+        gap = _gap(L, comp.closed, m, end_ext) if m else math.inf
+        return self._snap(S), gap
+
     def _build(self, grid, Tf, spacing, end_ext, n, vref, t0) -> FrontsPlan:
         comps, knots = self._trace(grid, Tf, spacing, end_ext)
         self._needs(comps)
@@ -783,71 +958,150 @@ class FrontsStrategy(Strategy):
         c0 = comps[0]
         if not c0:
             raise InputError("the fronts strategy found no front in the sea (is the world empty?)")
-        counts = _share(n, [c.peak for c in c0])
+        sent = self._sentinels
+        n_front = n - len(sent)
+        counts = _share(n_front, [c.peak for c in c0])
         pos = np.zeros((n, 2))
+        # sentinels: the last robots, launched from the shore to the inlets' entrances
+        pos[n_front:] = sent
+        owner[n_front:] = -2
         r = 0
+        gaps = np.zeros(K)
         for jc, c in enumerate(c0):
             m = counts[jc]
-            pos[r: r + m] = arc_slots(c.pts, c.closed, m, end_ext)
+            pos[r: r + m], g = self._slots(c, m, end_ext)
             owner[r: r + m] = jc
             r += m
+            if m:
+                gaps[0] = max(gaps[0], g)
         pts[0] = pos
         active[0] = owner >= 0
-        gaps = np.zeros(K)
-        gaps[0] = max((_gap(c.length, c.closed, counts[j], end_ext) for j, c in enumerate(c0)), default=0)
         nfronts = np.array([len(cs) for cs in comps])
         split_events = 0
+        recycled = 0
         step = np.zeros(K)
+        recycle = self.params.recycle
+        transit: dict[int, Array] = {}  # robot -> what is left of its path through the sea
+        join_reach = 2.0 * vref * dtk + 2.0 * grid.h
+        release = 2.0 * spacing
+        # what a robot has to spare for sliding along its front, per knot
+        budget = math.inf if self.params.respace_budget is None else self.params.respace_budget * dtk
+        paths: SeaPaths | None = None
+        self._late_log: list = []
+        actual_gap = np.zeros(K)  # widest gap of the robots' planned positions (lags included)
+        unheld = np.zeros(K)  # robots-needed minus robots-present on the fronts, per knot
         for k in range(1, K):
             old, new = comps[k - 1], comps[k]
             new_owner = -np.ones(n, np.int64)
+            new_owner[n_front:] = -2
             target = pos.copy()
-            # groups: connected old/new components
-            parent_of = {}
-            for jn, c in enumerate(new):
-                for q in c.parents:
-                    parent_of.setdefault(q, []).append(jn)
             groups = _groups(len(old), [c.parents for c in new])
+            # recycling: a free robot (its front vanished) near a front joins its chain;
+            # one farther away travels to the nearest front through the sea
+            joins: dict[int, list[int]] = {}
+            free = [q for q in np.flatnonzero(owner == -1) if q not in transit]
+            if recycle and free and new:
+                live = [j for j, c in enumerate(new) if c.need > 0] or list(range(len(new)))
+                cp = np.vstack([new[j].pts for j in live])
+                cl = np.concatenate([np.full(len(new[j].pts), j) for j in live])
+                dq, iq = cKDTree(cp).query(pos[free])
+                for q, dd, ii in zip(free, dq, iq, strict=True):
+                    j = int(cl[ii])
+                    if dd <= join_reach:
+                        joins.setdefault(j, []).append(int(q))
+                        continue
+                    if paths is None:
+                        paths = self._paths()
+                    path = paths.path(pos[q], new[j].pts)
+                    if path is not None and len(path) > 1:
+                        transit[int(q)] = path
+                        recycled += 1
             kgap = 0.0
-            comp_gap: dict[int, float] = {}
+            chains: list[tuple[Array, Array, Array | None]] = []  # robots, ranks, front ends
             for olds, news in groups:
                 rob = np.flatnonzero(np.isin(owner, olds))
+                extra = [q for j in news for q in joins.get(j, [])]
+                if extra:
+                    rob = np.concatenate([rob, np.asarray(extra, np.int64)])
                 if not news or len(rob) == 0:
-                    continue  # vanished fronts: their robots hold; fronts without robots leak
+                    continue  # vanished fronts: their robots are free; fronts without robots leak
                 if len(news) > len(olds):
                     split_events += 1
-                m = _share(len(rob), [new[j].peak for j in news])
-                slots, lab = [], []
-                for j, mj in zip(news, m, strict=True):
-                    slots.append(arc_slots(new[j].pts, new[j].closed, mj, end_ext))
-                    lab.append(np.full(mj, j))
-                    gj = _gap(new[j].length, new[j].closed, mj, end_ext)
-                    comp_gap[j] = gj
-                    kgap = max(kgap, gj)
-                S = np.vstack(slots)
-                lab = np.concatenate(lab)
-                cost = ((pos[rob, None, :] - S[None, :, :]) ** 2).sum(axis=2)
-                ri, si = linear_sum_assignment(cost)
-                target[rob[ri]] = S[si]
-                new_owner[rob[ri]] = lab[si]
-            # the time law: a step takes its nominal time, or longer when a reference
-            # point would otherwise fall behind its slot by more than its chain's slack
-            # (half of what its spacing lacks to the largest allowed: the chain stays
-            # closed while it catches up); an end sliding along a coast at a grazing
-            # angle or a chain re-spacing after a split makes the fronts wait, at most
-            # max_wait times the nominal step
+                if len(news) == 1:
+                    lab_r = np.full(len(rob), news[0])
+                else:
+                    # robots shared among the fronts by their peak needs, each robot to a
+                    # front so that the robots move the least (squared distances to the
+                    # fronts, linear_sum_assignment)
+                    m = _share(len(rob), [new[j].peak for j in news])
+                    dcomp = np.stack([cKDTree(new[j].pts).query(pos[rob])[0] for j in news], axis=1)
+                    cols = np.repeat(np.arange(len(news)), m)
+                    ri, ci = linear_sum_assignment(dcomp[:, cols] ** 2)
+                    rob = rob[ri]
+                    lab_r = np.asarray(news)[cols[ci]]
+                for j in news:
+                    R = rob[lab_r == j]
+                    if new[j].need > 0:
+                        unheld[k] += max(0, new[j].need - len(R))
+                    if not len(R):
+                        continue
+                    c = new[j]
+                    curve = (smooth_polyline(c.pts, c.closed, self._smooth, 0.5 * grid.h)
+                             if self._smooth > 0 else c.pts)
+                    if recycle and len(R) > max(c.need, 1):
+                        # robots left far from a front that has enough without them (the
+                        # parts of two fronts that met have vanished) are freed, not
+                        # re-spaced across the front: they join the nearest front
+                        dR = cKDTree(curve).query(pos[R])[0]
+                        near = dR <= release
+                        if near.sum() >= max(c.need, 1) and not near.all():
+                            R = R[near]
+                    S, rank, gj = chain_slots(curve, c.closed, pos[R], end_ext, budget)
+                    target[R] = self._snap(S)
+                    new_owner[R] = j
+                    chains.append((R, rank, None if c.closed else curve[[0, -1]]))
+                    if c.need > 0:
+                        kgap = max(kgap, gj)
+            # the time law: a step takes its nominal time, or longer when the chains
+            # would otherwise open (a gap between neighbours, or between an end robot
+            # and its coast, above the spacing) while their robots move at
+            # reference_speed toward their slots; a robot may lag behind its slot as
+            # long as its chain stays closed. When even the slots leave a gap (too few
+            # robots on a front) waiting does not help: the step keeps its time.
             mv = target - pos
             dist = np.linalg.norm(mv, axis=1)
-            slack = np.full(n, np.inf)
-            for j, gj in comp_gap.items():
-                slack[new_owner == j] = min(max(0.0, 0.5 * (spacing - gj)), self.params.lag_cells * grid.h)
-            late = float(np.max(np.where(np.isfinite(slack), dist - slack, dist - 1e18), initial=0.0))
-            step[k] = min(max(dtk, late / vref), self.params.max_wait * dtk)
+            fac = 1.0
+            if (chains and _widest(pos, mv, dist, vref * dtk, chains, end_ext) > spacing
+                    and _widest(pos, mv, dist, 1e12, chains, end_ext) <= spacing):
+                for fac in (1.5, 2, 3, 4, 6, 8, 12, 16, 24, 32, 48, 64, 96, 128, 1e9):
+                    if (fac >= self.params.max_wait
+                            or _widest(pos, mv, dist, vref * fac * dtk, chains, end_ext) <= spacing):
+                        break
+                fac = min(fac, self.params.max_wait)
+            step[k] = fac * dtk
+            actual_gap[k] = _widest(pos, mv, dist, vref * step[k], chains, end_ext) if chains else 0.0
             f = np.minimum(1.0, vref * step[k] / np.maximum(dist, 1e-9))
-            pos = pos + mv * f[:, None]
+            # a robot goes straight to its slot unless that cuts across land: then it goes
+            # along the shortest path through the sea
+            new_pos = pos + mv * f[:, None]
+            for q in self._crossing_land(pos, new_pos):
+                if paths is None:
+                    paths = self._paths()
+                path = paths.path(pos[q], target[q][None, :], limit=4.0 * float(dist[q]) + 4 * grid.h)
+                if path is not None and len(path) > 1:
+                    new_pos[q] = advance_along(np.vstack([pos[q], path[1:]]), float(vref * step[k]))[0]
+            pos = self._snap(new_pos)
+            # robots in transit go along their paths at reference_speed
+            for q in list(transit):
+                if new_owner[q] >= 0:
+                    del transit[q]
+                    continue
+                pos[q], transit[q] = advance_along(transit[q], vref * step[k])
+                if len(transit[q]) <= 1:
+                    del transit[q]
             owner = new_owner
             pts[k] = pos
-            active[k] = owner >= 0
+            active[k] = (owner >= 0) | np.isin(np.arange(n), list(transit))
             gaps[k] = kgap
         tau = knots
         knots = np.cumsum(step)  # real time of each knot
@@ -857,7 +1111,9 @@ class FrontsStrategy(Strategy):
         allp = np.concatenate([pts, np.repeat(pts[-1:], 3, axis=0)])
         # shape-preserving cubic (no overshoot between knots: a natural spline through
         # knots of uneven spacing swings hundreds of metres past them, onto land)
-        if self.params.spline == "cubic":
+        if self.params.spline == "linear":
+            spline = LinearPath(t0 + tk, allp.reshape(len(tk), -1))
+        elif self.params.spline == "cubic":
             spline = CubicSpline(t0 + tk, allp.reshape(len(tk), -1), axis=0, bc_type="clamped")
         else:
             spline = PchipInterpolator(t0 + tk, allp.reshape(len(tk), -1), axis=0)
@@ -872,6 +1128,12 @@ class FrontsStrategy(Strategy):
             "knots": int(K),
             "nominal_sweep_time_s": float(tau[-1]),
             "wait_fraction": float(1.0 - tau[-1] / max(sweep_time, 1e-9)),
+            "recycled_robots": int(recycled),
+            "chain_gap_actual_max_m": float(actual_gap.max(initial=0.0)),
+            "open_knots": int((actual_gap > spacing + 1e-6).sum()),
+            "open_time_s": float(step[actual_gap > spacing + 1e-6].sum()),
+            "robots_short_max": int(unheld.max(initial=0)),
+            "smooth_m": float(self._smooth),
         }
         return FrontsPlan(knots=t0 + knots, points=pts, active=active, spline=spline,
                           sweep_time=sweep_time, fronts=nfronts, max_gap=gaps, info=info, tau=tau)
@@ -951,6 +1213,14 @@ class FrontsStrategy(Strategy):
         for p in parts:
             out.extend([p, np.full((1, 2), np.nan)])
         return np.vstack(out[:-1])
+
+
+def _widest(pos: Array, move: Array, dist: Array, reach: float,
+            chains: list[tuple[Array, Array, Array | None]], end_ext: float) -> float:
+    """Largest gap of the chains when every robot moves ``reach`` metres toward its slot."""
+    fr = np.minimum(1.0, reach / np.maximum(dist, 1e-9))
+    P = pos + move * fr[:, None]
+    return max((chain_gaps(P[R], rank, ends, end_ext) for R, rank, ends in chains), default=0.0)
 
 
 def _share(n: int, weights: list[float]) -> list[int]:
