@@ -69,11 +69,16 @@ def plan_text(sc: Scenario, info: dict[str, Any]) -> str:
         f"{(w - 2 * sc.cell_m) / 1e3:.2f} km",
         f"  fronts: up to {info['fronts_max']} at once, {info['splits']} splits; largest gap "
         f"{(info['chain_gap_max_m'] or math.nan) / 1e3:.2f} km",
-        f"  robots needed: {need} (longest chains / c, one per inlet left behind); fleet "
-        f"{info['robots']}: {'OK' if need <= info['robots'] else 'NOT ENOUGH'}",
+        f"  robots needed: {need} (the fronts' largest simultaneous need: chains / c) + "
+        f"{info.get('sentinels', 0)} sentinels at deep inlets left out of the planning sea "
+        f"(opened by {info.get('opening_m', 0) / 1e3:.2f} km); fleet "
+        f"{info['robots']}: {'OK' if need + info.get('sentinels', 0) <= info['robots'] else 'NOT ENOUGH'}",
+        f"  planned chains: widest gap between robots (lags included) "
+        f"{(info.get('chain_gap_actual_max_m') or math.nan) / 1e3:.2f} km, open (> c) for "
+        f"{(info.get('open_time_s') or 0.0) / 3600:.1f} h of the plan",
         f"  sweep: {info['sweep_time_s'] / 86400:.2f} days (nominal "
         f"{info['nominal_sweep_time_s'] / 86400:.2f}, waiting {100 * info['wait_fraction']:.0f}% of "
-        "the time for robots re-spacing); sweep limit "
+        "the time for chains to close); sweep limit "
         f"area / (2 n d V) = {info['sweep_limit_s'] / 86400:.2f} days",
     ]
     for ch in info.get("start_choices", []):
