@@ -135,3 +135,17 @@ def test_snap_moves_points_off_land_by_less_than_a_cell():
     np.testing.assert_array_equal(out[1], pts[1])  # at sea: unchanged
     d = shapely.distance(sea_poly, shapely.points(out))
     assert d.max() <= 0.71 * g.h + 1e-6
+
+
+def test_a_tiny_loop_keeps_its_robots_near_it():
+    # a loop shorter than the smoothing window must not shrink to nothing (nor to NaN)
+    th = np.linspace(0, 2 * np.pi, 9)
+    loop = np.column_stack([100 + 300 * np.cos(th), 200 + 300 * np.sin(th)])
+    sm = smooth_polyline(loop, True, 5000.0, 100.0)
+    assert np.isfinite(sm).all()
+    assert np.linalg.norm(np.diff(sm, axis=0), axis=1).sum() > 1000.0
+    slots, _, _ = chain_slots(sm, True, np.array([[0.0, 0.0], [500.0, 500.0]]), 0.0, math.inf)
+    assert np.isfinite(slots).all() and np.linalg.norm(slots - [100, 200], axis=1).max() < 400
+    point = np.array([[5.0, 5.0], [5.0, 5.0]])
+    slots, _, _ = chain_slots(point, True, np.array([[0.0, 0.0]]), 0.0, math.inf)
+    np.testing.assert_allclose(slots, [[5.0, 5.0]])

@@ -62,6 +62,8 @@ def smooth_polyline(pts: Array, closed: bool, window: float, step: float) -> Arr
     if w < 3 or L <= 2 * step:
         return res
     if closed:
+        if window >= 0.5 * L:  # a loop no longer than the window would shrink to a point
+            return res
         core = res[:-1]
         sm = uniform_filter1d(core, size=min(w, len(core)), axis=0, mode="wrap")
         return np.vstack([sm, sm[:1]])
@@ -375,6 +377,8 @@ def chain_slots(curve: Array, closed: bool, robots: Array, end_ext: float, budge
     L = float(cum[-1])
     if m == 0:
         return np.zeros((0, 2)), np.zeros(0, np.int64), math.inf
+    if not L > 0:  # a front shrunk to a point: every robot goes there
+        return np.repeat(curve[:1], m, axis=0), np.arange(m), 0.0
     from scipy.spatial import cKDTree
 
     _, iv = cKDTree(curve).query(robots)
