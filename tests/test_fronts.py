@@ -269,3 +269,19 @@ def test_seto_world_is_a_closed_archipelago():
     holes = sum(len(p.interiors) for p in getattr(w.geometry, "geoms", [w.geometry]))
     assert holes >= 100  # islands are holes
     assert "LGPL" in fc["features"][0]["properties"]["licence"]
+
+
+def test_plan_exposes_arrival_times_and_slots():
+    sea, mouth = _basin(1, seed=1)
+    st = FrontsStrategy(FrontsParams(seeds=(), knot_dt=120.0))
+    st.configure(_ctx())
+    st.reset(World(geometry=sea, mouth=mouth), 30)
+    grid, T = st.arrival_times()
+    assert T.shape == grid.shape and np.isfinite(T).any()
+    # arrival times grow away from the mouth (the west side), an independent check
+    xc, _ = grid.centers()
+    col = np.nanmean(np.where(np.isfinite(T), T, np.nan), axis=0)
+    ok = np.isfinite(col)
+    assert np.corrcoef(xc[ok], col[ok])[0, 1] > 0.95
+    own = st.plan.owner
+    assert own.shape == st.plan.active.shape and (own[0] >= 0).sum() == 30

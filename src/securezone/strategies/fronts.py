@@ -513,6 +513,9 @@ class FrontsPlan:
     tau
         ``(K,)`` nominal arrival time (the level of the arrival-time field) at each knot;
         the real time runs slower where the fronts wait for their robots.
+    owner
+        ``(K, n)`` the front (component index at that knot) each robot's slot is on;
+        -1: free (holding or travelling to a front), -2: a sentinel.
     info
         Numbers for ``summary.json``.
     """
@@ -526,6 +529,7 @@ class FrontsPlan:
     max_gap: Array
     info: dict[str, Any] = field(default_factory=dict)
     tau: Array | None = None
+    owner: Array | None = None
 
 
 @dataclass
@@ -953,6 +957,7 @@ class FrontsStrategy(Strategy):
         dtk = float(knots[1] - knots[0]) if K > 1 else self.params.knot_dt
         pts = np.zeros((K, n, 2))
         active = np.zeros((K, n), bool)
+        owners = -np.ones((K, n), np.int64)
         owner = -np.ones(n, np.int64)  # component index at the current knot, -1: idle
         # start: robots shared among the initial fronts by their peak needs
         c0 = comps[0]
@@ -975,6 +980,7 @@ class FrontsStrategy(Strategy):
             if m:
                 gaps[0] = max(gaps[0], g)
         pts[0] = pos
+        owners[0] = owner
         active[0] = owner >= 0
         nfronts = np.array([len(cs) for cs in comps])
         split_events = 0
@@ -1100,6 +1106,7 @@ class FrontsStrategy(Strategy):
                 if len(transit[q]) <= 1:
                     del transit[q]
             owner = new_owner
+            owners[k] = owner
             pts[k] = pos
             active[k] = (owner >= 0) | np.isin(np.arange(n), list(transit))
             gaps[k] = kgap
@@ -1136,7 +1143,8 @@ class FrontsStrategy(Strategy):
             "smooth_m": float(self._smooth),
         }
         return FrontsPlan(knots=t0 + knots, points=pts, active=active, spline=spline,
-                          sweep_time=sweep_time, fronts=nfronts, max_gap=gaps, info=info, tau=tau)
+                          sweep_time=sweep_time, fronts=nfronts, max_gap=gaps, info=info, tau=tau,
+                          owner=owners)
 
     # ------------------------------------------------------------------ running
     @property
@@ -1197,6 +1205,17 @@ class FrontsStrategy(Strategy):
         """The nominal arrival time the fronts have reached at time ``t``."""
         p = self._need()
         return float(np.interp(t, p.knots, p.tau))
+
+    def arrival_times(self) -> tuple[Grid, Array]:
+        """The planning raster and the nominal time the fronts reach each of its cells (s).
+
+        ``inf`` where the fronts never pass (land, inlets left out). The mission's time
+        of a nominal time ``tau`` is ``numpy.interp(tau, plan.tau, plan.knots)``; with
+        :attr:`FrontsPlan.owner` and :attr:`FrontsPlan.points` (each robot's front and
+        planned position at each knot) a closed-loop mode can warp the plan.
+        """
+        self._need()
+        return self._grid, self._T
 
     def swept_mask(self, t: float) -> Array:
         """Planning-raster cells behind the fronts at ``t`` (arrival time at most ``t``)."""
