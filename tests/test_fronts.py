@@ -280,8 +280,9 @@ def test_plan_exposes_arrival_times_and_slots():
     assert T.shape == grid.shape and np.isfinite(T).any()
     # arrival times grow away from the mouth (the west side), an independent check
     xc, _ = grid.centers()
-    col = np.nanmean(np.where(np.isfinite(T), T, np.nan), axis=0)
-    ok = np.isfinite(col)
-    assert np.corrcoef(xc[ok], col[ok])[0, 1] > 0.95
+    fin = np.isfinite(T)
+    ok = fin.any(axis=0)
+    col = np.where(fin, T, 0.0).sum(axis=0)[ok] / fin.sum(axis=0)[ok]
+    assert np.corrcoef(xc[ok], col)[0, 1] > 0.95
     own = st.plan.owner
     assert own.shape == st.plan.active.shape and (own[0] >= 0).sum() == 30
