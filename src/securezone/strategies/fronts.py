@@ -176,11 +176,13 @@ class FrontsParams:
     loiter_radius, loiter_speed
         Circle (m) and speed (m/s) of a robot that holds (its front has vanished).
     spline
-        ``"linear"`` (piecewise linear in time: no reference point ever faster than the
-        plan's step allows, no overshoot; the velocity jumps at the knots), ``"pchip"``
-        (shape-preserving cubic: its slope reaches up to three times a step's mean speed,
-        faster than a robot follows) or ``"cubic"`` (clamped cubic: smooth velocities,
-        may overshoot between unevenly spaced knots).
+        ``"pchip"`` (shape-preserving cubic, the default: no overshoot onto land; its
+        slope may reach three times a step's mean speed where the fronts pause),
+        ``"linear"`` (piecewise linear in time: never faster than the step allows, but
+        the velocity jumps at the knots and a robot whose reference reverses can lose
+        it: measured on the bay, a robot 177 km from its point, against 5.5 km with
+        PCHIP) or ``"cubic"`` (clamped cubic: smooth velocities, may overshoot between
+        unevenly spaced knots).
     smooth_m
         The chains' slots are at equal arc length along the front smoothed over this
         window (m; ``None``: half the spacing; 0: the raw contour). The raw level set has
@@ -226,7 +228,7 @@ class FrontsParams:
     max_wait: float = 1000.0
     lag_cells: float = 2.0
     loiter_radius: float = 200.0
-    spline: str = "linear"
+    spline: str = "pchip"
     loiter_speed: float = 0.3
     smooth_m: float | None = None
     recycle: bool = True
