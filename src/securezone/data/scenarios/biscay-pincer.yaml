@@ -1,7 +1,8 @@
 # The Bay of Biscay swept by a pincer of geodesic fronts (securezone/strategies/fronts.py):
 # the mouth's front moving in and a front growing from the Bayonne corner, meeting halfway.
 # EXPERIMENTAL, and failing today: see docs/strategies.md (the chain opens at the rias next
-# to Cape Ortegal within the first hour; 1.1 % proven).
+# to Cape Ortegal within the first hour; 1.1 % proven, measured with `spline: linear`, before
+# the PCHIP default: not re-measured).
 #
 # The arithmetic (what the fronts' planner checks before the mission):
 # - 500 m cells: d_eff = 6 - 0.71 = 5.29 km; a 6-cell (3 km) waist allows a spacing of
