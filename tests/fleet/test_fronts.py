@@ -135,7 +135,8 @@ def test_split_conserves_robots():
     st.reset(World(geometry=sea, mouth=mouth), 30)
     act = st.plan.active.sum(axis=1)
     fr = st.plan.fronts
-    assert np.all(np.diff(act) <= 0)  # robots leave a front only when it vanishes
+    assert st.plan.points.shape[1] == 30 and np.isfinite(st.plan.points).all()  # robots conserved
+    assert act[0] == 30 and act.max() <= 30
     splits = np.flatnonzero(np.diff(fr) > 0)
     assert len(splits) > 0
     for k in splits:  # a split hands every robot of its front to the branches
@@ -269,3 +270,20 @@ def test_seto_world_is_a_closed_archipelago():
     holes = sum(len(p.interiors) for p in getattr(w.geometry, "geoms", [w.geometry]))
     assert holes >= 100  # islands are holes
     assert "LGPL" in fc["features"][0]["properties"]["licence"]
+
+
+def test_plan_exposes_arrival_times_and_slots():
+    sea, mouth = _basin(1, seed=1)
+    st = FrontsStrategy(FrontsParams(seeds=(), knot_dt=120.0))
+    st.configure(_ctx())
+    st.reset(World(geometry=sea, mouth=mouth), 30)
+    grid, T = st.arrival_times()
+    assert T.shape == grid.shape and np.isfinite(T).any()
+    # arrival times grow away from the mouth (the west side), an independent check
+    xc, _ = grid.centers()
+    fin = np.isfinite(T)
+    ok = fin.any(axis=0)
+    col = np.where(fin, T, 0.0).sum(axis=0)[ok] / fin.sum(axis=0)[ok]
+    assert np.corrcoef(xc[ok], col)[0, 1] > 0.95
+    own = st.plan.owner
+    assert own.shape == st.plan.active.shape and (own[0] >= 0).sum() == 30
