@@ -31,6 +31,10 @@ duration_s: 2 d
 cell_m: 1000            # the default's 1 km cells (the coarse end: 250 m takes 20x longer)
 waist_cells: 5
 smoother: false
+# the paper's plain detection disks: with line-of-sight footprints (the default since
+# issue 17) the barrier's ends over the Galician rias let intruders round them and no
+# fleet of this study proves more than 30% (measured: 28-29% at 7-8 km, 80-120 robots)
+occlusion: false
 strategy:
   name: barrier
   reference_speed: 3.4
