@@ -148,6 +148,9 @@ def register(app: typer.Typer) -> None:
         secure_zone.geojson (the guaranteed inner approximation at the last time),
         secure_zone.png, secure_zone.gpkg/.tif/.kml, report.html and run.json/run.npz
         (for 'securezone escape' and 'audit').
+
+        Long because typer reads the options from the signature: the option list
+        is the length.
         """
         s = observe_tracks(
             tracks, range_m=range_m, intruder_speed=intruder_speed, out=out, world_spec=world,

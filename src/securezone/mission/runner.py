@@ -122,6 +122,10 @@ def run_mission(
     Returns
     -------
     MissionResult
+
+    Long because the mission's loop (strategy, tracking, failures, reports, online
+    observer) and the summary share the fleet's arrays; the scenario, the outputs
+    and the passes are in their own modules.
     """
     from ..fleet.control.tracking import TrackingGains
     from ..fleet.dynamics import Unicycle, UnicycleParams

@@ -39,6 +39,10 @@ inside X; every other cell of O belongs to the outer approximation of S.
 
 Both fields are stored against the cumulative reach ``R = sum r`` (see
 :mod:`securezone.observer.kernels`), so the dilation costs nothing.
+
+Why one module of over 600 lines: the settings, the frozen model, the state and the
+pure ``init``/``step`` of eq. (2) are one contract (what a step may read and write); the
+kernels are in :mod:`.kernels` and :mod:`.eager`, the passes in :mod:`.pipeline`.
 """
 
 from __future__ import annotations
@@ -711,6 +715,10 @@ def step(
         drifting robot, :mod:`securezone.fleet.failures`); each robot uses the larger of its
         own and ``settings.position_error``: its inner disk shrinks to ``d - E_i``
         (none when ``E_i >= d``), its outer disk grows to ``d + E_i``.
+
+    Long because the steps of eq. (2) (lazy re-tightening, dilation, detections,
+    relaxation, recount, re-basing) share the state in this order; each is a named
+    helper or kernel.
     """
     if not t > state.t:
         raise InputError(f"sample times must increase: got t={t!r} after t={state.t!r}")

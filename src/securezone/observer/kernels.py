@@ -15,6 +15,10 @@ Two float32 fields are stored "lazily" against the cumulative reach
 
 Values written to ``E`` are rounded down and values written to ``F`` rounded up,
 so that float32 storage stays on the safe side.
+
+Why one module of over 600 lines: the numba kernels of the observer share the field
+encoding (``E = T + R`` in float32 rounded down, the clamp levels, tiles and blocks) and
+the part-of-cell distance they all call; each kernel is one step of eq. (2) named above.
 """
 
 from __future__ import annotations
@@ -268,6 +272,9 @@ def seen_raise(
     ``cap_src_*`` list cells holding points that are in X whatever is seen (an
     open boundary): the raise is capped by the gap to them. A coastal cell is judged
     on its part in O (``coast``, see :class:`securezone.world.grid.CoastCells`).
+
+    One numba kernel: the disks' raise per cell keeps its per-cell state in
+    registers.
     """
     cid = coast[0]
     ny, nx = E.shape

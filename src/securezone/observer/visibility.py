@@ -489,6 +489,9 @@ def seen_cells_dist(ax, ay, radius, err, x0, y0, h, i0, j0, ni, nj,
 
     :func:`seen_cells_dist` also returns (``want``, no position error) each visible
     cell's distance to the nearest shadow wedge (``inf`` when none is within reach).
+
+    One numba kernel: the per-cell shadow tests share the robot's edge list in
+    registers.
     """
     seen = np.zeros((ni, nj), np.bool_)
     dist = np.full((ni, nj) if want else (1, 1), np.inf)
@@ -613,6 +616,9 @@ def los_raise(E, R, px, py, radius, err, x0, y0, h, touched, cap_i, cap_j,
     ``cap_i, cap_j``: cells of an open boundary (always unseen). ``estamp`` is int64
     scratch, one per edge plus a last entry holding the last stamp used; a caller of
     :func:`seen_cells` increments that entry and passes it.
+
+    One numba kernel: the raise per robot reuses its shadow wedges for every cell of
+    its window.
     """
     ny, nx = E.shape
     ncap = cap_i.shape[0]

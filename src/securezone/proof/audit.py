@@ -504,6 +504,10 @@ def audit(run, *, intruders: int = 10_000, seed: int = 0, true_range: float | No
         The run's :class:`~securezone.proof.run.PossibleSets` (computed if not given).
     progress
         Optional ``progress(k, K)``.
+
+    Long because the tightness measure, the start positions, the run and the
+    independent confirmation of every violation share the run's problem and
+    generator.
     """
     t_start = time.perf_counter()
     if intruders < 1:

@@ -54,6 +54,10 @@ two disks ``c`` apart overlap on a waist ``2 sqrt(d_eff^2 - c^2 / 4)``, which mu
 few cells thick (the raster is pessimistic at thin waists); and between two samples
 ``dt`` apart the front and an intruder close in by ``(ds/dt + vbar) dt``, which must be
 less than the waist.
+
+Why one module of over 600 lines: the flat-ellipse plan (start line, swept region,
+ends on the coasts, turn, time law) and its sentinels are one geometric construction of
+section 4.3, read together with its arithmetic (``barrier_arithmetic``) at the end.
 """
 
 from __future__ import annotations
@@ -498,6 +502,11 @@ class BarrierStrategy(Strategy):
         return swept, sealed, sealed_each
 
     def _plan(self, world: World, n: int, t0: float) -> BarrierPlan:
+        """The flat ellipse's plan (section 4.3) for ``n`` robots from ``t0``.
+
+        Long because the plan is one construction (start line, swept region, ends on the
+        coasts, turn, time law) whose steps share the same geometry arrays.
+        """
         p = self.params
         a0, a1 = self._start_line(world)
         mid = 0.5 * (a0 + a1)

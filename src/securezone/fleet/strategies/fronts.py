@@ -52,6 +52,10 @@ Where the robots are
 The planner (:meth:`FrontsStrategy.reset`) refuses a plan whose chains would open
 (:class:`~securezone.errors.InputError` naming the fix: more robots, or a shorter
 sample period).
+
+Why one module of over 600 lines: the distance through the sea, the level-set fronts,
+their splits and merges and the time law are one plan; the chains' own helpers (slots,
+recycling, sea paths, opened sea) are in :mod:`.chains`. Experimental (docs/strategies.md).
 """
 
 from __future__ import annotations
@@ -622,6 +626,9 @@ class FrontsStrategy(Strategy):
         InputError
             When the chains would open: fewer robots than the fronts need (the message
             gives the number and the arithmetic), or a sample period too long.
+
+        Long because the plan's choices (seeds, sentinels, counts per front) are
+        made together, each from the previous one's result.
         """
         cell, spacing, v, r0, vref = self._settings()
         if self.context.open_boundary and self.params.from_mouth and world.mouth is not None:
@@ -953,6 +960,11 @@ class FrontsStrategy(Strategy):
         return self._snap(S), gap
 
     def _build(self, grid, Tf, spacing, end_ext, n, vref, t0) -> FrontsPlan:
+        """The fronts' plan: knots, chains and the time law (see the module docstring).
+
+        Long because the knots are built in one pass over the level sets, with the chains'
+        state carried from knot to knot.
+        """
         comps, knots = self._trace(grid, Tf, spacing, end_ext)
         self._needs(comps)
         K = len(knots)
