@@ -102,7 +102,7 @@ def opencv_twice(wr, settings, times, positions) -> float:
     """Seconds of the paper's OpenCV loop, forward then on reversed time."""
     g = wr.grid
     mask = (wr.fraction >= 0.5).astype(np.uint8)
-    d = settings.range - settings.position_error
+    d = settings.detection_range - settings.position_error
     t0 = time.perf_counter()
     baseline_loop(mask, positions, times, d, settings.intruder_speed, g.h, g.x0, g.y0)
     rt = -np.asarray(times)[::-1]

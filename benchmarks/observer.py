@@ -44,7 +44,7 @@ def tracks(n_cells: int, steps: int, dt: float, seed: int = 0) -> list[np.ndarra
 
 
 def time_guaranteed(wr, positions, dt) -> float:
-    model = ObserverModel.build(wr, ObserverSettings(range=RANGE, intruder_speed=VBAR))
+    model = ObserverModel.build(wr, ObserverSettings(detection_range=RANGE, intruder_speed=VBAR))
     st = init(model, 0.0, positions[0])
     st = step(model, st, dt, positions[1], inplace=True)  # compile
     t0 = time.perf_counter()

@@ -54,7 +54,7 @@ def compare(label, wr, world, settings_kw, times, pos, h, smoother=True):
           f"{len(pos[0])} robots")
     area = wr.area
     for occ in (False, True, False, True):
-        st = ObserverSettings(**settings_kw, occlusion=occlusion_for(world, settings_kw["range"], h, occ))
+        st = ObserverSettings(**settings_kw, occlusion=occlusion_for(world, settings_kw["detection_range"], h, occ))
         spent = [0.0, 0]
         real = vis.los_raise
 
@@ -108,7 +108,8 @@ def biscay(run_dir):
         print(f"biscay fleet + one plain pass: {time.perf_counter() - t0:.0f} s")
     grid = Grid.covering(world.bounds, sc.cell_m)
     wr = rasterize(grid, world.geometry)
-    kw = dict(range=sc.range_m, intruder_speed=sc.intruder_speed_mps, position_error=sc.position_error_m,
+    kw = dict(detection_range=sc.range_m, intruder_speed=sc.intruder_speed_mps,
+              position_error=sc.position_error_m,
               scale_min=world.frame.scale_min, scale_max=world.frame.scale_max)
     compare("Bay of Biscay default (forward pass)", wr, world.geometry, kw, times, pos, grid.h,
             smoother=False)
@@ -122,7 +123,7 @@ def main():
     world, times, pos = archipelago()
     h = 250.0
     wr = rasterize(Grid.covering(world.bounds, h), world)
-    compare("archipelago", wr, world, dict(range=1_500.0, intruder_speed=1.0), times, pos, h)
+    compare("archipelago", wr, world, dict(detection_range=1_500.0, intruder_speed=1.0), times, pos, h)
     if not a.skip_biscay:
         biscay(a.run)
 

@@ -38,7 +38,8 @@ print("edges", len(lo.edges(w)), "area km2", w.area / 1e6)
 g = Grid.covering(w.bounds, h)
 wr = rasterize(g, w)
 d, vbar = r.detection_range, r.intruder_speed
-obs = {o: Observer(wr, ObserverSettings(range=d, intruder_speed=vbar, occlusion=occlusion_for(W, d, h, o)))
+obs = {o: Observer(wr, ObserverSettings(detection_range=d, intruder_speed=vbar,
+                                         occlusion=occlusion_for(W, d, h, o)))
        for o in (True, False)}
 ora = lo.LineOfSightOracle(w, d, vbar)
 ora._edges = lo.edges(W)  # the full world's coast: the box's sides do not block

@@ -57,7 +57,7 @@ def wander(n_cells: int, robots: int, steps: int, seed: int = 0) -> list[np.ndar
 
 def time_guaranteed(wr, positions, rng_m) -> float:
     """Seconds a step (the first step compiles and is not counted)."""
-    model = ObserverModel.build(wr, ObserverSettings(range=rng_m, intruder_speed=VBAR))
+    model = ObserverModel.build(wr, ObserverSettings(detection_range=rng_m, intruder_speed=VBAR))
     st = init(model, 0.0, positions[0])
     st = step(model, st, DT, positions[1], inplace=True)
     t0 = time.perf_counter()

@@ -214,7 +214,7 @@ def _observer(world_geom, h, d):
 
     grid = Grid.covering(world_geom.bounds, h)
     return Observer(
-        rasterize(grid, world_geom), ObserverSettings(range=d, intruder_speed=0.0)
+        rasterize(grid, world_geom), ObserverSettings(detection_range=d, intruder_speed=0.0)
     ), grid
 
 

@@ -59,7 +59,7 @@ def _check(period, shrink=True):
     wr = rasterize(grid, world)
     m = merge_samples(t, r, x, y, intruder_speed=VBAR, detection_range=D, sample_period=period)
     settings = ObserverSettings(
-        range=D, intruder_speed=VBAR, position_error=m.range_loss_m if shrink else 0.0
+        detection_range=D, intruder_speed=VBAR, position_error=m.range_loss_m if shrink else 0.0
     )
     res = run_pass(wr, settings, m.times, m.positions, store_possible=True)
     # the oracle starts at the first fix; an observer sample before it does not exist

@@ -21,7 +21,7 @@ from securezone.world.grid import Grid, rasterize
 
 @dataclass(frozen=True)
 class Settings:
-    range: float
+    detection_range: float
     intruder_speed: float
     position_error: float = 0.0
 
@@ -58,7 +58,7 @@ def test_class_matches_bare_loop_with_opencv_disks():
     times = np.cumsum(rng.uniform(0.2, 3.0, 30))
     pos = [rng.uniform([0, 0], [100, 60], size=(int(rng.integers(0, 5)), 2)) for _ in times]
     wm = (wr.fraction >= 0.5).astype(np.uint8)
-    obs = BaselineObserver(wr, Settings(range=6.0, intruder_speed=1.1), draw="opencv")
+    obs = BaselineObserver(wr, Settings(detection_range=6.0, intruder_speed=1.1), draw="opencv")
     for k, (t, p) in enumerate(zip(times, pos, strict=True)):
         (obs.start if k == 0 else obs.update)(t, p)
     x = baseline_loop(wm, pos, times, 6.0, 1.1, grid.h, grid.x0, grid.y0)
@@ -70,7 +70,7 @@ def test_class_matches_bare_loop_with_opencv_disks():
 def test_no_dilation_when_the_radius_rounds_to_zero():
     """The paper's flaw: vbar dt < h/2 leaves X frozen."""
     world, grid, wr = _world()
-    obs = BaselineObserver(wr, Settings(range=10.0, intruder_speed=0.7))
+    obs = BaselineObserver(wr, Settings(detection_range=10.0, intruder_speed=0.7))
     obs.start(0.0, np.array([[50.0, 30.0]]))
     s0 = obs.secure_inner().copy()
     for k in range(1, 50):
@@ -81,7 +81,7 @@ def test_no_dilation_when_the_radius_rounds_to_zero():
 def test_one_step_is_dilate_and_disks():
     world, grid, wr = _world()
     wm = wr.fraction >= 0.5
-    obs = BaselineObserver(wr, Settings(range=9.0, intruder_speed=2.0, position_error=1.0))
+    obs = BaselineObserver(wr, Settings(detection_range=9.0, intruder_speed=2.0, position_error=1.0))
     p0, p1 = np.array([[40.0, 30.0]]), np.array([[60.0, 25.0]])
     obs.start(0.0, p0)
     x0 = wm & ~centres_in_disks(grid, p0, 8.0)
@@ -93,7 +93,7 @@ def test_one_step_is_dilate_and_disks():
 
 def test_bad_use():
     world, grid, wr = _world()
-    obs = BaselineObserver(wr, Settings(range=5.0, intruder_speed=1.0))
+    obs = BaselineObserver(wr, Settings(detection_range=5.0, intruder_speed=1.0))
     with pytest.raises(RuntimeError):
         obs.update(1.0, np.zeros((0, 2)))
     obs.start(1.0, np.zeros((0, 2)))

@@ -36,7 +36,7 @@ def _band_cells(reported, truth):
 def test_shrinking_disk_front_moves_at_exactly_vbar(cells):
     d, v = 300.0, 1.0
     dt = cells * H / v
-    obs = _observer(range=d, intruder_speed=v)
+    obs = _observer(detection_range=d, intruder_speed=v)
     a = (403.0, 397.0)
     obs.start(0.0, np.array([a]))
     steps = int(0.8 * d / (v * dt))
@@ -61,7 +61,7 @@ def test_irregular_sample_intervals():
     d, v = 250.0, 2.0
     rng = np.random.default_rng(4)
     times = np.cumsum(rng.uniform(0.3, 12.0, 60))
-    obs = _observer(range=d, intruder_speed=v)
+    obs = _observer(detection_range=d, intruder_speed=v)
     a = (400.0, 400.0)
     obs.start(0.0, np.array([a]))
     for t in times:
@@ -78,7 +78,7 @@ def test_irregular_sample_intervals():
 
 def test_position_error_shrinks_what_was_seen():
     d, e = 200.0, 40.0
-    obs = _observer(range=d, intruder_speed=1.0, position_error=e)
+    obs = _observer(detection_range=d, intruder_speed=1.0, position_error=e)
     a = (400.0, 400.0)
     obs.start(0.0, np.array([a]))
     inner = mask_to_geometry(obs.grid, obs.secure_inner())
@@ -92,7 +92,7 @@ def test_overlapping_disks_make_a_thick_barrier():
     # two robots whose disks overlap: cells of the union that no single disk holds
     # are still seen (the barrier is thicker between them than either margin says)
     d = 100.0
-    obs = _observer(range=d, intruder_speed=1.0)
+    obs = _observer(detection_range=d, intruder_speed=1.0)
     p = np.array([[330.0, 400.0], [470.0, 400.0]])
     obs.start(0.0, p)
     inner = obs.secure_inner()
@@ -106,7 +106,7 @@ def test_overlapping_disks_make_a_thick_barrier():
 def test_step_is_pure_unless_in_place():
     grid = Grid.covering(WORLD.bounds, H)
     model = ObserverModel.build(
-        rasterize(grid, WORLD), ObserverSettings(range=150, intruder_speed=1)
+        rasterize(grid, WORLD), ObserverSettings(detection_range=150, intruder_speed=1)
     )
     s0 = init(model, 0.0, np.array([[400.0, 400.0]]))
     E0 = s0.inner_field.copy()
@@ -123,7 +123,8 @@ def test_step_leaves_its_inputs_and_the_model_untouched():
     import dataclasses
 
     grid = Grid.covering(WORLD.bounds, H)
-    model = ObserverModel.build(rasterize(grid, WORLD), ObserverSettings(range=150, intruder_speed=1))
+    model = ObserverModel.build(rasterize(grid, WORLD),
+                                ObserverSettings(detection_range=150, intruder_speed=1))
     still = np.array([[400.0, 400.0]])
     s0 = init(model, 0.0, still)
     snap = {f.name: np.copy(v) for f in dataclasses.fields(s0)
@@ -147,9 +148,9 @@ def test_step_leaves_its_inputs_and_the_model_untouched():
 @pytest.mark.parametrize(
     "kw, what",
     [
-        ({"range": -1, "intruder_speed": 1}, "range"),
-        ({"range": 10, "intruder_speed": -2}, "speed"),
-        ({"range": 10, "intruder_speed": 1, "position_error": float("nan")}, "position error"),
+        ({"detection_range": -1, "intruder_speed": 1}, "range"),
+        ({"detection_range": 10, "intruder_speed": -2}, "speed"),
+        ({"detection_range": 10, "intruder_speed": 1, "position_error": float("nan")}, "position error"),
     ],
 )
 def test_bad_settings(kw, what):
@@ -158,7 +159,7 @@ def test_bad_settings(kw, what):
 
 
 def test_nothing_is_secure_outside_what_was_seen_and_areas_agree():
-    obs = _observer(range=120.0, intruder_speed=0.5)
+    obs = _observer(detection_range=120.0, intruder_speed=0.5)
     rng = np.random.default_rng(0)
     pts = rng.uniform(100, 700, (5, 2))
     obs.start(0.0, pts)
@@ -181,7 +182,7 @@ def test_open_boundary_feeds_intruders_back():
     wr = rasterize(grid, strait)
     runs = {}
     for name, ob in (("open", mouth), ("closed", None)):
-        obs = Observer(wr, ObserverSettings(range=150, intruder_speed=1, open_boundary=ob))
+        obs = Observer(wr, ObserverSettings(detection_range=150, intruder_speed=1, open_boundary=ob))
         obs.start(0.0, np.array([[60.0, 100.0]]))
         for k in range(1, 40):
             obs.update(k * 5.0, np.array([[60.0 + 10 * k, 100.0]]))

@@ -87,7 +87,7 @@ def test_band_does_not_depend_on_the_reach():
     h = 10.0
     world = shapely.box(0, 0, 1000, 1000)
     grid = Grid.covering(world.bounds, h)
-    obs = Observer(rasterize(grid, world), ObserverSettings(range=300.0, intruder_speed=25_000 * h))
+    obs = Observer(rasterize(grid, world), ObserverSettings(detection_range=300.0, intruder_speed=25_000 * h))
     a = np.array([[503.0, 497.0]])
     obs.start(0.0, a)
     truth = shapely.Point(a[0]).buffer(300.0, quad_segs=256)

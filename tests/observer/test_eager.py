@@ -169,7 +169,7 @@ def test_observer_runs_either_eager_pass():
     states = []
     for parallel in (False, True):
         model = ObserverModel.build(
-            wr, ObserverSettings(range=8 * h, intruder_speed=1.0, eager_parallel=parallel)
+            wr, ObserverSettings(detection_range=8 * h, intruder_speed=1.0, eager_parallel=parallel)
         )
         st = init(model, 0.0, p0)
         for k in range(1, 12):

@@ -43,7 +43,7 @@ def _observe(failures, *, with_errors=True):
     wr = rasterize(grid, WORLD)
     rep = reported_mask(failures, TIMES, POS.shape[1])
     err = position_errors(failures, TIMES, POS.shape[1])
-    res = run_pass(wr, ObserverSettings(range=D, intruder_speed=VBAR), TIMES,
+    res = run_pass(wr, ObserverSettings(detection_range=D, intruder_speed=VBAR), TIMES,
                    [POS[k][rep[k]] for k in range(len(TIMES))], store_possible=True,
                    errors=[err[k][rep[k]] for k in range(len(TIMES))] if with_errors else None)
     return wr, rep, res

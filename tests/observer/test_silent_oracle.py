@@ -41,7 +41,7 @@ def test_two_silent_hours_shrink_the_zone_where_an_intruder_could_pass_and_it_gr
     wr = rasterize(grid, WORLD)
     rep = reported_mask(SILENT, TIMES, POS.shape[1])
     assert not rep[(TIMES >= 1800) & (TIMES < 9000)][:, :10].any()
-    res = run_pass(wr, ObserverSettings(range=D, intruder_speed=VBAR), TIMES,
+    res = run_pass(wr, ObserverSettings(detection_range=D, intruder_speed=VBAR), TIMES,
                    [POS[k][rep[k]] for k in range(len(TIMES))], store_possible=True)
     k_before, k_end_silence = int(np.searchsorted(TIMES, 1500.0)), int(np.searchsorted(TIMES, 8700.0))
     k_last = len(TIMES) - 1

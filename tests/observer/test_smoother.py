@@ -60,7 +60,7 @@ def smoothed():
     world, times, positions, d, vbar = _case()
     grid = Grid.covering(world.bounds, 0.5)
     wr = rasterize(grid, world)
-    res = run_smoother(wr, ObserverSettings(range=d, intruder_speed=vbar), times, positions)
+    res = run_smoother(wr, ObserverSettings(detection_range=d, intruder_speed=vbar), times, positions)
     X = _oracle_pass(world, times, positions, d, vbar)
     Yr = _oracle_pass(world, times[::-1], positions[::-1], d, vbar)
     Y = Yr[::-1]

@@ -188,7 +188,7 @@ def _run(name: str, occlusion: bool):
     grid = Grid.covering(w.bounds, H)
     wr = rasterize(grid, w)
     t, pos = lo.tracks(name, STEPS, DT)
-    st = ObserverSettings(range=D, intruder_speed=VBAR, occlusion=occlusion_for(w, D, H, occlusion))
+    st = ObserverSettings(detection_range=D, intruder_speed=VBAR, occlusion=occlusion_for(w, D, H, occlusion))
     obs = Observer(wr, st)
     ora = lo.LineOfSightOracle(w, D, VBAR)
     out = []
@@ -231,7 +231,7 @@ def test_far_from_land_keeps_the_disk_path():
     pos = [np.array([[300.0, 300.0], [2700.0, 1700.0]]) + [[5.0 * k, 0.0], [0.0, -5.0 * k]] for k in range(6)]
     E = []
     for occ in (occlusion_for(w, D, H), None):
-        obs = Observer(wr, ObserverSettings(range=D, intruder_speed=VBAR, occlusion=occ))
+        obs = Observer(wr, ObserverSettings(detection_range=D, intruder_speed=VBAR, occlusion=occ))
         for k, p in enumerate(pos):
             (obs.start if k == 0 else obs.update)(DT * k, p)
         E.append(obs.secure_inner())
@@ -331,7 +331,8 @@ def test_observer_with_position_error_inside_oracle():
     w = lo.world("ria")
     grid = Grid.covering(w.bounds, H)
     t, pos = lo.tracks("ria", 21, DT)
-    st = ObserverSettings(range=D, intruder_speed=VBAR, position_error=30.0, occlusion=occlusion_for(w, D, H))
+    st = ObserverSettings(detection_range=D, intruder_speed=VBAR, position_error=30.0,
+                          occlusion=occlusion_for(w, D, H))
     obs = Observer(rasterize(grid, w), st)
     ora = lo.LineOfSightOracle(w, D, VBAR)
     for k in range(len(t)):
@@ -353,7 +354,7 @@ def test_shared_coast_stamps_never_collide():
     shared = occlusion_for(w, D, H)
     masks = []
     for occ in (shared, occlusion_for(w, D, H)):
-        obs = Observer(wr, ObserverSettings(range=D, intruder_speed=VBAR, occlusion=occ))
+        obs = Observer(wr, ObserverSettings(detection_range=D, intruder_speed=VBAR, occlusion=occ))
         for k in range(len(t)):
             if occ is shared:  # an outside caller stamps the same edges between steps
                 c = occ.coast
@@ -380,7 +381,7 @@ def test_archipelago_barrier_against_oracle():
     world, times, pos = bench.archipelago()
     h = 250.0
     grid = Grid.covering(world.bounds, h)
-    obs = Observer(rasterize(grid, world), ObserverSettings(range=1500.0, intruder_speed=1.0,
+    obs = Observer(rasterize(grid, world), ObserverSettings(detection_range=1500.0, intruder_speed=1.0,
                                                            occlusion=occlusion_for(world, 1500.0, h)))
     ora = lo.LineOfSightOracle(world, 1500.0, 1.0)
     for k in range(201):

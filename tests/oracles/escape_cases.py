@@ -123,7 +123,7 @@ def smoothed_case_run(case: dict, folder: Path, *, open_boundary: bool = False) 
     world = World(geometry=geom, name=case["name"], mouth=mouth)
     grid = Grid.covering(world.bounds, H)
     wr = rasterize(grid, geom)
-    settings = ObserverSettings(range=case["d"], intruder_speed=case["vbar"],
+    settings = ObserverSettings(detection_range=case["d"], intruder_speed=case["vbar"],
                                 open_boundary=mouth if open_boundary else None)
     pos = case["positions"]
     K, n = pos.shape[:2]

@@ -69,7 +69,7 @@ def simulate(scenario: Scenario, checkpoints: Iterable[int] | None = None) -> Ca
     want = {k % n for k in checkpoints}
     grid = Grid.covering(s.world.bounds, s.h)
     wr = rasterize(grid, s.world)
-    settings = ObserverSettings(range=s.d, intruder_speed=s.vbar, position_error=0.0)
+    settings = ObserverSettings(detection_range=s.d, intruder_speed=s.vbar, position_error=0.0)
     oracle = orc.Oracle(s.world, s.d, s.vbar)
     obs = Observer(wr, settings)
     base = BaselineObserver(wr, settings, world_mask=centre_mask(grid, s.world))

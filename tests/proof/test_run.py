@@ -20,7 +20,7 @@ def _run(world: World, store: bool) -> Run:
     x0, y0, x1, y1 = world.bounds
     times = np.arange(6) * 60.0
     pos = [np.array([[x0 + (x1 - x0) * (0.2 + 0.1 * k), (y0 + y1) / 2]]) for k in range(6)]
-    s = ObserverSettings(range=900.0, intruder_speed=1.0)
+    s = ObserverSettings(detection_range=900.0, intruder_speed=1.0)
     res = run_pass(wr, s, times, pos, store_possible=True)
     return Run(world=world, grid=grid, detection_range=900.0, intruder_speed=1.0,
                position_error=0.0, times=times, pos_t=times, pos_x=np.array([p[0, 0] for p in pos]),

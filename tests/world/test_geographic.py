@@ -81,7 +81,7 @@ def test_lonlat_world_inner_inside_oracle(size_deg):
     grid = Grid.covering(world.bounds, h)
     obs = Observer(
         rasterize(grid, world.geometry),
-        ObserverSettings(range=d, intruder_speed=vbar, scale_min=world.frame.scale_min,
+        ObserverSettings(detection_range=d, intruder_speed=vbar, scale_min=world.frame.scale_min,
                          scale_max=world.frame.scale_max),
     )
     o = orc.Oracle(sea, d * smin, vbar * smax, mode="inner")

@@ -116,7 +116,7 @@ def _fig5(path: Path) -> None:
     def pos(t):
         return start + np.array([v * t, 0.0])
 
-    obs = Observer(wr, ObserverSettings(range=d, intruder_speed=vbar))
+    obs = Observer(wr, ObserverSettings(detection_range=d, intruder_speed=vbar))
     shots = {0.0: None, 20.0: None, 40.0: None, 60.0: None}
     obs.start(0.0, pos(0.0))
     shots[0.0] = (obs.secure_inner(), obs.secure_outer())

@@ -100,7 +100,7 @@ class Observation:
 
     @property
     def range_m(self) -> float:
-        return float(self.settings.range)
+        return float(self.settings.detection_range)
 
     @property
     def intruder_speed_mps(self) -> float:
@@ -222,7 +222,7 @@ def observe(tracks: Tracks, *, range_m: float, intruder_speed: float,
     grid = Grid.covering(w.bounds, default_cell(range_m, w.area) if cell is None else float(cell))
     wr = rasterize(grid, w.geometry)
     settings = ObserverSettings(
-        range=range_m, intruder_speed=intruder_speed,
+        detection_range=range_m, intruder_speed=intruder_speed,
         position_error=position_error + s.range_loss_m,
         scale_min=w.frame.scale_min, scale_max=w.frame.scale_max,
         open_boundary=w.mouth if open_boundary else None, open_boundary_margin=w.margin_m,

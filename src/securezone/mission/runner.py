@@ -90,7 +90,7 @@ def observer_settings(sc: Scenario, world, grid, *, occlusion: bool | None = Non
 
     frame = world.frame
     return ObserverSettings(
-        range=sc.range_m, intruder_speed=sc.intruder_speed_mps, position_error=sc.position_error_m,
+        detection_range=sc.range_m, intruder_speed=sc.intruder_speed_mps, position_error=sc.position_error_m,
         scale_min=frame.scale_min, scale_max=frame.scale_max,
         open_boundary=world.mouth if sc.open_boundary else None,
         open_boundary_margin=world.margin_m,

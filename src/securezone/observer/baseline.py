@@ -224,7 +224,7 @@ class BaselineObserver:
             raise ValueError(f"draw must be 'exact' or 'opencv', got {draw!r}")
         self.draw = draw
         self._world = world_mask.astype(np.uint8)
-        self._radius = float(settings.range) - float(getattr(settings, "position_error", 0.0))
+        self._radius = float(settings.detection_range) - float(getattr(settings, "position_error", 0.0))
         self._vbar = float(settings.intruder_speed)
         self._x: np.ndarray | None = None
         self._tmp = np.empty_like(self._world)

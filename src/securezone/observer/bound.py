@@ -72,7 +72,7 @@ class ObserverSettings:
 
     Parameters
     ----------
-    range
+    detection_range
         Detection range ``d`` of each robot (metres, eq. 11).
     intruder_speed
         Maximum intruder speed ``vbar`` (m/s, eq. 13).
@@ -104,7 +104,7 @@ class ObserverSettings:
         cells a step end a few hundredths of a cell lower, more end higher).
     """
 
-    range: float
+    detection_range: float
     intruder_speed: float
     position_error: float = 0.0
     scale_min: float = 1.0
@@ -116,9 +116,9 @@ class ObserverSettings:
     eager_parallel: bool = False
 
     def __post_init__(self):
-        if not (math.isfinite(self.range) and self.range > 0):
+        if not (math.isfinite(self.detection_range) and self.detection_range > 0):
             raise InputError(
-                f"detection range must be a positive number of metres, got {self.range!r}"
+                f"detection range must be a positive number of metres, got {self.detection_range!r}"
             )
         if not (math.isfinite(self.intruder_speed) and self.intruder_speed >= 0):
             raise InputError(f"intruder speed must be >= 0 m/s, got {self.intruder_speed!r}")
@@ -131,11 +131,11 @@ class ObserverSettings:
 
     @property
     def inner_range(self) -> float:
-        return max(self.range - self.position_error, 0.0) * self.scale_min
+        return max(self.detection_range - self.position_error, 0.0) * self.scale_min
 
     @property
     def outer_range(self) -> float:
-        return (self.range + self.position_error) * self.scale_max
+        return (self.detection_range + self.position_error) * self.scale_max
 
     @property
     def inner_speed(self) -> float:
@@ -195,12 +195,12 @@ class ObserverModel:
     def build(cls, world: WorldRaster, settings: ObserverSettings) -> ObserverModel:
         grid = world.grid
         h = grid.h
-        sure = (settings.range - settings.position_error) * settings.scale_min - math.sqrt(2) * h
+        sure = (settings.detection_range - settings.position_error) * settings.scale_min - math.sqrt(2) * h
         if sure <= 0:  # no cell fits in a disk: only re-tightening could prove anything
-            warn_input(f"cells of {h:g} m are too coarse for a range of {settings.range:g} m: a "
+            warn_input(f"cells of {h:g} m are too coarse for a range of {settings.detection_range:g} m: a "
                        "detection disk holds no whole sea cell, so only cells cut by the coast can be "
                        "proven secure; use "
-                       f"cells of at most {(settings.range - settings.position_error) / 3:.3g} m")
+                       f"cells of at most {(settings.detection_range - settings.position_error) / 3:.3g} m")
         nti = -(-grid.ny // TILE)
         ntj = -(-grid.nx // TILE)
         ti, tj = np.mgrid[0:nti, 0:ntj]
@@ -830,7 +830,7 @@ class Observer:
 
     Examples
     --------
-    >>> obs = Observer(rasterize(grid, sea), ObserverSettings(range=500, intruder_speed=1))
+    >>> obs = Observer(rasterize(grid, sea), ObserverSettings(detection_range=500, intruder_speed=1))
     >>> obs.start(0.0, positions0)
     >>> obs.update(10.0, positions1)
     >>> obs.secure_area()

@@ -166,7 +166,7 @@ def observer_static(
 
     wr = rasterize(grid, world_geom)
     settings = ObserverSettings(
-        range=d, intruder_speed=0.0, scale_min=scale_min, scale_max=scale_max,
+        detection_range=d, intruder_speed=0.0, scale_min=scale_min, scale_max=scale_max,
         occlusion=occlusion_for(world_geom, d, grid.h, occlusion),
     )
     obs = Observer(wr, settings)

@@ -204,7 +204,7 @@ def observer_settings(run):
     # runs made before line-of-sight footprints (issue 17) used plain disks
     occl = bool(run.meta.get("occlusion", False))
     return ObserverSettings(
-        range=float(run.detection_range),
+        detection_range=float(run.detection_range),
         intruder_speed=float(run.intruder_speed),
         position_error=float(run.position_error),
         scale_min=float(run.world.frame.scale_min),
