@@ -54,7 +54,8 @@ def compare(label, wr, world, settings_kw, times, pos, h, smoother=True):
           f"{len(pos[0])} robots")
     area = wr.area
     for occ in (False, True, False, True):
-        st = ObserverSettings(**settings_kw, occlusion=occlusion_for(world, settings_kw["detection_range"], h, occ))
+        occl = occlusion_for(world, settings_kw["detection_range"], h, occ)
+        st = ObserverSettings(**settings_kw, occlusion=occl)
         spent = [0.0, 0]
         real = vis.los_raise
 
