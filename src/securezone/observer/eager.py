@@ -43,7 +43,7 @@ from functools import lru_cache
 import numba as nb
 import numpy as np
 
-from .kernels import INF32, TILE, _part_dist, _window, down32, gap_offsets
+from .kernels import INF32, TILE, _part_dist, _window, down32, eager_candidate, gap_offsets
 
 
 def edt_margin(reach_cells: float, complete_cells: float) -> int:
@@ -240,14 +240,8 @@ def retighten_near(E, R, px, py, reach, x0, y0, h, tile_gap, ring, complete, sla
             if ri1 < ny - 1:
                 gin = min(gin, ri1 - i)
             for j in range(j0, j1 + 1):
-                if stamp[i, j] == sval:
-                    continue
-                stamp[i, j] = sval
-                e = E[i, j]
-                if not (e > R) or e == INF32:
-                    continue
-                T = e - R
-                if T >= lim:
+                T = eager_candidate(E, R, stamp, sval, i, j, lim)
+                if T < 0.0:
                     continue
                 best = tile_gap[i // TILE, j // TILE]
                 if best <= T:
@@ -401,14 +395,8 @@ def _sweep(E, R, wins, regs, lim, tile_gap, di, dj, g, complete, h, coast, masks
         ri0, ri1, rj0, rj1 = regs[k, 0], regs[k, 1], regs[k, 2], regs[k, 3]
         for i in range(i0, i1 + 1):
             for j in range(j0, j1 + 1):
-                if stamp[i, j] == sval:
-                    continue
-                stamp[i, j] = sval
-                e = E[i, j]
-                if not (e > R) or e == INF32:
-                    continue
-                t = e - R
-                if t >= lim:
+                t = eager_candidate(E, R, stamp, sval, i, j, lim)
+                if t < 0.0:
                     continue
                 best = tile_gap[i // TILE, j // TILE]
                 if best <= t:

@@ -731,6 +731,23 @@ def _search(E, R, i, j, T, tg, tables, h, coast):
     return best
 
 
+@nb.njit(cache=True, inline="always")
+def eager_candidate(E, R, stamp, sval, i, j, lim):
+    """The bound ``T`` of cell (i, j) if the eager pass must search it now, else -1: each
+    cell once per step (stamped ``sval``), only live cells (``E > R``, in O) whose bound
+    is still below ``lim`` (the search radius minus a slack)."""
+    if stamp[i, j] == sval:
+        return -1.0
+    stamp[i, j] = sval
+    e = E[i, j]
+    if not (e > R) or e == INF32:
+        return -1.0
+    T = e - R
+    if T >= lim:
+        return -1.0
+    return T
+
+
 @nb.njit(cache=True)
 def retighten_near(E, R, px, py, reach, x0, y0, h, tile_gap, tables, slack, touched, stamp, sval,
                    coast):
@@ -750,14 +767,8 @@ def retighten_near(E, R, px, py, reach, x0, y0, h, tile_gap, tables, slack, touc
         i0, i1, j0, j1 = _window(ax, ay, reach, x0, y0, h, ny, nx)
         for i in range(i0, i1 + 1):
             for j in range(j0, j1 + 1):
-                if stamp[i, j] == sval:
-                    continue
-                stamp[i, j] = sval
-                e = E[i, j]
-                if not (e > R) or e == INF32:
-                    continue
-                T = e - R
-                if T >= lim:
+                T = eager_candidate(E, R, stamp, sval, i, j, lim)
+                if T < 0.0:
                     continue
                 tg = tile_gap[i // TILE, j // TILE]
                 best = _search(E, R, i, j, T, tg, tables, h, coast)
