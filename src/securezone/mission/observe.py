@@ -25,7 +25,7 @@ from ..io.samples import merge_samples
 from ..io.sampling import sample_index
 from ..observer import ObserverSettings
 from ..observer.pipeline import PassResult, run_pass
-from ..observer.visibility import occlusion_of
+from ..observer.visibility import world_settings
 from ..progress import Progress
 from ..proof.run import Run
 from ..world.grid import Grid, WorldRaster, default_cell, mask_to_geometry, rasterize
@@ -221,12 +221,10 @@ def observe(tracks: Tracks, *, range_m: float, intruder_speed: float,
                       detection_range=range_m, sample_period=sample_period)
     grid = Grid.covering(w.bounds, default_cell(range_m, w.area) if cell is None else float(cell))
     wr = rasterize(grid, w.geometry)
-    settings = ObserverSettings(
-        detection_range=range_m, intruder_speed=intruder_speed,
-        position_error=position_error + s.range_loss_m,
-        scale_min=w.frame.scale_min, scale_max=w.frame.scale_max,
-        open_boundary=w.mouth if open_boundary else None, open_boundary_margin=w.margin_m,
-        occlusion=occlusion_of(w, range_m, grid.h, occlusion))
+    # a delayed fix sees a disk shrunk by vbar x delay: the samples' range loss
+    settings = world_settings(w, grid.h, detection_range=range_m, intruder_speed=intruder_speed,
+                              position_error=position_error + s.range_loss_m,
+                              open_boundary=open_boundary, occlusion=occlusion)
     idx = frame_indices(len(s.times), grid.ny * grid.nx) if frames else np.array([], int)
     at_index = {str(a): sample_index(s.times, a, tracks.path) for a in at}
     store = grid.ny * grid.nx * len(s.times) <= STORE_POSSIBLE_MAX_CELL_SAMPLES

@@ -85,17 +85,12 @@ def observer_settings(sc: Scenario, world, grid, *, occlusion: bool | None = Non
     """The observer settings (eq. 2) of scenario ``sc`` on ``world`` and ``grid``: range,
     intruder speed, position error, the frame's scale factors, the open boundary and its
     margin, and line of sight (``occlusion`` overrides the scenario's key)."""
-    from ..observer import ObserverSettings
-    from ..observer.visibility import occlusion_of
+    from ..observer.visibility import world_settings
 
-    frame = world.frame
-    return ObserverSettings(
-        detection_range=sc.range_m, intruder_speed=sc.intruder_speed_mps, position_error=sc.position_error_m,
-        scale_min=frame.scale_min, scale_max=frame.scale_max,
-        open_boundary=world.mouth if sc.open_boundary else None,
-        open_boundary_margin=world.margin_m,
-        occlusion=occlusion_of(world, sc.range_m, grid.h, sc.occlusion if occlusion is None else occlusion),
-    )
+    return world_settings(
+        world, grid.h, detection_range=sc.range_m, intruder_speed=sc.intruder_speed_mps,
+        position_error=sc.position_error_m, open_boundary=sc.open_boundary,
+        occlusion=sc.occlusion if occlusion is None else occlusion)
 
 
 def run_mission(

@@ -233,12 +233,6 @@ def retighten_near(E, R, px, py, reach, x0, y0, h, tile_gap, ring, complete, sla
             rj1 = min(j1 + m, nx - 1)
             _gap_transform(E, R, ri0, ri1, rj0, rj1, i0, i1, mask, col, out, v, fv, z)
         for i in range(i0, i1 + 1):
-            # gap to the cells beyond the region's edges (none beyond the grid's)
-            gin = np.inf
-            if ri0 > 0:
-                gin = min(gin, i - ri0)
-            if ri1 < ny - 1:
-                gin = min(gin, ri1 - i)
             for j in range(j0, j1 + 1):
                 T = eager_candidate(E, R, stamp, sval, i, j, lim)
                 if T < 0.0:
@@ -246,14 +240,7 @@ def retighten_near(E, R, px, py, reach, x0, y0, h, tile_gap, ring, complete, sla
                 best = tile_gap[i // TILE, j // TILE]
                 if best <= T:
                     tg = best
-                    lb = gin
-                    if rj0 > 0:
-                        lb = min(lb, j - rj0)
-                    if rj1 < nx - 1:
-                        lb = min(lb, rj1 - j)
-                    q = out[i - ri0, j - rj0]
-                    if q < _BIG:
-                        lb = min(lb, math.sqrt(q))
+                    lb = _lower_gap(i, j, ri0, ri1, rj0, rj1, out, ny, nx)
                     best = _ring_search(E, R, i, j, T, lb, di, dj, g, complete, h, coast, mask,
                                         ri0, rj0, ri1 - ri0 + 1, rj1 - rj0 + 1)
                     if best < tg:

@@ -223,6 +223,24 @@ def occlusion_for(world: BaseGeometry, range_m: float, cell_m: float,
     return Occlusion.for_world(world, range_m, cell_m)
 
 
+def world_settings(world, cell_m: float, *, detection_range: float, intruder_speed: float,
+                   position_error: float = 0.0, open_boundary: bool = False,
+                   occlusion: bool = True):
+    """The observer settings (eq. 2) for a :class:`securezone.world.sea.World` on cells of
+    ``cell_m``: the frame's scale factors, the mouth (when ``open_boundary``) with the
+    world's margin, and line of sight (:func:`occlusion_of`) unless ``occlusion`` is off."""
+    from .bound import ObserverSettings
+
+    return ObserverSettings(
+        detection_range=float(detection_range), intruder_speed=float(intruder_speed),
+        position_error=float(position_error),
+        scale_min=float(world.frame.scale_min), scale_max=float(world.frame.scale_max),
+        open_boundary=world.mouth if open_boundary else None,
+        open_boundary_margin=world.margin_m,
+        occlusion=occlusion_of(world, float(detection_range), float(cell_m), occlusion),
+    )
+
+
 def occlusion_of(world, range_m: float, cell_m: float, enabled: bool = True) -> Occlusion | None:
     """:func:`occlusion_for` a :class:`securezone.world.sea.World`, with land on the safe side.
 

@@ -27,9 +27,8 @@ from pyproj import CRS
 
 from ..errors import InputError
 from ..io import atomic_path, write_json
-from ..observer import ObserverSettings
 from ..observer.pipeline import run_pass, unpack
-from ..observer.visibility import occlusion_of
+from ..observer.visibility import world_settings
 from ..world.grid import Grid, WorldRaster, rasterize
 from ..world.sea import Frame, World
 
@@ -203,16 +202,9 @@ def observer_settings(run):
     open_b = bool(run.meta.get("open_boundary", False))
     # runs made before line-of-sight footprints (issue 17) used plain disks
     occl = bool(run.meta.get("occlusion", False))
-    return ObserverSettings(
-        detection_range=float(run.detection_range),
-        intruder_speed=float(run.intruder_speed),
-        position_error=float(run.position_error),
-        scale_min=float(run.world.frame.scale_min),
-        scale_max=float(run.world.frame.scale_max),
-        open_boundary=run.world.mouth if open_b else None,
-        open_boundary_margin=run.world.margin_m,
-        occlusion=occlusion_of(run.world, float(run.detection_range), float(run.grid.h), occl),
-    )
+    return world_settings(run.world, run.grid.h, detection_range=run.detection_range,
+                          intruder_speed=run.intruder_speed, position_error=run.position_error,
+                          open_boundary=open_b, occlusion=occl)
 
 
 class PossibleSets:
