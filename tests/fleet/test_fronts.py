@@ -81,13 +81,11 @@ def _check_mission(tmp_path, name, sea, mouth, robots=30):
                       outputs=False)
     st, wr = res.strategy, res.raster
     g = wr.grid
-    # 1. robot positions at sea (shapely distance, not the raster): at most 0.5 % of them
-    # more than one cell outside O, none more than two (a robot catching up with its slot
-    # after the fronts split cuts a corner of an island between two plan knots)
+    # 1. robot positions at sea (shapely distance, not the raster): none more than one
+    # cell outside O (issue 12; measured 0.40-0.77 cell at most on these worlds)
     pts = res.positions.reshape(-1, 2)
     dist = shapely.distance(res.world.geometry, shapely.points(pts))
-    assert dist.max() <= 2 * g.h, f"a robot was {dist.max():.0f} m outside the sea"
-    assert np.mean(dist > g.h) <= 0.005
+    assert dist.max() <= g.h, f"a robot was {dist.max():.0f} m outside the sea"
     assert res.summary["robots_on_land_fraction"] == pytest.approx(np.mean(dist > g.h))
     # 2. no leak: the region the fronts have swept (recomputed here from the plan's
     # arrival times, one sample and three cells of margin behind the front) is secure

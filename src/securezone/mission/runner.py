@@ -186,7 +186,7 @@ def run_mission(
     rs = sc.robot
     dyn = Unicycle(UnicycleParams(speed_min=rs.speed_min_mps, speed_max=rs.speed_max_mps,
                                   turn_rate_max=rs.turn_rate_max_radps, accel_max=rs.accel_max_mps2))
-    gains = TrackingGains(kp=rs.gains.kp, kd=rs.gains.kd)
+    gains = TrackingGains(kp=rs.gains.kp, kd=rs.gains.kd, heading_gain=rs.gains.heading_gain)
     n = sc.robots
     passes = 2 if sc.smoother else 1
     bar = Progress(nsamp + passes * (nsamp + 1), "mission", progress)

@@ -39,6 +39,11 @@ class Gains(_Strict):
 
     kp: float = Field(0.01, gt=0, description="position gain (1/s²)")
     kd: float = Field(0.2, gt=0, description="velocity gain (1/s)")
+    heading_gain: float | None = Field(
+        0.05, gt=0,
+        description="largest turn rate per radian of heading error (rad/s per rad); null: "
+                    "equation (1) as it is (a slow robot may then circle: "
+                    "securezone.fleet.control.tracking.TrackingGains)")
 
 
 class RobotSpec(_Strict):
@@ -184,6 +189,13 @@ class Scenario(_Strict):
                 f"{v:g} s sub-steps let a robot turn {v * robot.turn_rate_max_radps:.2g} rad in one "
                 f"step (robot.turn_rate_max_radps = {robot.turn_rate_max_radps:g}): at most 1 rad, "
                 "or a saturated robot spins in circles; use shorter sub-steps"
+            )
+        hg = robot.gains.heading_gain if robot is not None else None
+        if hg is not None and v * hg > 1.0 + 1e-9:
+            raise ValueError(
+                f"{v:g} s sub-steps with robot.gains.heading_gain = {hg:g} rad/s per rad: the "
+                f"heading loop is unstable above 1 (here {v * hg:.2g}); use sub-steps of at most "
+                f"{1.0 / hg:g} s or a smaller heading_gain"
             )
         return v
 

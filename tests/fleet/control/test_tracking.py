@@ -92,3 +92,45 @@ def test_step_tracking_with_a_snapshot_extrapolates_to_second_order():
     a = step_tracking(x, 1.0, 0.5, ref)
     b = step_tracking(x, 1.0, 0.5, ref(1.0))
     np.testing.assert_allclose(a, b, atol=1e-14)
+
+
+def _chase(heading_gain, hours=3.0):
+    """A slow robot (0.1 m/s) whose point runs away at 1.7 m/s, 100 degrees off its
+    heading, on the missions' 10 s RK4 steps and 0.1 rad/s turn limit (the case that
+    left a robot 27 km behind its point on the Seto Inland Sea)."""
+    dyn = Unicycle(UnicycleParams(speed_min=0.05, speed_max=2.0, turn_rate_max=0.1, accel_max=0.05))
+    gains = TrackingGains(kp=0.01, kd=0.2, heading_gain=heading_gain)
+    v = 1.7 * np.array([np.cos(np.radians(45.0)), np.sin(np.radians(45.0))])
+    x = np.array([[0.0, 0.0, np.radians(145.0), 0.1]])
+    errs = []
+    for k in range(int(hours * 120)):  # 30 s control steps
+        t = 30.0 * k
+
+        def ref(s, t=t):
+            return Reference((np.array([300.0, 300.0]) + v * s)[None], v[None], np.zeros((1, 2)))
+
+        x = step_tracking(x, t, 30.0, ref, dyn, gains, 3)
+        errs.append(float(np.hypot(*(ref(t + 30.0).w[0] - x[0, :2]))))
+    return np.array(errs)
+
+
+def test_heading_gain_keeps_a_slow_robot_from_circling():
+    plain = _chase(None)
+    capped = _chase(0.05)
+    # equation (1) as it is: bang-bang turns of 1 rad a step, the robot never gets going
+    assert plain[-1] > 10_000
+    # with the heading loop's gain below 1 / step the robot turns, speeds up and catches up
+    assert capped[-1] < 200 and capped.max() < 3_000
+
+
+def test_heading_gain_leaves_small_errors_to_equation_1():
+    """The cap binds only where the commanded acceleration exceeds heading_gain x speed:
+    a robot near its point (here |a| = 0.02 m/s² at 1.5 m/s) follows equation (1)."""
+    x = np.array([[0.0, 0.0, 0.0, 1.5]])
+    w, dw = np.array([[2.0, 0.5]]), np.array([[1.5, 0.01]])
+    g0 = TrackingGains(kp=0.01, kd=0.2)
+    g1 = TrackingGains(kp=0.01, kd=0.2, heading_gain=0.05)
+    np.testing.assert_allclose(feedback_linearization(x, w, dw, None, g1),
+                               feedback_linearization(x, w, dw, None, g0))
+    with pytest.raises(ValueError, match="heading_gain"):
+        TrackingGains(heading_gain=0.0)

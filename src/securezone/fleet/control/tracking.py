@@ -91,16 +91,31 @@ class TrackingGains:
     v_eps
         Speed guard: in ``A(x)^-1`` the speed ``x4`` is replaced by
         ``sign(x4) max(|x4|, v_eps)``, because ``det A = -x4``.
+    heading_gain
+        Largest turn rate per radian between the heading and the commanded
+        acceleration (rad/s per rad), or ``None`` for equation (1) as it is. Equation
+        (1)'s turn rate is ``|a| sin(phi) / x4``: at low speed its gain about
+        ``phi = 0`` is huge, and a turn-rate limit makes it bang-bang. In continuous
+        time that is a sliding mode; integrated with steps ``dt`` it chatters by
+        ``turn_rate_max dt`` and a slow robot can circle for hours instead of turning
+        to a reference ahead of it (measured: 10 s RK4 steps, 0.1 rad/s, a robot 27 km
+        behind its point on the Seto Inland Sea). Capping the gain (``heading_gain dt``
+        below 1) keeps the heading loop stable at the integration step. The cap
+        binds only where the commanded acceleration exceeds ``heading_gain x4``
+        (0.075 m/s² at 1.5 m/s for 0.05: more than the missions' robots can give).
     """
 
     kp: float = 1.0
     kd: float = 2.0
     feedforward: bool = True
     v_eps: float = 0.05
+    heading_gain: float | None = None
 
     def __post_init__(self) -> None:
         if self.v_eps <= 0:
             raise ValueError("v_eps must be positive: det A = -x4 vanishes at zero speed")
+        if self.heading_gain is not None and self.heading_gain <= 0:
+            raise ValueError("heading_gain must be positive (rad/s per rad) or None")
 
 
 _DEFAULT = TrackingGains()
@@ -149,8 +164,13 @@ def feedback_linearization(
         ay = ay + ddw[:, 1]
     v_safe = np.where(np.abs(v) < gains.v_eps, np.copysign(gains.v_eps, v), v)
     u = np.empty((x.shape[0], 2))
-    u[:, 0] = (c * ay - s * ax) / v_safe
-    u[:, 1] = c * ax + s * ay
+    across = c * ay - s * ax  # the commanded acceleration across and along the heading
+    along = c * ax + s * ay
+    u[:, 0] = across / v_safe
+    u[:, 1] = along
+    if gains.heading_gain is not None:
+        lim = gains.heading_gain * np.abs(np.arctan2(across, along))
+        np.clip(u[:, 0], -lim, lim, out=u[:, 0])
     return u
 
 

@@ -86,6 +86,40 @@ def smooth_slots(pts: Array, closed: bool, m: int, end_ext: float, window: float
     return arc_slots(smooth_polyline(pts, closed, window, step), closed, m, end_ext)
 
 
+def robot_sea(grid: Grid, inner: Array, outer: Array, geometry, margin: float) -> Array:
+    """Cells whose centre lies in O at least ``margin`` from its boundary.
+
+    A reference point on such a centre keeps a robot that tracks it well at sea: the
+    planning sea (cells that touch O) has centres up to 0.71 cell over land, which a
+    robot's tracking error then carries farther (issue 12: "never more than one cell
+    outside O").
+
+    Parameters
+    ----------
+    grid
+        The planning raster.
+    inner, outer
+        Cells wholly inside O and cells that touch it (:class:`~securezone.world.grid.WorldRaster`).
+    geometry
+        O in the metric frame (shapely).
+    margin
+        Least distance (m) from a centre to the coast, at most half a cell (a wholly
+        inner cell's centre is half a cell from it).
+    """
+    import shapely
+
+    deep = inner.copy()
+    ii, jj = np.nonzero(outer & ~inner)
+    if len(ii):
+        xc, yc = grid.centers()
+        pts = shapely.points(xc[jj], yc[ii])
+        shapely.prepare(geometry)
+        ok = shapely.contains(geometry, pts)
+        ok[ok] = shapely.distance(geometry.boundary, pts[ok]) >= margin
+        deep[ii[ok], jj[ok]] = True
+    return deep
+
+
 @dataclass
 class SeaSnap:
     """Moves points over land to the nearest centre of a planning-sea cell.
@@ -97,10 +131,15 @@ class SeaSnap:
     sea
         ``(ny, nx)`` cells a robot may be over (cells that touch O: a centre is within
         0.71 cell of O).
+    into_cell
+        Move a point only into the nearest sea cell's square (the point of it nearest
+        to the point), not onto its centre: a point sliding along the coast then moves
+        continuously instead of hopping from centre to centre.
     """
 
     grid: Grid
     sea: Array
+    into_cell: bool = False
     _near: tuple[Array, Array] = field(init=False, repr=False)
 
     def __post_init__(self) -> None:
@@ -119,8 +158,13 @@ class SeaSnap:
         out = pts.copy()
         ni, nj = self._near[0][i[bad], j[bad]], self._near[1][i[bad], j[bad]]
         xc, yc = g.centers()
-        out[bad, 0] = xc[nj]
-        out[bad, 1] = yc[ni]
+        if self.into_cell:
+            half = 0.5 * g.h
+            out[bad, 0] = np.clip(pts[bad, 0], xc[nj] - half, xc[nj] + half)
+            out[bad, 1] = np.clip(pts[bad, 1], yc[ni] - half, yc[ni] + half)
+        else:
+            out[bad, 0] = xc[nj]
+            out[bad, 1] = yc[ni]
         return out
 
 

@@ -68,6 +68,7 @@ from typing import Any
 import numpy as np
 import shapely
 from scipy.interpolate import CubicSpline, PchipInterpolator
+from scipy.ndimage import distance_transform_edt
 from scipy.optimize import linear_sum_assignment
 from scipy.sparse import coo_matrix
 from scipy.sparse.csgraph import dijkstra
@@ -87,6 +88,7 @@ from .chains import (
     chain_slots,
     narrows,
     open_sea,
+    robot_sea,
     simultaneous_peaks,
     smooth_polyline,
 )
@@ -522,6 +524,9 @@ class FrontsPlan:
     owner
         ``(K, n)`` the front (component index at that knot) each robot's slot is on;
         -1: free (holding or travelling to a front), -2: a sentinel.
+    detours
+        ``{k: {robot: polyline}}``: between knots ``k`` and ``k + 1`` these robots follow
+        a path through the sea instead of the spline (their chord crosses land).
     info
         Numbers for ``summary.json``.
     """
@@ -536,6 +541,7 @@ class FrontsPlan:
     info: dict[str, Any] = field(default_factory=dict)
     tau: Array | None = None
     owner: Array | None = None
+    detours: dict[int, dict[int, Array]] = field(default_factory=dict)
 
 
 @dataclass
@@ -719,7 +725,16 @@ class FrontsStrategy(Strategy):
         self._plan_sea = sea
         # cells the robots may be over: the opened sea and what the fronts reach through narrows
         self._sea_swept = full_sea & np.isfinite(T)
-        self._snap = SeaSnap(grid, sea | self._sea_swept)
+        # ...and where reference points go: cell centres in O, a quarter cell from its
+        # coast (a centre of a cell that only touches O may be 0.71 cell over land)
+        deep = robot_sea(grid, wr.inner, wr.outer, world.geometry, 0.25 * grid.h)
+        self._robot_sea = deep & (sea | self._sea_swept)
+        self._snap = (SeaSnap(grid, self._robot_sea, into_cell=True) if self._robot_sea.any()
+                      else SeaSnap(grid, sea | self._sea_swept))
+        # a holding robot circles within the sea: its radius is capped by the distance
+        # from its point to the nearest cell off that sea
+        self._room = distance_transform_edt(self._robot_sea) * grid.h
+        sentinels = self._snap(sentinels) if len(sentinels) else sentinels
         self._smooth = 0.5 * spacing if self.params.smooth_m is None else float(self.params.smooth_m)
         self._seeds_m = seeds
         self.plan = self._build(grid, T, spacing, end_ext, robots, vref, float(t0))
@@ -938,7 +953,9 @@ class FrontsStrategy(Strategy):
         g = self._grid
         sea = self._plan_sea | self._sea_swept
         bad = np.zeros(len(a), bool)
-        for u in np.linspace(0.0, 1.0, 9)[1:]:
+        # samples at most half a cell apart: a peninsula one cell wide is never stepped over
+        longest = float(np.max(np.linalg.norm(b - a, axis=1), initial=0.0))
+        for u in np.linspace(0.0, 1.0, max(9, int(math.ceil(2.0 * longest / g.h)) + 1))[1:]:
             p = a + u * (b - a)
             i, j = g.cell_of(p[:, 0], p[:, 1])
             i = np.clip(i, 0, g.ny - 1)
@@ -1124,6 +1141,7 @@ class FrontsStrategy(Strategy):
             pts[k] = pos
             active[k] = (owner >= 0) | np.isin(np.arange(n), list(transit))
             gaps[k] = kgap
+        detours = self._detours(pts)
         tau = knots
         knots = np.cumsum(step)  # real time of each knot
         sweep_time = float(knots[-1])
@@ -1156,9 +1174,34 @@ class FrontsStrategy(Strategy):
             "robots_short_max": int(unheld.max(initial=0)),
             "smooth_m": float(self._smooth),
         }
+        info["detours"] = int(sum(len(v) for v in detours.values()))
         return FrontsPlan(knots=t0 + knots, points=pts, active=active, spline=spline,
                           sweep_time=sweep_time, fronts=nfronts, max_gap=gaps, info=info, tau=tau,
-                          owner=owners)
+                          owner=owners, detours=detours)
+
+    def _detours(self, pts: Array) -> dict[int, dict[int, Array]]:
+        """Sea paths for the moves between knots whose straight chord crosses land.
+
+        A robot in transit, or one sent round a headland to its slot, goes up to
+        ``reference_speed x`` a long knot step along a path through the sea; the chord
+        between its knot points (and the spline through them) can cut across the land
+        the path went round (measured on the Seto sea: 5 km of a 5.4 km chord over
+        land). Between those two knots its reference follows the path instead.
+        """
+        out: dict[int, dict[int, Array]] = {}
+        paths = None
+        for k in range(len(pts) - 1):
+            bad = self._crossing_land(pts[k], pts[k + 1])
+            for q in bad:
+                if paths is None:
+                    paths = self._paths()
+                a, b = pts[k, q], pts[k + 1, q]
+                chord = float(np.linalg.norm(b - a))
+                path = paths.path(a, b[None, :], limit=4.0 * chord + 8.0 * self._grid.h)
+                if path is None or len(path) < 2:
+                    continue
+                out.setdefault(k, {})[q] = np.vstack([a, path[1:-1], b])
+        return out
 
     # ------------------------------------------------------------------ running
     @property
@@ -1184,12 +1227,34 @@ class FrontsStrategy(Strategy):
             ddw = plan.spline(tt, nu=2).reshape(n, 2)
             k = int(np.clip(np.searchsorted(plan.knots, tt, side="right") - 1, 0, len(plan.knots) - 1))
             idle = ~plan.active[k] & ~plan.active[min(k + 1, len(plan.knots) - 1)]
+            if k in plan.detours and k + 1 < len(plan.knots):
+                span = float(plan.knots[k + 1] - plan.knots[k])
+                u = (tt - float(plan.knots[k])) / max(span, 1e-9)
+                for q, path in plan.detours[k].items():
+                    seg = np.diff(path, axis=0)
+                    L = float(np.linalg.norm(seg, axis=1).sum())
+                    p, rest = advance_along(path, u * L)
+                    tan = rest[1] - rest[0] if len(rest) > 1 else seg[-1]
+                    tan = tan / max(float(np.linalg.norm(tan)), 1e-12)
+                    w[q] = p
+                    dw[q] = tan * (L / max(span, 1e-9))
+                    ddw[q] = 0.0
+                    idle[q] = False
         if idle.any():
             # a robot that holds circles slowly about its point: a unicycle cannot stop
             # (det A = -v in eq. 1), and one left at its lowest speed drifts off
-            r, om = self.params.loiter_radius, self.params.loiter_speed / self.params.loiter_radius
+            r = np.full(int(idle.sum()), self.params.loiter_radius)
+            room = getattr(self, "_room", None)
+            if room is not None:  # the circle stays within the robots' sea
+                g = self._grid
+                i, j = g.cell_of(w[idle, 0], w[idle, 1])
+                free = room[np.clip(i, 0, g.ny - 1), np.clip(j, 0, g.nx - 1)] - g.h
+                r = np.clip(free, 0.25 * self.params.loiter_radius, r)
+            om = self.params.loiter_speed / r
             ph = om * float(t) + 2.0 * np.pi * np.arange(n)[idle] / max(n, 1)
             c, sn = np.cos(ph)[:, None], np.sin(ph)[:, None]
+            r = r[:, None]
+            om = om[:, None]
             w[idle] = w[idle] + r * np.hstack([c, sn])
             dw[idle] = r * om * np.hstack([-sn, c])
             ddw[idle] = -r * om * om * np.hstack([c, sn])
