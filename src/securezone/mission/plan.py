@@ -73,6 +73,9 @@ def plan_text(sc: Scenario, info: dict[str, Any]) -> str:
         f"{info.get('sentinels', 0)} sentinels at deep inlets left out of the planning sea "
         f"(opened by {info.get('opening_m', 0) / 1e3:.2f} km); fleet "
         f"{info['robots']}: {'OK' if need + info.get('sentinels', 0) <= info['robots'] else 'NOT ENOUGH'}",
+        f"  inlets neither seen by the chains nor closed off: {info.get('unguarded_inlets', 0)} "
+        f"({info.get('unguarded_inlets_km2', 0.0):.0f} km²)"
+        + (": they leak behind the fronts" if info.get("unguarded_inlets") else ""),
         f"  planned chains: widest gap between robots (lags included) "
         f"{(info.get('chain_gap_actual_max_m') or math.nan) / 1e3:.2f} km, open (> c) for "
         f"{(info.get('open_time_s') or 0.0) / 3600:.1f} h of the plan",

@@ -68,13 +68,13 @@ from typing import Any
 import numpy as np
 import shapely
 from scipy.interpolate import CubicSpline, PchipInterpolator
-from scipy.ndimage import distance_transform_edt
+from scipy.ndimage import distance_transform_edt, label
 from scipy.optimize import linear_sum_assignment
 from scipy.sparse import coo_matrix
 from scipy.sparse.csgraph import dijkstra
 from scipy.spatial import cKDTree
 
-from ...errors import InputError
+from ...errors import InputError, warn_input
 from ...world.grid import Grid, rasterize
 from ...world.sea import World
 from ..control.tracking import Reference
@@ -208,7 +208,10 @@ class FrontsParams:
         passing it; a deeper one (an estuary, a lagoon) is closed off by a sentinel at
         its entrance and stays unproven (:func:`~securezone.fleet.strategies.chains.narrows`).
     max_sentinels
-        At most this many sentinels.
+        At most this many sentinels; ``None`` (the default): every robot the fronts do
+        not need. An inlet that neither the chains see nor a sentinel closes off leaks
+        (measured: the Viveiro ria behind the mouth's front after 7 h with 12): the
+        plan reports them (``unguarded_inlets``) and warns.
     respace_budget
         Largest speed (m/s) of a slot along its front toward the equal spacing
         (:func:`~securezone.fleet.strategies.chains.chain_slots`); ``None``: none (the robots
@@ -239,7 +242,7 @@ class FrontsParams:
     smooth_m: float | None = None
     recycle: bool = True
     opening_m: float | None = None
-    max_sentinels: int = 12
+    max_sentinels: int | None = None
     respace_budget: float | None = None
 
     def __post_init__(self) -> None:
@@ -261,7 +264,7 @@ class FrontsParams:
             "loiter_speed": self.loiter_speed > 0,
             "smooth_m": self.smooth_m is None or self.smooth_m >= 0,
             "opening_m": self.opening_m is None or self.opening_m >= 0,
-            "max_sentinels": self.max_sentinels >= 0,
+            "max_sentinels": self.max_sentinels is None or self.max_sentinels >= 0,
         }
         for key, ok in checks.items():
             if not ok:
@@ -712,9 +715,25 @@ class FrontsStrategy(Strategy):
         # a left-out cell is seen by an end robot passing it when it lies within what the
         # end disk reaches beyond the front's end: d_eff - (spacing / 2 - end_ext), less a cell
         reach = max(0.0, self._arith["d_eff"] - (0.5 * spacing - end_ext) - cell)
-        sentinels, guarded, seen = narrows(full_sea, np.isfinite(T), grid, reach,
-                                           0.5 * spacing, self.params.max_sentinels)
         need = self._needs(self._trace(grid, T, spacing, end_ext)[0])
+        cap = self.params.max_sentinels
+        cap = max(0, robots - need) if cap is None else cap
+        sentinels, guarded, seen = narrows(full_sea, np.isfinite(T), grid, reach, 0.5 * spacing, cap)
+        swept_any = np.isfinite(T) | guarded | seen
+        unguarded = full_sea & ~swept_any
+        lab, n_unguarded = label(unguarded, structure=np.ones((3, 3), bool))
+        if n_unguarded:
+            # only the parts deeper than the chains reach leak (the rest is seen in passing)
+            far = distance_transform_edt(~np.isfinite(T)) * grid.h
+            deep_parts = np.unique(lab[unguarded & (far > reach)])
+            n_unguarded = int(len(deep_parts[deep_parts > 0]))
+            unguarded &= np.isin(lab, deep_parts[deep_parts > 0])
+        if n_unguarded:
+            warn_input(
+                f"the fronts leave {n_unguarded} inlet(s) ({unguarded.sum() * grid.h**2 / 1e6:.0f} km²) "
+                f"neither seen by the chains nor closed off by a sentinel ({len(sentinels)} of at most "
+                f"{cap}): intruders there leak behind the fronts; give strategy.max_sentinels "
+                f"or more robots (the fronts need {need})")
         if need + len(sentinels) > robots:
             raise InputError(
                 f"the fronts need at least {need} robots to stay closed and {len(sentinels)} sentinels "
@@ -755,6 +774,8 @@ class FrontsStrategy(Strategy):
             "end_extension_m": end_ext,
             "seen_reach_m": reach,
             "sentinels": len(sentinels),
+            "unguarded_inlets": n_unguarded,
+            "unguarded_inlets_km2": float(unguarded.sum() * grid.h**2 / 1e6),
             "sentinels_m": [[float(a), float(b)] for a, b in sentinels],
             "guarded_fraction": float(guarded.sum() / max(1, int(full_sea.sum()))),
             "seen_fraction": float(seen.sum() / max(1, int(full_sea.sum()))),
