@@ -285,3 +285,26 @@ def test_plan_exposes_arrival_times_and_slots():
     assert np.corrcoef(xc[ok], col)[0, 1] > 0.95
     own = st.plan.owner
     assert own.shape == st.plan.active.shape and (own[0] >= 0).sum() == 30
+
+
+def _fjord_world() -> World:
+    """The basin with a fjord 600 m wide and 6 km deep off its east side."""
+    sea = shapely.box(0, 0, W, H).union(shapely.box(W - 10, 5700, W + 6000, 6300))
+    return World(geometry=sea, mouth=shapely.LineString([(0, 0), (0, H)]))
+
+
+def test_a_deep_inlet_gets_a_sentinel_or_a_warning():
+    from securezone.errors import InputWarning
+
+    st = FrontsStrategy(FrontsParams(seeds=(), knot_dt=120.0))
+    st.configure(_ctx())
+    st.reset(_fjord_world(), 30)
+    info = st.plan.info
+    assert info["sentinels"] >= 1 and info["unguarded_inlets"] == 0
+    s = np.asarray(info["sentinels_m"])
+    assert np.all(np.abs(s[:, 1] - 6000.0) < 1000.0)  # at the fjord, not elsewhere
+    st = FrontsStrategy(FrontsParams(seeds=(), knot_dt=120.0, max_sentinels=0))
+    st.configure(_ctx())
+    with pytest.warns(InputWarning, match="1 inlet"):
+        st.reset(_fjord_world(), 30)
+    assert st.plan.info["unguarded_inlets"] == 1 and st.plan.info["unguarded_inlets_km2"] > 1.0
