@@ -49,7 +49,6 @@ strategy:
   # the corner seed (a scenario may name seeds; the code has no coordinates of the bay)
   seeds: [[-1.75, 43.5]]
   seed_speed_fraction: 1.0
-  max_sentinels: 4
   # the fronts wait at most 8 times a knot for a chain to close; beyond that a chain that
   # cannot close in time runs open (measured, docs/strategies.md)
   max_wait: 8
