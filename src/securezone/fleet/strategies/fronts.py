@@ -965,12 +965,6 @@ class FrontsStrategy(Strategy):
         sea = self._plan_sea | self._sea_swept
         rr, cc, ww, idx = sea_graph(sea, self._grid.h)
         nn = int(sea.sum())
-        deep = getattr(self, "_robot_sea", None)
-        if deep is not None and deep.any():
-            # paths keep to cells whose centre is well inside O where they can: a step
-            # touching a cell that is mostly land costs four times its length
-            node_deep = deep[sea]
-            ww = np.where(node_deep[rr] & node_deep[cc], ww, 4.0 * ww)
         G = coo_matrix((np.concatenate([ww, ww]), (np.concatenate([rr, cc]), np.concatenate([cc, rr]))),
                        shape=(nn, nn)).tocsr()
         return SeaPaths(self._grid, G, idx)
