@@ -99,7 +99,7 @@ def test_audit_catches_a_tampered_possible_set(line_run, tmp_path):
     run_dir = tmp_path / "tampered"
     shutil.copytree(line_run, run_dir)
     run = Run.load(run_dir)
-    m = run.possible.copy()
+    m = np.array(run.possible)  # the packed (K, ny, ceil(nx/8)) stack
     m[:, 20:24, :] = 0  # rows 20-23 of every sample "secure"
     run.possible = m
     res = audit(run, intruders=1500, seed=5)

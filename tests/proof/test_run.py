@@ -55,3 +55,98 @@ def test_save_load_roundtrip(tmp_path, geographic, store):
 def test_load_refuses_what_is_not_a_run(tmp_path):
     with pytest.raises(InputError, match="not a securezone run folder"):
         Run.load(tmp_path)
+
+
+# --- run folders stored before issue 13 (format /1: uncompressed packed sets) ----------
+def _rewrite_as_format_1(folder, forward_masks, backward_masks) -> None:
+    """Rewrite ``folder``'s record the way the code before issue 13 stored it: the packed
+    masks (``np.packbits`` of the given bool masks) as ``possible`` / ``possible_backward``
+    (K, ny, ceil(nx/8)) arrays, and format ``securezone-run/1``."""
+    import json
+
+    z = dict(np.load(folder / "run.npz"))
+    for key in [k for k in z if k.startswith("possible")]:
+        del z[key]
+    z["possible"] = np.stack([np.packbits(m, axis=1) for m in forward_masks])
+    if backward_masks is not None:
+        z["possible_backward"] = np.stack([np.packbits(m, axis=1) for m in backward_masks])
+    np.savez_compressed(folder / "run.npz", **z)
+    meta = json.loads((folder / "run.json").read_text())
+    meta["format"] = "securezone-run/1"
+    (folder / "run.json").write_text(json.dumps(meta))
+
+
+@pytest.fixture(scope="module")
+def old_and_new(tmp_path_factory):
+    """The same smoothed run stored the new way and the old way (from the pass's masks)."""
+    from oracles import escape_cases as ec
+    from securezone.observer.pipeline import run_smoother
+
+    base = tmp_path_factory.mktemp("formats")
+    new = ec.smoothed_case_run(ec.line_case(), base / "new")
+    run = Run.load(new)
+    wr = rasterize(run.grid, run.world.geometry)
+    s = ObserverSettings(detection_range=run.detection_range, intruder_speed=run.intruder_speed)
+    pos = [run.positions_at(k) for k in range(len(run.times))]
+    K = len(run.times)
+    sm = run_smoother(wr, s, run.times, pos, keep=range(K))
+    fwd = [wr.outer & ~sm.forward.kept[k][0] for k in range(K)]
+    bwd = [wr.outer & ~sm.backward.kept[k][0] for k in range(K)]
+    import shutil
+
+    old = base / "old"
+    shutil.copytree(new, old)
+    _rewrite_as_format_1(old, fwd, bwd)
+    return old, new, fwd, bwd
+
+
+def test_old_and_new_run_folders_read_alike(old_and_new):
+    from securezone.observer.planes import PackedPlanes
+
+    old, new, fwd, bwd = old_and_new
+    a, b = Run.load(old), Run.load(new)
+    assert a.meta["format"] == "securezone-run/1" and b.meta["format"] == "securezone-run/2"
+    assert isinstance(a.possible, np.ndarray) and isinstance(b.possible, PackedPlanes)
+    sa, sb = PossibleSets(a), PossibleSets(b)
+    assert sa.smoothed and sb.smoothed
+    for k in range(len(a.times)):
+        for smoothed in (False, True):
+            ref = fwd[k] & bwd[k] if smoothed else fwd[k]
+            np.testing.assert_array_equal(sa.mask(k, smoothed=smoothed), ref)
+            np.testing.assert_array_equal(sb.mask(k, smoothed=smoothed), ref)
+            np.testing.assert_array_equal(a.possible_mask(k, smoothed=smoothed), ref)
+            np.testing.assert_array_equal(b.possible_mask(k, smoothed=smoothed), ref)
+    # an old run saved again is stored the new way, with the same planes
+    a.save(old.parent / "resaved")
+    c = Run.load(old.parent / "resaved")
+    assert c.meta["format"] == "securezone-run/2" and isinstance(c.possible_backward, PackedPlanes)
+    for k in range(len(a.times)):
+        np.testing.assert_array_equal(c.possible[k], a.possible[k])
+        np.testing.assert_array_equal(c.possible_backward[k], a.possible_backward[k])
+
+
+def test_escape_and_audit_read_old_and_new_runs_alike(old_and_new):
+    from securezone.proof.audit import audit
+    from securezone.proof.escape import escape_map
+
+    old, new, _, _ = old_and_new
+    a, b = Run.load(old), Run.load(new)
+    k = len(a.times) // 2
+    ea, eb = escape_map(a, k, samples=60, seed=1), escape_map(b, k, samples=60, seed=1)
+    np.testing.assert_array_equal(ea.possible, eb.possible)
+    assert ea.summary == eb.summary and ea.summary["witness_in_secure"] == 0
+    ra, rb = audit(a, intruders=300, seed=2), audit(b, intruders=300, seed=2)
+    assert ra.inside_secure_zone == rb.inside_secure_zone == 0
+    assert (ra.detected, ra.undetected) == (rb.detected, rb.undetected)
+
+
+def test_load_refuses_an_unknown_format(tmp_path):
+    import json
+
+    world = World.from_bbox(0, 0, 8000, 5000)
+    _run(world, True).save(tmp_path)
+    meta = json.loads((tmp_path / "run.json").read_text())
+    meta["format"] = "securezone-run/99"
+    (tmp_path / "run.json").write_text(json.dumps(meta))
+    with pytest.raises(InputError, match="unknown run format"):
+        Run.load(tmp_path)

@@ -13,8 +13,10 @@ The scenario schema and its loaders are in :mod:`.scenario`, what a mission writ
 recomputes the causal secure zone from the tracks.
 
 Memory: the smoother keeps the possible sets one bit per cell and per sample and per
-pass, ``2 K N / 8`` bytes for ``K`` samples of ``N`` cells: a 7-day mission sampled every
-10 minutes on the 1 km Biscay grid (1,009 samples, 306,656 cells) keeps 77 MB.
+pass, each sample's plane compressed (:mod:`securezone.observer.planes`): packed alone
+they would be ``2 K N / 8`` bytes for ``K`` samples of ``N`` cells (0.87 GB for the
+1,441 samples of the 250 m Biscay grid); ``summary.json``'s ``possible_sets_bytes`` is
+what they hold compressed.
 """
 
 from __future__ import annotations
@@ -301,7 +303,7 @@ def run_mission(
     sweep_rate = 2.0 * n * sc.range_m * v_max  # m²/s, the fleet's sweep limit
     empty = None
     if fwd.possible is not None:
-        none_left = ~fwd.possible.reshape(len(times), -1).any(axis=1)
+        none_left = ~fwd.possible.nonempty()
         empty = float(times[int(np.argmax(none_left))]) if none_left.any() else None
     summary: dict[str, Any] = {
         "scenario": sc.name,
@@ -337,7 +339,8 @@ def run_mission(
         "duration_s": t_last,
         "samples": int(nsamp + 1),
         "grid": [int(grid.ny), int(grid.nx)],
-        "possible_sets_bytes": int(passes * fwd.possible.nbytes),
+        # held in memory, compressed (observer.planes); packed alone they would be K N / 8 a pass
+        "possible_sets_bytes": int(fwd.possible.nbytes + (0 if bwd is None else bwd.possible.nbytes)),
         "robots_on_land_fraction": float(far.mean()),
         "robots_on_land_note": "robot positions more than one cell (cell_m) outside O",
         "robots_outside_sea_fraction": float(onland.mean()),

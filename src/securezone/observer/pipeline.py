@@ -5,10 +5,13 @@ time (section 4.2: ``X(t) ∩ (X(t+dt) - dt F)``), with the same guarantee rules
 complete secure zone is the causal one united with the anticausal one: its possible
 set is the intersection of the forward and backward possible sets.
 
-The possible sets are stored one bit per cell and per sample (``np.packbits``), so a
-run of K samples on N cells keeps ``K N / 8`` bytes: a 7-day mission sampled every
-10 minutes on the 1 km Bay of Biscay grid (1,009 samples, 518 x 592 = 0.31 M cells)
-keeps 38.7 MB per pass, 77 MB with the smoother.
+The possible sets are stored one bit per cell and per sample (``np.packbits``), each
+sample's plane compressed on its own (:class:`~securezone.observer.planes.PackedPlanes`):
+packed, a run of K samples on N cells would keep ``K N / 8`` bytes a pass (0.44 GB for
+the 1,440 samples of the Bay of Biscay at 250 m); compressed, the blocky possible sets
+take a small fraction of that (docs/observer.md, "Memory of the smoother"). The
+smoother combines the two passes sample by sample, so no uncompressed stack is ever
+held.
 """
 
 from __future__ import annotations
@@ -21,6 +24,7 @@ import numpy as np
 
 from ..world.grid import WorldRaster
 from .bound import ObserverModel, ObserverSettings, init, secure_masks, step
+from .planes import PackedPlanes
 
 
 @dataclass
@@ -34,8 +38,9 @@ class PassResult:
     secure_area, secure_area_outer
         Area (m²) of the inner and outer approximations of S at each sample.
     possible
-        ``(K, ny, ceil(nx / 8))`` packed bits of the cells that may hold an intruder
-        (the complement of the inner approximation within O), if stored.
+        The packed bits of the cells that may hold an intruder (the complement of the
+        inner approximation within O) at each sample, compressed plane by plane
+        (``possible[k]`` is the ``(ny, ceil(nx / 8))`` array of ``np.packbits``), if stored.
     inner, outer
         Masks at the last sample of the pass.
     kept
@@ -45,7 +50,7 @@ class PassResult:
     times: np.ndarray
     secure_area: np.ndarray
     secure_area_outer: np.ndarray
-    possible: np.ndarray | None
+    possible: PackedPlanes | None
     inner: np.ndarray
     outer: np.ndarray
     kept: dict[int, tuple[np.ndarray, np.ndarray]] = field(default_factory=dict)
@@ -79,7 +84,7 @@ def run_pass(
     keep
         Sample indices (in the original order) whose masks are returned.
     store_possible
-        Keep the packed possible set of every sample.
+        Keep the packed possible set of every sample (compressed plane by plane).
     progress
         Called as ``progress(k, t, secured_fraction)`` after each sample.
     errors
@@ -96,7 +101,7 @@ def run_pass(
     keep = set(int(k) for k in keep)
     kept: dict[int, tuple[np.ndarray, np.ndarray]] = {}
     ny, nx = world.grid.shape
-    possible = np.zeros((K, ny, (nx + 7) // 8), np.uint8) if store_possible else None
+    possible = PackedPlanes(K, ny, nx) if store_possible else None
     world_area = max(world.area, 1e-300)
     state = None
     for idx in order:
@@ -111,7 +116,7 @@ def run_pass(
         if possible is not None or idx in keep:
             inner, outer = secure_masks(model, state)
             if possible is not None:
-                possible[idx] = np.packbits(world.outer & ~inner, axis=1)
+                possible.store_mask(idx, world.outer & ~inner)
             if idx in keep:
                 kept[idx] = (inner, outer)
         if progress is not None:

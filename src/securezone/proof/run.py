@@ -4,11 +4,18 @@ A run folder holds ``run.json`` (settings, grid, frame, file names) and ``run.np
 
 - ``times`` (K,), ``pos_t``, ``pos_x``, ``pos_y`` (metric frame), ``pos_robot``: every
   detection used;
-- ``possible`` (K, ny, ceil(nx/8)) uint8: the forward possible set (cells that may
-  hold an undetected intruder, the complement of the guaranteed secure zone within O),
-  one bit per cell, ``np.packbits`` along rows;
-- ``possible_backward`` (same shape), when the smoother ran;
+- ``possible_planes`` (uint8) and ``possible_offsets`` (K + 1,) int64: the forward
+  possible set (cells that may hold an undetected intruder, the complement of the
+  guaranteed secure zone within O), one bit per cell, ``np.packbits`` along rows, each
+  sample's plane zlib-compressed on its own and stored end to end
+  (:class:`~securezone.observer.planes.PackedPlanes`);
+- ``possible_backward_planes`` and ``possible_backward_offsets``, when the smoother ran;
 - ``world_wkb``: the world polygon (metric frame) as WKB.
+
+Runs of format ``securezone-run/1`` (before issue 13) stored the same planes
+uncompressed, as ``possible`` and ``possible_backward`` (K, ny, ceil(nx/8)) uint8 arrays;
+:meth:`Run.load` reads both formats, and ``run.possible[k]`` is the same packed plane
+either way.
 
 Escape and audit read this record. A run too large to store its possible sets is run
 again through the observer (:class:`PossibleSets`): the proof tools sit downstream of
@@ -28,11 +35,33 @@ from pyproj import CRS
 from ..errors import InputError
 from ..io import atomic_path, write_json
 from ..observer.pipeline import run_pass, unpack
+from ..observer.planes import PackedPlanes
 from ..observer.visibility import world_settings
 from ..world.grid import Grid, WorldRaster, rasterize
 from ..world.sea import Frame, World
 
-FORMAT = "securezone-run/1"
+FORMAT = "securezone-run/2"
+#: formats :meth:`Run.load` reads (``/1``: uncompressed packed possible sets)
+READABLE_FORMATS = ("securezone-run/1", FORMAT)
+
+#: the two stored sets: attribute of :class:`Run` -> key prefix in ``run.npz``
+_SETS = ("possible", "possible_backward")
+
+
+def _planes_arrays(name: str, planes, nx: int) -> dict[str, np.ndarray]:
+    """The ``run.npz`` arrays of one stored set (compressed planes end to end + offsets)."""
+    if not isinstance(planes, PackedPlanes):  # a packed array (in-memory callers, old runs)
+        planes = PackedPlanes.from_packed(planes, nx)
+    data, offsets = planes.to_buffers()
+    return {f"{name}_planes": data, f"{name}_offsets": offsets}
+
+
+def _load_planes(z, name: str, ny: int, nx: int):
+    """One stored set from ``run.npz``: compressed planes (format /2), the packed array of
+    format /1, or None."""
+    if f"{name}_planes" in z:
+        return PackedPlanes.from_buffers(z[f"{name}_planes"], z[f"{name}_offsets"], ny, nx)
+    return z[name] if name in z else None
 
 
 @dataclass
@@ -52,8 +81,10 @@ class Run:
     pos_t, pos_x, pos_y, pos_robot
         Every detection used: time, metric position, robot name.
     possible, possible_backward
-        (K, ny, ceil(nx/8)) packed forward / backward possible sets, or None (large runs
-        keep only the tracks: :class:`PossibleSets` recomputes them).
+        Forward / backward possible sets: ``possible[k]`` is sample k's
+        ``(ny, ceil(nx/8))`` packed plane; a :class:`~securezone.observer.planes.PackedPlanes`
+        (or, from a format /1 run or an in-memory caller, the packed array), or None
+        (large runs keep only the tracks: :class:`PossibleSets` recomputes them).
     meta
         Everything else ``run.json`` holds (``open_boundary``, ``occlusion``, ``smoothed``...).
     """
@@ -68,8 +99,8 @@ class Run:
     pos_x: np.ndarray
     pos_y: np.ndarray
     pos_robot: np.ndarray
-    possible: np.ndarray | None = None
-    possible_backward: np.ndarray | None = None
+    possible: PackedPlanes | np.ndarray | None = None
+    possible_backward: PackedPlanes | np.ndarray | None = None
     meta: dict = field(default_factory=dict)
     path: Path | None = None
 
@@ -97,10 +128,10 @@ class Run:
             pos_robot=np.asarray(self.pos_robot).astype(str),
             world_wkb=np.frombuffer(shapely.to_wkb(world.geometry), dtype=np.uint8),
         )
-        if self.possible is not None:
-            arrays["possible"] = self.possible
-        if self.possible_backward is not None:
-            arrays["possible_backward"] = self.possible_backward
+        for name in _SETS:
+            planes = getattr(self, name)
+            if planes is not None:
+                arrays.update(_planes_arrays(name, planes, self.grid.nx))
         if world.mouth is not None:
             arrays["mouth_wkb"] = np.frombuffer(shapely.to_wkb(world.mouth), dtype=np.uint8)
         if world.source is not None:  # the sea as given (lon/lat): outputs are clipped to it
@@ -140,7 +171,7 @@ class Run:
                 str(folder),
             )
         meta = json.loads(jp.read_text())
-        if meta.get("format") != FORMAT:
+        if meta.get("format") not in READABLE_FORMATS:
             raise InputError(f"unknown run format {meta.get('format')!r}", str(jp))
         z = np.load(npzp)
         geom = shapely.from_wkb(z["world_wkb"].tobytes())
@@ -164,8 +195,8 @@ class Run:
             pos_x=z["pos_x"],
             pos_y=z["pos_y"],
             pos_robot=z["pos_robot"],
-            possible=z["possible"] if "possible" in z else None,
-            possible_backward=z["possible_backward"] if "possible_backward" in z else None,
+            possible=_load_planes(z, "possible", g["ny"], g["nx"]),
+            possible_backward=_load_planes(z, "possible_backward", g["ny"], g["nx"]),
             meta=meta,
         )
 
