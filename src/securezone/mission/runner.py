@@ -15,8 +15,8 @@ recomputes the causal secure zone from the tracks.
 Memory: the smoother keeps the possible sets one bit per cell and per sample and per
 pass, each sample's plane compressed (:mod:`securezone.observer.planes`): packed alone
 they would be ``2 K N / 8`` bytes for ``K`` samples of ``N`` cells (0.87 GB for the
-1,441 samples of the 250 m Biscay grid); ``summary.json``'s ``possible_sets_bytes`` is
-what they hold compressed.
+720 samples of the default mission on the 250 m Biscay grid); ``summary.json``'s
+``possible_sets_bytes`` is what they hold compressed.
 """
 
 from __future__ import annotations

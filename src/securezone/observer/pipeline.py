@@ -8,7 +8,7 @@ set is the intersection of the forward and backward possible sets.
 The possible sets are stored one bit per cell and per sample (``np.packbits``), each
 sample's plane compressed on its own (:class:`~securezone.observer.planes.PackedPlanes`):
 packed, a run of K samples on N cells would keep ``K N / 8`` bytes a pass (0.44 GB for
-the 1,440 samples of the Bay of Biscay at 250 m); compressed, the blocky possible sets
+the 720 samples of the Bay of Biscay at 250 m); compressed, the blocky possible sets
 take a small fraction of that (docs/observer.md, "Memory of the smoother"). The
 smoother combines the two passes sample by sample, so no uncompressed stack is ever
 held.

@@ -3,7 +3,7 @@
 The smoother of section 4.2 needs the possible set ``X(t_k)`` of every sample from both
 passes (the complete possible set is ``X_f(t_k) ∩ X_b(t_k)``), and the run record keeps
 them for ``escape`` and ``audit``. Stored as ``np.packbits`` planes they take ``K N / 8``
-bytes a pass for K samples of N cells: 0.44 GB a pass for the 1,440 samples of the Bay
+bytes a pass for K samples of N cells: 0.44 GB a pass for the 720 samples of the Bay
 of Biscay at 250 m, 2.7 GB at 100 m. A possible set is blocky (the sea ahead of a
 barrier, a few fronts), so each packed plane is compressed on its own with zlib at
 level 1 (a few milliseconds a plane; docs/observer.md, "Memory of the smoother", gives
