@@ -13,7 +13,8 @@ per-kernel split (the timers of ``benchmarks/mission_replay.py``, about 1 us a c
 
 The cases vary one factor at a time around 4096² cells, 100 robots, range 10 cells:
 cells 1 M to 100 M (1024² ... 10240²), robots 10 to 1,000, range 5 to 50 cells; and
-cells again with 10 robots (a small front on a large grid).
+cells again with 10 robots (a small front on a large grid), and the 1024² scene's
+robots and tracks in a 1024² corner of larger grids (the same work; only the grid grows).
 
 Run: ``NUMBA_NUM_THREADS=1 nice python benchmarks/scaling.py`` (``--quick``: a smoke
 test of a few seconds; ``--only cells`` etc. for one series).
@@ -53,6 +54,8 @@ class Case:
     side: int
     robots: int
     range_cells: int
+    #: side of the square (from the grid's corner) the robots wander in; None: the whole grid
+    wander_side: int | None = None
 
 
 def cases(quick: bool, only: str | None) -> list[Case]:
@@ -66,6 +69,8 @@ def cases(quick: bool, only: str | None) -> list[Case]:
         out += [Case("robots", 4096, n, 10) for n in (10, 1000)]
         out += [Case("range", 4096, 100, r) for r in (5, 20, 50)]
         out += [Case("cells, 10 robots", s, 10, 10) for s in (1024, 4096, 10240)]
+        # the 1024² scene's robots in a 1024² corner of larger grids: what the grid itself costs
+        out += [Case("cells, robots in a 1024² corner", s, 100, 10, 1024) for s in (4096, 10240)]
         assert Case("cells", **base) in out
     return [c for c in out if only is None or c.series.startswith(only)]
 
@@ -100,7 +105,8 @@ def run_case(c: Case, warmup: int, steps: int) -> dict:
     grid = Grid.covering(world.bounds, H, pad=0)
     wr = rasterize(grid, world)
     rng_m = c.range_cells * H
-    pos = wander(c.side, c.robots, warmup + steps + 1, seed=c.side + 7 * c.robots + c.range_cells)
+    area = c.wander_side or c.side
+    pos = wander(area, c.robots, warmup + steps + 1, seed=area + 7 * c.robots + c.range_cells)
     settings = ObserverSettings(detection_range=rng_m, intruder_speed=VBAR)
     t0 = time.perf_counter()
     model = ObserverModel.build(wr, settings)
@@ -173,7 +179,8 @@ def main(argv=None) -> int:
         def ms(*keys, gr=gr):
             return 1e3 * sum(v for k, v in gr.items() if any(k.startswith(p) for p in keys))
 
-        print(f"| {c.series} | {c.side}² ({c.side * c.side / 1e6:.3g} M) | {c.robots} | "
+        where = f" (robots in {c.wander_side}²)" if c.wander_side else ""
+        print(f"| {c.series} | {c.side}² ({c.side * c.side / 1e6:.3g} M){where} | {c.robots} | "
               f"{c.range_cells} | {1e3 * r['guaranteed']:.3g} | {1e3 * r['opencv']:.3g} | "
               f"{r['guaranteed'] / r['opencv']:.2f} | {r['front']:,} | {r['footprints']:,} | "
               f"{r['possible']:,} | {ms('eager'):.1f} | {ms('lazy'):.1f} | {ms('outer'):.1f} | "

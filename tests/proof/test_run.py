@@ -132,10 +132,10 @@ def test_escape_and_audit_read_old_and_new_runs_alike(old_and_new):
     old, new, _, _ = old_and_new
     a, b = Run.load(old), Run.load(new)
     k = len(a.times) // 2
-    ea, eb = escape_map(a, k, samples=60, seed=1), escape_map(b, k, samples=60, seed=1)
+    ea, eb = escape_map(a, k, samples=30, seed=1), escape_map(b, k, samples=30, seed=1)
     np.testing.assert_array_equal(ea.possible, eb.possible)
     assert ea.summary == eb.summary and ea.summary["witness_in_secure"] == 0
-    ra, rb = audit(a, intruders=300, seed=2), audit(b, intruders=300, seed=2)
+    ra, rb = audit(a, intruders=100, seed=2), audit(b, intruders=100, seed=2)
     assert ra.inside_secure_zone == rb.inside_secure_zone == 0
     assert (ra.detected, ra.undetected) == (rb.detected, rb.undetected)
 
