@@ -23,6 +23,7 @@ from test_logs_roundtrip import BBOX, ROWS, _iso
 
 from securezone.cli import main
 from securezone.io.gis import LAYERS, NODATA
+from securezone.proof.run import Run
 
 ROOT = Path(__file__).resolve().parents[2]
 
@@ -56,7 +57,7 @@ def _inner_at(out: Path, k: int) -> tuple[np.ndarray, dict]:
     run = json.loads((out / "run.json").read_text())
     z = np.load(out / "run.npz")
     g = run["grid"]
-    possible = np.unpackbits(z["possible"][k], axis=-1, count=g["nx"]).astype(bool)
+    possible = np.unpackbits(Run.load(out).possible[k], axis=-1, count=g["nx"]).astype(bool)
     world = shapely.from_wkb(z["world_wkb"].tobytes())
     return possible, {"grid": g, "world": world, "crs": run["crs"], "times": z["times"]}
 

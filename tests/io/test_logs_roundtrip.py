@@ -20,6 +20,7 @@ import pytest
 from securezone.cli import main
 from securezone.errors import InputError
 from securezone.io.logs import ReadOptions, parse_columns, read_log, read_logs
+from securezone.proof.run import Run
 
 T0 = datetime(2020, 6, 30, 12, 0, 0, tzinfo=UTC).timestamp()
 BBOX = "-4.60,48.30,-4.50,48.36"
@@ -48,11 +49,10 @@ def _observe(paths, out: Path, capsys, *extra) -> dict:
     rc = main(["observe", *map(str, paths), *ARGS, "--out", str(out), *extra])
     assert rc == 0, capsys.readouterr().err
     s = json.loads((out / "summary.json").read_text())
-    z = np.load(out / "run.npz")
     return {
         "area": np.array(s["secure_area_km2"]),
         "times": np.array(s["times_s"]),
-        "possible": z["possible"],
+        "possible": np.asarray(Run.load(out).possible),  # (K, ny, ceil(nx/8)) packed planes
         "summary": s,
     }
 
@@ -77,7 +77,7 @@ def reference(tmp_path_factory):
     return {
         "area": np.array(s["secure_area_km2"]),
         "times": np.array(s["times_s"]),
-        "possible": np.load(d / "o" / "run.npz")["possible"],
+        "possible": np.asarray(Run.load(d / "o").possible),
     }
 
 
