@@ -129,6 +129,7 @@ def run_case(c: Case, warmup: int, steps: int) -> dict:
     for name in ("_tile_gap", "_relax"):
         tm.wrap(B, name)
     tg, tc = [], []
+    faults0 = resource.getrusage(resource.RUSAGE_SELF).ru_minflt
     try:
         for k in range(warmup + 1, warmup + steps + 1):
             a = time.perf_counter()
@@ -139,6 +140,7 @@ def run_case(c: Case, warmup: int, steps: int) -> dict:
             tc.append(time.perf_counter() - b)
     finally:
         tm.restore()
+    faults = (resource.getrusage(resource.RUSAGE_SELF).ru_minflt - faults0) / steps
     groups: dict[str, float] = defaultdict(float)
     for name, s in tm.total.items():
         groups[GROUPS.get(name, name)] += s / steps
@@ -148,7 +150,7 @@ def run_case(c: Case, warmup: int, steps: int) -> dict:
     return dict(
         case=c, guaranteed=statistics.median(tg), opencv=statistics.median(tc), build=build_s,
         front=_front(possible, wr.outer), footprints=_footprint_cells(grid, pos[-1], rng_m),
-        possible=int(possible.sum()), groups=dict(groups),
+        possible=int(possible.sum()), groups=dict(groups), faults=faults,
         rss_gb=resource.getrusage(resource.RUSAGE_SELF).ru_maxrss / 1e6,
     )
 
@@ -159,20 +161,32 @@ def main(argv=None) -> int:
     ap.add_argument("--warmup", type=int, default=None, help="steps before timing (default 20; quick 3)")
     ap.add_argument("--steps", type=int, default=None, help="timed steps (default 15; quick 10)")
     ap.add_argument("--only", default=None, help="one series: cells, robots, range")
+    ap.add_argument("--repeat", type=int, default=1,
+                    help="run every case this many times, round robin; report the fastest run's "
+                         "median (and the fastest OpenCV median)")
     a = ap.parse_args(argv)
     warmup = a.warmup if a.warmup is not None else (3 if a.quick else 20)
     steps = a.steps if a.steps is not None else (10 if a.quick else 15)
     cv2.setNumThreads(1)
     print(f"numba threads {os.environ.get('NUMBA_NUM_THREADS', 'default')}, OpenCV 1 thread, "
-          f"load {os.getloadavg()[0]:.1f}; {warmup} warm-up steps, medians of {steps} steps; "
+          f"load {os.getloadavg()[0]:.1f}; {warmup} warm-up steps, medians of {steps} steps, "
+          f"fastest of {a.repeat} runs; "
           "10 m cells, robots 2 cells a step, vbar dt = 1 cell, plain disks")
     print("| series | cells | robots | range (cells) | guaranteed (ms) | OpenCV (ms) | ratio | "
           "front of X (cells) | footprints (cells) | X (cells) | eager | lazy | relax | "
-          "bookkeeping | other |")
-    print("|---" * 15 + "|")
+          "bookkeeping | other | page faults a step |")
+    print("|---" * 16 + "|")
+    todo = cases(a.quick, a.only)
+    runs: list[list[dict]] = [[] for _ in todo]
+    for rep in range(a.repeat):  # round robin: a slow spell of the machine hits every case
+        for i, c in enumerate(todo):
+            runs[i].append(run_case(c, warmup, steps))
+            print(f"repeat {rep + 1}/{a.repeat}: {c} {1e3 * runs[i][-1]['guaranteed']:.3g} ms, "
+                  f"load {os.getloadavg()[0]:.1f}", file=sys.stderr, flush=True)
     rows = []
-    for c in cases(a.quick, a.only):
-        r = run_case(c, warmup, steps)
+    for c, reps in zip(todo, runs, strict=True):
+        r = min(reps, key=lambda x: x["guaranteed"])  # other loads only add time
+        r = dict(r, opencv=min(x["opencv"] for x in reps))
         rows.append(r)
         gr = r["groups"]
 
@@ -184,10 +198,12 @@ def main(argv=None) -> int:
               f"{c.range_cells} | {1e3 * r['guaranteed']:.3g} | {1e3 * r['opencv']:.3g} | "
               f"{r['guaranteed'] / r['opencv']:.2f} | {r['front']:,} | {r['footprints']:,} | "
               f"{r['possible']:,} | {ms('eager'):.1f} | {ms('lazy'):.1f} | {ms('outer'):.1f} | "
-              f"{ms('bookkeeping', 'tile gap', 'disk raise'):.1f} | {ms('other'):.1f} |", flush=True)
+              f"{ms('bookkeeping', 'tile gap', 'disk raise'):.1f} | {ms('other'):.1f} | "
+              f"{r['faults']:,.0f} |", flush=True)
     print(f"(per-kernel columns: ms a step, means over the timed steps: eager = retighten_near; "
           f"lazy = retighten; relax = outer bound relaxation and cut; bookkeeping = tile stats, "
-          f"tile gap and disk raise; other = the rest of bound.step.) "
+          f"tile gap and disk raise; other = the rest of bound.step; page faults: minor faults of "
+          f"the process a step, both observers, first touches of untouched memory included.) "
           f"peak RSS {max(r['rss_gb'] for r in rows):.2f} GB, load at the end {os.getloadavg()[0]:.1f}")
     return 0
 
