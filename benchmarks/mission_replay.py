@@ -113,21 +113,22 @@ def opencv_twice(wr, settings, times, positions) -> float:
 class Timers:
     """Wrap kernels and helpers with timers (restored by :meth:`restore`)."""
 
-    def __init__(self):
+    def __init__(self, clock=time.perf_counter):
+        self.clock = clock  # wall clock; time.process_time for CPU seconds on a shared machine
         self.total: dict[str, float] = defaultdict(float)
         self.calls: dict[str, int] = defaultdict(int)
         self._saved: list[tuple[object, str, object]] = []
 
     def wrap(self, mod, name: str) -> None:
         fn = getattr(mod, name)
-        tot, calls = self.total, self.calls
+        tot, calls, clock = self.total, self.calls, self.clock
 
         def timed(*a, **kw):
-            t0 = time.perf_counter()
+            t0 = clock()
             try:
                 return fn(*a, **kw)
             finally:
-                tot[name] += time.perf_counter() - t0
+                tot[name] += clock() - t0
                 calls[name] += 1
 
         self._saved.append((mod, name, fn))

@@ -6,7 +6,10 @@ For each case, in one process and on the same tracks: ``--warmup`` steps of both
 observers, then ``--steps`` timed steps each (one ``securezone.observer.bound.step``
 of the guaranteed observer; one update of the paper's OpenCV observer,
 ``BaselineObserver(draw="opencv")``: dilate + AND + disks, 1 thread, what
-``baseline.baseline_loop`` does a step). It prints the medians and their ratio, the
+``baseline.baseline_loop`` does a step). Steps are timed in CPU time of the process
+(``time.process_time``; with one numba and one OpenCV thread, the step's own work, which
+the other jobs on a shared machine inflate far less than the wall clock) and in wall
+time. It prints the medians and their ratio, the
 size of the front of X (cells of X with a 4-neighbour of O outside X) and of the
 footprints (cells within ``d`` of a robot) at the last step, and the guaranteed step's
 per-kernel split (the timers of ``benchmarks/mission_replay.py``, about 1 us a call).
@@ -117,7 +120,7 @@ def run_case(c: Case, warmup: int, steps: int) -> dict:
     for k in range(1, warmup + 1):
         st = step(model, st, k * DT, pos[k], inplace=True)
         cvo.update(k * DT, pos[k])
-    tm = Timers()
+    tm = Timers(clock=time.process_time)
     from securezone.observer import bound as B
     from securezone.observer import eager as EG
     from securezone.observer import kernels as K
@@ -128,16 +131,18 @@ def run_case(c: Case, warmup: int, steps: int) -> dict:
         tm.wrap(K, name)
     for name in ("_tile_gap", "_relax"):
         tm.wrap(B, name)
-    tg, tc = [], []
+    tg, tc, wg, wc = [], [], [], []  # CPU and wall seconds a step
     faults0 = resource.getrusage(resource.RUSAGE_SELF).ru_minflt
     try:
         for k in range(warmup + 1, warmup + steps + 1):
-            a = time.perf_counter()
+            a, wa = time.process_time(), time.perf_counter()
             st = step(model, st, k * DT, pos[k], inplace=True)
-            b = time.perf_counter()
+            b, wb = time.process_time(), time.perf_counter()
             cvo.update(k * DT, pos[k])
             tg.append(b - a)
-            tc.append(time.perf_counter() - b)
+            tc.append(time.process_time() - b)
+            wg.append(wb - wa)
+            wc.append(time.perf_counter() - wb)
     finally:
         tm.restore()
     faults = (resource.getrusage(resource.RUSAGE_SELF).ru_minflt - faults0) / steps
@@ -149,6 +154,7 @@ def run_case(c: Case, warmup: int, steps: int) -> dict:
     possible = wr.outer & ~inner
     return dict(
         case=c, guaranteed=statistics.median(tg), opencv=statistics.median(tc), build=build_s,
+        wall_ratio=statistics.median(wg) / statistics.median(wc),
         front=_front(possible, wr.outer), footprints=_footprint_cells(grid, pos[-1], rng_m),
         possible=int(possible.sum()), groups=dict(groups), faults=faults,
         rss_gb=resource.getrusage(resource.RUSAGE_SELF).ru_maxrss / 1e6,
@@ -172,10 +178,11 @@ def main(argv=None) -> int:
           f"load {os.getloadavg()[0]:.1f}; {warmup} warm-up steps, medians of {steps} steps, "
           f"fastest of {a.repeat} runs; "
           "10 m cells, robots 2 cells a step, vbar dt = 1 cell, plain disks")
-    print("| series | cells | robots | range (cells) | guaranteed (ms) | OpenCV (ms) | ratio | "
+    print("| series | cells | robots | range (cells) | guaranteed (ms CPU) | OpenCV (ms CPU) | ratio | "
+          "ratio (wall) | "
           "front of X (cells) | footprints (cells) | X (cells) | eager | lazy | relax | "
           "bookkeeping | other | page faults a step |")
-    print("|---" * 16 + "|")
+    print("|---" * 17 + "|")
     todo = cases(a.quick, a.only)
     runs: list[list[dict]] = [[] for _ in todo]
     for rep in range(a.repeat):  # round robin: a slow spell of the machine hits every case
@@ -186,7 +193,8 @@ def main(argv=None) -> int:
     rows = []
     for c, reps in zip(todo, runs, strict=True):
         r = min(reps, key=lambda x: x["guaranteed"])  # other loads only add time
-        r = dict(r, opencv=min(x["opencv"] for x in reps))
+        r = dict(r, opencv=min(x["opencv"] for x in reps),
+                 wall_ratio=statistics.median(x["wall_ratio"] for x in reps))
         rows.append(r)
         gr = r["groups"]
 
@@ -196,11 +204,15 @@ def main(argv=None) -> int:
         where = f" (robots in {c.wander_side}²)" if c.wander_side else ""
         print(f"| {c.series} | {c.side}² ({c.side * c.side / 1e6:.3g} M){where} | {c.robots} | "
               f"{c.range_cells} | {1e3 * r['guaranteed']:.3g} | {1e3 * r['opencv']:.3g} | "
-              f"{r['guaranteed'] / r['opencv']:.2f} | {r['front']:,} | {r['footprints']:,} | "
+              f"{r['guaranteed'] / r['opencv']:.2f} | {r['wall_ratio']:.2f} | {r['front']:,} | "
+              f"{r['footprints']:,} | "
               f"{r['possible']:,} | {ms('eager'):.1f} | {ms('lazy'):.1f} | {ms('outer'):.1f} | "
               f"{ms('bookkeeping', 'tile gap', 'disk raise'):.1f} | {ms('other'):.1f} | "
               f"{r['faults']:,.0f} |", flush=True)
-    print(f"(per-kernel columns: ms a step, means over the timed steps: eager = retighten_near; "
+    print(f"(times: CPU time of the process (time.process_time, user + system, 1 thread), which "
+          f"other engineers' runs on the shared cores do not inflate; ratio (wall): the same with "
+          f"wall-clock medians. Per-kernel columns: CPU ms a step, means over the timed steps: "
+          f"eager = retighten_near; "
           f"lazy = retighten; relax = outer bound relaxation and cut; bookkeeping = tile stats, "
           f"tile gap and disk raise; other = the rest of bound.step; page faults: minor faults of "
           f"the process a step, both observers, first touches of untouched memory included.) "

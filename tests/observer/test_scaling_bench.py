@@ -19,6 +19,7 @@ def test_scaling_quick(capsys):
     for row in rows:
         cells = [c.strip() for c in row.strip("|").split("|")]
         guaranteed, opencv, ratio = float(cells[4]), float(cells[5]), float(cells[6])
+        assert float(cells[7]) > 0  # the wall-clock ratio
         assert guaranteed > 0 and opencv > 0
         assert ratio == pytest.approx(guaranteed / opencv, rel=0.02)
-        assert int(cells[7].replace(",", "")) > 0  # a front of X exists
+        assert int(cells[8].replace(",", "")) > 0  # a front of X exists
