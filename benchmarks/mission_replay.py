@@ -64,8 +64,10 @@ GROUPS = {
     "_tile_gap": "tile gap (_tile_gap)",
     "tile_stats_inner": "bookkeeping (tile_stats_inner/outer)",
     "tile_stats_outer": "bookkeeping (tile_stats_inner/outer)",
-    "secure_masks": "masks + packing (secure_masks, packbits)",
-    "packbits": "masks + packing (secure_masks, packbits)",
+    "secure_masks": "masks + packing (secure_masks, packbits, possible_packed)",
+    "packbits": "masks + packing (secure_masks, packbits, possible_packed)",
+    "possible_packed": "masks + packing (secure_masks, packbits, possible_packed)",
+    "__setitem__": "compression of the planes (PackedPlanes.__setitem__)",
     "rebase": "re-basing (rebase)",
 }
 
@@ -91,10 +93,17 @@ def load_case(tracks: Path, scenario: str, cell_m: float, occlusion: bool):
     return wr, settings, times, positions
 
 
+#: CPU seconds (``time.process_time``, all threads) of the last :func:`guaranteed` and
+#: :func:`opencv_twice`: on a shared machine other jobs inflate them far less than wall time
+CPU: dict[str, float] = {}
+
+
 def guaranteed(wr, settings, times, positions) -> tuple[float, float, np.ndarray]:
     """Seconds of the forward and backward passes (possible sets stored, as the smoother)."""
+    c0 = time.process_time()
     f = pipeline.run_pass(wr, settings, times, positions, store_possible=True)
     b = pipeline.run_pass(wr, settings, times, positions, reverse=True, store_possible=True)
+    CPU["guaranteed"] = time.process_time() - c0
     return f.elapsed_s, b.elapsed_s, f.secure_area
 
 
@@ -103,10 +112,11 @@ def opencv_twice(wr, settings, times, positions) -> float:
     g = wr.grid
     mask = (wr.fraction >= 0.5).astype(np.uint8)
     d = settings.detection_range - settings.position_error
-    t0 = time.perf_counter()
+    t0, c0 = time.perf_counter(), time.process_time()
     baseline_loop(mask, positions, times, d, settings.intruder_speed, g.h, g.x0, g.y0)
     rt = -np.asarray(times)[::-1]
     baseline_loop(mask, positions[::-1], rt, d, settings.intruder_speed, g.h, g.x0, g.y0)
+    CPU["opencv"] = time.process_time() - c0
     return time.perf_counter() - t0
 
 
@@ -150,6 +160,10 @@ def profile(wr, settings, times, positions) -> tuple[dict[str, float], float, in
     for name in ("_tile_gap", "_relax"):
         tm.wrap(B, name)
     tm.wrap(pipeline, "secure_masks")
+    if hasattr(pipeline, "possible_packed"):
+        tm.wrap(pipeline, "possible_packed")
+    if hasattr(pipeline, "PackedPlanes"):
+        tm.wrap(pipeline.PackedPlanes, "__setitem__")
     try:
         from securezone.observer import visibility as V
 
@@ -216,16 +230,19 @@ def main(argv=None) -> None:
           f"load {os.getloadavg()[0]:.1f}")
     guaranteed(wr, settings, times[:3], positions[:3])  # compile / warm the caches
     fw, bw, cv, old = [], [], [], []
+    cpu_g, cpu_c = [], []
     area = area_old = None
     for _ in range(a.repeat):
         f, b, area = guaranteed(wr, settings, times, positions)
         fw.append(f)
         bw.append(b)
+        cpu_g.append(CPU["guaranteed"])
         if a.before:
             with cell_search():
                 f0, b0, area_old = guaranteed(wr, settings, times, positions)
             old.append(f0 + b0)
         cv.append(opencv_twice(wr, settings, times, positions))
+        cpu_c.append(CPU["opencv"])
     obs = [f + b for f, b in zip(fw, bw, strict=True)]
     mo, mc = statistics.median(obs), statistics.median(cv)
     n = len(times)
@@ -242,6 +259,9 @@ def main(argv=None) -> None:
           f"runs {', '.join(f'{v:.2f}' for v in cv)}")
     print(f"ratio guaranteed / OpenCV: {mo / mc:.1f}x  (final forward secure area "
           f"{area[-1] / 1e6:.0f} km2)")
+    gc, ocv = statistics.median(cpu_g), statistics.median(cpu_c)
+    print(f"CPU seconds (all threads): guaranteed 2 passes {gc:.2f}, OpenCV twice {ocv:.2f}, "
+          f"ratio {gc / ocv:.1f}x")
     if a.profile:
         runs = [("", None)] + ([(" (before: cell-by-cell eager search)", cell_search)]
                                if a.before else [])

@@ -8,6 +8,7 @@ from __future__ import annotations
 
 import numpy as np
 import pytest
+import shapely
 
 from securezone.observer import ObserverSettings
 from securezone.observer.pipeline import run_pass, run_smoother, unpack
@@ -87,20 +88,31 @@ def test_blocky_planes_compress():
     assert planes.nbytes * 10 < planes.raw_nbytes
 
 
-def _scene():
-    world = World.from_bbox(0, 0, 12_000, 7_000)
+def _scene(coast: bool = False):
+    if coast:  # a slanted coast, an island, a width that is no multiple of 8 cells
+        geom = shapely.Polygon([(0, 0), (12_330, 0), (12_330, 5_500), (0, 7_000)],
+                               holes=[shapely.Point(6_000, 3_500).buffer(700).exterior.coords])
+        world = World(geometry=geom, name="coast")
+    else:
+        world = World.from_bbox(0, 0, 12_000, 7_000)
     grid = Grid.covering(world.bounds, 100.0)
+    if coast:
+        grid = Grid(x0=grid.x0, y0=grid.y0, h=grid.h, ny=grid.ny, nx=127)
     wr = rasterize(grid, world.geometry)
     times = np.arange(14) * 60.0
     pos = [np.array([[1_000.0 + 600 * k, 2_000.0], [1_000.0 + 600 * k, 5_000.0]]) for k in range(14)]
     return wr, ObserverSettings(detection_range=1_200.0, intruder_speed=1.5), times, pos
 
 
-def test_pass_planes_are_the_packed_masks():
-    """The planes a pass stores equal ``np.packbits(O & ~inner)`` of the masks the same
-    pass returns for every sample (``keep``), forward and backward: what the uncompressed
-    stack held before issue 13."""
-    wr, s, times, pos = _scene()
+@pytest.mark.parametrize("coast", [False, True])
+def test_pass_planes_are_the_packed_masks(coast):
+    """The planes a pass stores (packed straight from the bounds, ``bound.possible_packed``)
+    equal ``np.packbits(O & ~inner)`` of the masks the same pass returns for every sample
+    (``keep``, ``bound.secure_masks``), forward and backward: what the uncompressed stack
+    held before issue 13."""
+    wr, s, times, pos = _scene(coast)
+    if coast:
+        assert wr.grid.nx % 8 != 0 and (~wr.outer).any()
     K = len(times)
     for reverse in (False, True):
         res = run_pass(wr, s, times, pos, reverse=reverse, keep=range(K), store_possible=True)

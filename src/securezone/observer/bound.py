@@ -808,6 +808,18 @@ def secure_masks(model: ObserverModel, state: ObserverState) -> tuple[np.ndarray
     return inner, outer
 
 
+def possible_packed(model: ObserverModel, state: ObserverState) -> np.ndarray:
+    """The possible set (cells of O not guaranteed secure, eq. 3's complement of the inner
+    approximation), packed along rows: ``np.packbits(model.world.outer & ~inner, axis=1)``
+    for ``inner = secure_masks(model, state)[0]``, bit for bit, in one pass over the grid
+    (what the passes store for every sample)."""
+    g = model.grid
+    out = np.empty((g.ny, (g.nx + 7) // 8), np.uint8)
+    K.possible_bits(state.inner_field, state.inner_reach, model.world.outer, state.tile_inner_max,
+                    model.n_outer, out)
+    return out
+
+
 def secure_inner(model: ObserverModel, state: ObserverState) -> np.ndarray:
     """Guaranteed secure cells (the inner approximation of S), as a bool grid."""
     return secure_masks(model, state)[0]

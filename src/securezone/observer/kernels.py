@@ -1037,6 +1037,33 @@ def masks(E, G, Kp, left, R, Ro, thr, extra, outer_mask, inner_out, outer_out, h
                             outer_out[i, j] = True
 
 
+@nb.njit(cache=True, parallel=True)
+def possible_bits(E, R, outer_mask, tmax, n_outer, out):
+    """The possible set ``O minus`` the inner output of :func:`masks`, packed as
+    ``np.packbits(..., axis=1)`` does (8 cells a byte, the first cell in the high bit).
+
+    The same test cell by cell as :func:`masks` (a cell of O is guaranteed secure when
+    ``E > R``, and none is in a tile whose statistics settle it), written straight into
+    ``out`` ``(ny, ceil(nx / 8))`` without the full-grid bool masks: ``TILE`` is a multiple
+    of 8, so a byte lies in one tile. Tile rows in parallel (disjoint rows of ``out``).
+    """
+    ny, nx = E.shape
+    nti = tmax.shape[0]
+    nbytes = out.shape[1]
+    for ti in nb.prange(nti):
+        for i in range(ti * TILE, min(ti * TILE + TILE, ny)):
+            for byte in range(nbytes):
+                j0 = byte * 8
+                tj = j0 // TILE
+                none_in = n_outer[ti, tj] == 0 or tmax[ti, tj] <= R
+                v = 0
+                for b in range(8):
+                    j = j0 + b
+                    if j < nx and outer_mask[i, j] and (none_in or not E[i, j] > R):
+                        v |= 128 >> b
+                out[i, byte] = v
+
+
 # --- set-up -----------------------------------------------------------------------
 @nb.njit(cache=True, parallel=True)
 def _row_runs(inner, runs):

@@ -23,7 +23,7 @@ from dataclasses import dataclass, field
 import numpy as np
 
 from ..world.grid import WorldRaster
-from .bound import ObserverModel, ObserverSettings, init, secure_masks, step
+from .bound import ObserverModel, ObserverSettings, init, possible_packed, secure_masks, step
 from .planes import PackedPlanes
 
 
@@ -113,12 +113,10 @@ def run_pass(
             state = step(model, state, t, positions[idx], inplace=True, errors=err)
         area_in[idx] = state.tile_area_inner.sum() * world.grid.cell_area
         area_out[idx] = state.tile_area_outer.sum() * world.grid.cell_area
-        if possible is not None or idx in keep:
-            inner, outer = secure_masks(model, state)
-            if possible is not None:
-                possible.store_mask(idx, world.outer & ~inner)
-            if idx in keep:
-                kept[idx] = (inner, outer)
+        if possible is not None:  # packed straight from the bounds (bound.possible_packed)
+            possible[idx] = possible_packed(model, state)
+        if idx in keep:
+            kept[idx] = secure_masks(model, state)
         if progress is not None:
             progress(int(idx), float(times[idx]), area_in[idx] / world_area)
     inner, outer = secure_masks(model, state)
