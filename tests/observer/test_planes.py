@@ -53,9 +53,14 @@ def test_planes_read_back_bit_for_bit(nx):
     # through the stored buffers (run.npz) and from an old packed array
     again = PackedPlanes.from_buffers(*planes.to_buffers(), ny, nx)
     old = PackedPlanes.from_packed(ref, nx)
+    import pickle
+
+    copied = pickle.loads(pickle.dumps(again))
+    assert again.nbytes == planes.nbytes
     for k in range(K):
         np.testing.assert_array_equal(again[k], ref[k])
         np.testing.assert_array_equal(old[k], ref[k])
+        np.testing.assert_array_equal(copied[k], ref[k])
     # a returned plane is a copy: writing to it does not change what is stored
     p = planes[1]
     p[:] = 0

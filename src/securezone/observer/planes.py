@@ -51,7 +51,7 @@ class PackedPlanes:
         self.ny, self.nx = int(ny), int(nx)
         self.row_bytes = (self.nx + 7) // 8
         self.level = int(level)
-        self._chunks: list[bytes | memoryview | None] = [None] * int(count)
+        self._chunks: list[bytes | np.ndarray | None] = [None] * int(count)
 
     # ------------------------------------------------------------ array-like reading
     @property
@@ -158,7 +158,7 @@ class PackedPlanes:
                 or np.any(np.diff(offsets) < 0):
             raise ValueError("plane offsets do not describe the data buffer")
         out = cls(len(offsets) - 1, ny, nx)
-        view = memoryview(data)
-        out._chunks = [view[offsets[k]:offsets[k + 1]] for k in range(len(offsets) - 1)]
+        # numpy views (not memoryviews): the planes still pickle (dask workers, copies)
+        out._chunks = [data[offsets[k]:offsets[k + 1]] for k in range(len(offsets) - 1)]
         return out
 
