@@ -150,3 +150,14 @@ def test_load_refuses_an_unknown_format(tmp_path):
     (tmp_path / "run.json").write_text(json.dumps(meta))
     with pytest.raises(InputError, match="unknown run format"):
         Run.load(tmp_path)
+
+
+def test_load_refuses_damaged_planes(tmp_path):
+    world = World.from_bbox(0, 0, 8000, 5000)
+    _run(world, True).save(tmp_path)
+    z = dict(np.load(tmp_path / "run.npz"))
+    z["possible_offsets"] = z["possible_offsets"][:-1]  # no longer ends at the data's end
+    np.savez_compressed(tmp_path / "run.npz", **z)
+    with pytest.raises(InputError, match="damaged"):
+        Run.load(tmp_path)
+

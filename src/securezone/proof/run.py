@@ -56,11 +56,18 @@ def _planes_arrays(name: str, planes, nx: int) -> dict[str, np.ndarray]:
     return {f"{name}_planes": data, f"{name}_offsets": offsets}
 
 
-def _load_planes(z, name: str, ny: int, nx: int):
+def _load_planes(z, name: str, ny: int, nx: int, path: Path):
     """One stored set from ``run.npz``: compressed planes (format /2), the packed array of
     format /1, or None."""
     if f"{name}_planes" in z:
-        return PackedPlanes.from_buffers(z[f"{name}_planes"], z[f"{name}_offsets"], ny, nx)
+        if f"{name}_offsets" not in z:
+            raise InputError(f"{name}_planes without {name}_offsets: the run record is damaged; "
+                             "run the mission or observe command again", str(path))
+        try:
+            return PackedPlanes.from_buffers(z[f"{name}_planes"], z[f"{name}_offsets"], ny, nx)
+        except ValueError as e:
+            raise InputError(f"{name}: {e}: the run record is damaged; run the mission or "
+                             "observe command again", str(path)) from None
     return z[name] if name in z else None
 
 
@@ -195,8 +202,8 @@ class Run:
             pos_x=z["pos_x"],
             pos_y=z["pos_y"],
             pos_robot=z["pos_robot"],
-            possible=_load_planes(z, "possible", g["ny"], g["nx"]),
-            possible_backward=_load_planes(z, "possible_backward", g["ny"], g["nx"]),
+            possible=_load_planes(z, "possible", g["ny"], g["nx"], npzp),
+            possible_backward=_load_planes(z, "possible_backward", g["ny"], g["nx"], npzp),
             meta=meta,
         )
 
