@@ -213,7 +213,10 @@ class SeaPaths:
         nodes = nodes[nodes >= 0]
         if not len(nodes):
             return None
-        dist, pred = dijkstra(self.graph, directed=False, indices=s, return_predecessors=True,
+        # the graph holds both directions of every step: as a directed graph scipy
+        # uses it as it is (undirected, it converts it to CSC at every call: 38 s of
+        # the bay plan's 297 s)
+        dist, pred = dijkstra(self.graph, directed=True, indices=s, return_predecessors=True,
                               limit=limit)
         d = dist[nodes]
         if not np.isfinite(d).any():

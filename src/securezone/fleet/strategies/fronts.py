@@ -441,9 +441,28 @@ def sea_distance(sea: Array, h: float, sources: Array, offsets: Array | None = N
     return out
 
 
-def level_components(grid: Grid, D: Array, level: float, min_length: float = 0.0
-                     ) -> list[tuple[Array, bool]]:
+def contours(grid: Grid, D: Array):
+    """A contourpy generator of ``D`` on the cell centres (NaN where ``D`` is infinite).
+
+    Build it once for a field and pass it to :func:`level_components` for each level:
+    building it (masking the grid) cost more than tracing a level (bay plan: 2,928
+    generators, 44 s of its 297 s).
+    """
+    import contourpy
+
+    xc, yc = grid.centers()
+    z = np.where(np.isfinite(D), D, np.nan)
+    return contourpy.contour_generator(x=xc, y=yc, z=z, line_type=contourpy.LineType.Separate)
+
+
+def level_components(grid: Grid, D: Array, level: float, min_length: float = 0.0, *,
+                     generator=None) -> list[tuple[Array, bool]]:
     """The level set ``{D = level}`` as polylines between cell centres where ``D`` is finite.
+
+    Parameters
+    ----------
+    generator
+        :func:`contours` of ``grid`` and ``D``, when several levels of one field are traced.
 
     Returns
     -------
@@ -452,11 +471,7 @@ def level_components(grid: Grid, D: Array, level: float, min_length: float = 0.0
         (first point repeated at the end). Components shorter than ``min_length`` are
         left out.
     """
-    import contourpy
-
-    xc, yc = grid.centers()
-    z = np.where(np.isfinite(D), D, np.nan)
-    gen = contourpy.contour_generator(x=xc, y=yc, z=z, line_type=contourpy.LineType.Separate)
+    gen = contours(grid, D) if generator is None else generator
     out = []
     for line in gen.lines(level):
         if len(line) < 2:
@@ -741,6 +756,7 @@ class FrontsStrategy(Strategy):
                 f"{need + len(sentinels)} robots, a longer range or smaller cells")
         self._sentinels = sentinels
         self._grid, self._T, self._sea = grid, T, full_sea
+        self._contours = None  # front_points' contour generator of this T (built on first use)
         self._plan_sea = sea
         # cells the robots may be over: the opened sea and what the fronts reach through narrows
         self._sea_swept = full_sea & np.isfinite(T)
@@ -891,9 +907,10 @@ class FrontsStrategy(Strategy):
         knots = np.linspace(0.0, T, K)
         comps: list[list[_Comp]] = []
         minlen = 0.5 * grid.h
+        gen = contours(grid, Tf)
         for t in knots:
             cs = []
-            for pts, closed in level_components(grid, Tf, t, minlen):
+            for pts, closed in level_components(grid, Tf, t, minlen, generator=gen):
                 L = _length(pts)
                 need = max(1, int(math.ceil(_gap(L, closed, 1, end_ext) / spacing)))
                 cs.append(_Comp(pts=pts, closed=closed, length=L, need=need))
@@ -1299,7 +1316,10 @@ class FrontsStrategy(Strategy):
         """The fronts at ``t`` (metric polylines), for drawing and tests."""
         if self.plan is None:
             return []
-        return [p for p, _ in level_components(self._grid, self._T, self.level_at(t))]
+        if getattr(self, "_contours", None) is None:
+            self._contours = contours(self._grid, self._T)
+        return [p for p, _ in level_components(self._grid, self._T, self.level_at(t),
+                                               generator=self._contours)]
 
     def level_at(self, t: float) -> float:
         """The nominal arrival time the fronts have reached at time ``t``."""
