@@ -367,11 +367,10 @@ def test_shared_coast_stamps_never_collide():
     np.testing.assert_array_equal(masks[0], masks[1])
 
 
-@pytest.mark.slow
-def test_archipelago_barrier_against_oracle():
-    """The 12-robot barrier of ``benchmarks/occlusion.py`` through 30 islands, 200 samples:
-    no violation of the continuous line-of-sight oracle (the raster's missed band grows
-    behind the islands, 4.6 cells at sample 200: docs/visibility.md)."""
+def _archipelago_barrier(samples: int, every: int):
+    """The 12-robot barrier of ``benchmarks/occlusion.py`` through 30 islands (250 m cells,
+    d = 1.5 km, vbar dt = 60 m = 0.24 cell) against the continuous line-of-sight oracle:
+    ``(sample, comparison)`` every ``every`` samples up to ``samples - 1``."""
     import sys
     from pathlib import Path
 
@@ -384,9 +383,71 @@ def test_archipelago_barrier_against_oracle():
     obs = Observer(rasterize(grid, world), ObserverSettings(detection_range=1500.0, intruder_speed=1.0,
                                                            occlusion=occlusion_for(world, 1500.0, h)))
     ora = lo.LineOfSightOracle(world, 1500.0, 1.0)
-    for k in range(201):
+    out = []
+    for k in range(samples):
         (obs.start if k == 0 else obs.update)(times[k], pos[k])
         (ora.start if k == 0 else ora.update)(times[k], pos[k])
-        if k % 50 == 0:
-            c = orc.compare(obs.secure_inner(), grid.x0, grid.y0, h, world, ora.secure())
-            assert c.violation <= TOL * c.oracle_area, f"sample {k}: {c.violation_pct:.3f}%"
+        if k % every == 0 or k == samples - 1:
+            out.append((k, orc.compare(obs.secure_inner(), grid.x0, grid.y0, h, world, ora.secure())))
+    return out
+
+
+#: cells: the archipelago barrier's missed band must stay under this at every check
+ARCH_BAND = 1.0
+
+
+def _assert_band_bounded(checks, limit):
+    for k, c in checks:
+        assert c.violation <= TOL * c.oracle_area, (
+            f"sample {k}: {c.violation_pct:.3f}% outside the oracle's S")
+        assert c.band <= limit, f"sample {k}: missed band {c.band:.2f} cells"
+    half = len(checks) // 2
+    first = max(c.band for _, c in checks[:half])
+    last = max(c.band for _, c in checks[half:])
+    assert last <= first + 0.1, f"the missed band grows with the steps: {first:.2f} then {last:.2f} cells"
+
+
+def test_archipelago_barrier_band_stays_bounded():
+    """Where a partly hidden coastal cell once kept X for the whole cell, X hopped a cell
+    a step along the islands' coasts behind the barrier: the version of the first
+    line-of-sight footprints (5109bb7) missed 0.19, 0.46, 2.20 cells of the oracle's S at
+    samples 60, 100, 150 (4.59 at 200, 14.7 at 349). Now: no violation, and the band
+    stays under a cell and does not grow (0.27 at sample 20, 0.16 at 150, measured)."""
+    checks = _archipelago_barrier(151, 25)
+    _assert_band_bounded(checks, ARCH_BAND)
+    print("archipelago band by sample: " + ", ".join(f"{k}: {c.band:.2f}" for k, c in checks))
+
+
+@pytest.mark.slow
+def test_archipelago_barrier_against_oracle():
+    """The whole sweep (350 samples): no violation of the continuous line-of-sight oracle
+    and a missed band under a cell at every 25th sample (0.13 at sample 200, 0.00 at the
+    end, where the oracle's and the raster's S are both the whole sea: docs/visibility.md)."""
+    checks = _archipelago_barrier(350, 25)
+    _assert_band_bounded(checks, ARCH_BAND)
+    assert checks[-1][1].reported_area >= 0.99 * checks[-1][1].oracle_area
+
+
+@pytest.mark.slow
+@pytest.mark.parametrize("name", lo.WORLDS)
+def test_band_bounded_over_long_runs(name):
+    """The tracks of the four worlds driven back and forth five times (201 samples): no
+    violation, and the missed band stays under a cell without growing (at most 0.48,
+    0.70, 0.64, 0.80 cells on island, peninsula, ria, archipelago, measured)."""
+    w = lo.world(name)
+    grid = Grid.covering(w.bounds, H)
+    _, pos = lo.tracks(name, STEPS, DT)
+    seq = list(pos)
+    for leg in range(1, 5):
+        seq += (pos[::-1] if leg % 2 else pos)[1:]
+    obs = Observer(rasterize(grid, w), ObserverSettings(detection_range=D, intruder_speed=VBAR,
+                                                        occlusion=occlusion_for(w, D, H)))
+    ora = lo.LineOfSightOracle(w, D, VBAR)
+    checks = []
+    for k, p in enumerate(seq):
+        (obs.start if k == 0 else obs.update)(k * DT, p)
+        (ora.start if k == 0 else ora.update)(k * DT, p)
+        if k % 20 == 0 or k == len(seq) - 1:
+            checks.append((k, orc.compare(obs.secure_inner(), grid.x0, grid.y0, H, w, ora.secure())))
+    print(f"{name}: band by sample " + ", ".join(f"{k}: {c.band:.2f}" for k, c in checks))
+    _assert_band_bounded(checks, 1.0)
