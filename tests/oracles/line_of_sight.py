@@ -74,13 +74,38 @@ def visible(world_edges: np.ndarray, a, d: float, quad_segs: int = 32) -> BaseGe
     return shapely.difference(disk, shadows(world_edges, a, d))
 
 
+#: grid (metres) to which ``LineOfSightOracle(regular=True)`` snaps X after each step
+REGULAR_GRID_M = 1e-6
+
+
 @dataclass
 class LineOfSightOracle(orc.Oracle):
-    """The recursion of eq. (2) of ``oracle.py`` with the line-of-sight footprints."""
+    """The recursion of eq. (2) of ``oracle.py`` with the line-of-sight footprints.
+
+    ``regular=True`` snaps X to a grid of ``REGULAR_GRID_M`` after each step. GEOS leaves
+    parts of ``O - V`` of zero width (spikes on a polygon and separate lines, area
+    ~1e-9 m²) along boundaries that X shares with a visible polygon, e.g. a coast edge
+    that faces the robot; no intruder can be there (the points lie in the closed
+    visible set), but buffered by vbar dt at the next step they become a region of X,
+    and then "violations" of whole cells. Snapping collapses them (it moves X by at most
+    a micrometre; measured: 7e-5 m² of area over a whole run's X).
+    """
+
+    regular: bool = False
 
     def __post_init__(self) -> None:
         super().__post_init__()
         self._edges = edges(self.world)
+
+    def start(self, t0: float, positions) -> None:
+        super().start(t0, positions)
+        if self.regular:
+            self.X = shapely.set_precision(self.X, REGULAR_GRID_M)
+
+    def update(self, t: float, positions) -> None:
+        super().update(t, positions)
+        if self.regular:
+            self.X = shapely.set_precision(self.X, REGULAR_GRID_M)
 
     def _seen(self, positions) -> BaseGeometry:
         p = np.asarray(positions, float).reshape(-1, 2)

@@ -291,6 +291,12 @@ class ObserverState:
     #: skips a raise, which is safe). Owned by the state, so that a step with
     #: ``inplace=False`` leaves its input (and the frozen model) untouched.
     stamp: np.ndarray | None = None
+    #: Line of sight (docs/visibility.md "Sub-squares of partly hidden cells"): for a cell
+    #: of X that meets a disk but no robot sees whole, the bits of its ``CSUB x CSUB``
+    #: sub-squares that may hold X (uint64), valid only where ``subcell_sample`` holds
+    #: the sample index it was written at plus one (0: never written).
+    subcell_mask: np.ndarray | None = None
+    subcell_sample: np.ndarray | None = None
 
     def copy(self) -> ObserverState:
         return replace(
@@ -307,6 +313,8 @@ class ObserverState:
             dirty=self.dirty.copy(),
             block_min=self.block_min.copy(),
             stamp=None if self.stamp is None else self.stamp.copy(),
+            subcell_mask=None if self.subcell_mask is None else self.subcell_mask.copy(),
+            subcell_sample=None if self.subcell_sample is None else self.subcell_sample.copy(),
         )
 
 
@@ -413,13 +421,16 @@ def _group(settings: ObserverSettings, px, py, idx, err: float, ngroups: int):
 
 
 def _observe_disks(
-    model: ObserverModel, state: ObserverState, px, py, footprints, errors=None
+    model: ObserverModel, state: ObserverState, px, py, footprints, errors=None,
+    step_reach: float = math.inf,
 ) -> tuple[np.ndarray, np.ndarray]:
     """Apply the detections of one sample to both bounds; return touched tile masks.
 
     A robot known to within ``E_i`` (``errors``) raises the inner bound on its disk of
     ``(d - E_i) scale_min`` (nothing when ``E_i >= d``) and cuts the outer bound with
     ``(d + E_i) scale_max`` (eq. 11 on the safe side of each approximation).
+    ``step_reach``: the inner dilation of this step (``inf`` at the first sample), for
+    the line-of-sight sub-squares (:func:`_observe_visible`).
     """
     g = model.grid
     touched = np.zeros(model.ntiles, dtype=bool)
@@ -437,7 +448,9 @@ def _observe_disks(
             state.stamp[:] = 0
         dpx, dpy = gx, gy  # robots whose footprint is the plain disk
         if len(gx) and s.inner_range > 0 and s.occlusion is not None:
-            dpx, dpy = _observe_visible(model, state, gx, gy, touched, s)
+            # the sub-square reach reads the bounds before this sample's detections
+            reach = step_reach if len(groups) == 1 else -1.0
+            dpx, dpy = _observe_visible(model, state, gx, gy, touched, s, reach)
         if len(dpx) and s.inner_range > 0:
             order, bstart, bend, bsize, bx0, by0 = _buckets(dpx, dpy, s.inner_range, g)
             K.seen_raise(
@@ -475,11 +488,15 @@ def _observe_disks(
     return touched, dirty
 
 
-def _observe_visible(model: ObserverModel, state: ObserverState, px, py, touched, s=None):
+def _observe_visible(model: ObserverModel, state: ObserverState, px, py, touched, s=None,
+                     step_reach: float = -1.0):
     """Line-of-sight raise for the robots with land within reach; returns the others.
 
-    ``s``: the settings with these robots' position error (default the model's)."""
-    from .visibility import los_raise
+    ``s``: the settings with these robots' position error (default the model's).
+    ``step_reach``: this step's inner dilation (``inf`` at the first sample; negative:
+    the bounds were already raised at this sample, so the sub-squares of partly hidden
+    cells are not carried from the last sample, see :func:`.visibility.los_raise`)."""
+    from .visibility import SubcellState, los_raise
 
     s = model.settings if s is None else s
     g = model.grid
@@ -488,10 +505,14 @@ def _observe_visible(model: ObserverModel, state: ObserverState, px, py, touched
     near = coast.near(px, py, s.inner_range + 2.0 * err)
     if not near.any():
         return px, py
+    if state.subcell_mask is None:
+        state.subcell_mask = lazy_zeros(g.shape, np.uint64)
+        state.subcell_sample = lazy_zeros(g.shape, np.int32)
+    sub = SubcellState(state.subcell_mask, state.subcell_sample, np.int32(state.k), float(step_reach))
     los_raise(
         state.inner_field, state.inner_reach, np.ascontiguousarray(px[near]), np.ascontiguousarray(py[near]),
         s.inner_range, err, g.x0, g.y0, g.h, touched, model.mouth_i, model.mouth_j,
-        *coast.args(), coast.estamp,
+        *coast.args(), coast.estamp, model.coast, sub,
     )
     far = ~near
     return np.ascontiguousarray(px[far]), np.ascontiguousarray(py[far])
@@ -754,7 +775,7 @@ def step(
     st.outer_step_last = ro
     # 3. detections, then the eager re-tightening around the robots
     px, py = _positions(positions)
-    touched, dirty = _observe_disks(model, st, px, py, footprints, errors)
+    touched, dirty = _observe_disks(model, st, px, py, footprints, errors, step_reach=r)
     _retighten_near(model, st, px, py, touched)
     passes = max(1, int(math.ceil(ro / (2 * g.h))))  # a pass carries bounds 2 cells
     changed = _relax(model, st, dirty, passes)

@@ -61,6 +61,7 @@ from __future__ import annotations
 
 import math
 from dataclasses import dataclass
+from typing import NamedTuple
 
 import numba as nb
 import numpy as np
@@ -68,7 +69,7 @@ import shapely
 from shapely.geometry.base import BaseGeometry
 
 from ..errors import InputError
-from .kernels import INF32, TILE, down32
+from .kernels import CSUB, INF32, TILE, down32
 
 #: how much each edge is lengthened at both ends (metres, plus a relative part)
 EXTEND_M = 1e-3
@@ -506,7 +507,9 @@ def seen_cells_dist(ax, ay, radius, err, x0, y0, h, i0, j0, ni, nj,
     across buckets; ``sval`` must differ from every earlier call's.
 
     :func:`seen_cells_dist` also returns (``want``, no position error) each visible
-    cell's distance to the nearest shadow wedge (``inf`` when none is within reach).
+    cell's distance to the nearest shadow wedge (``inf`` when none is within reach), and
+    the wedges themselves (``(m, 4)``: the lengthened edge's ends ``s, t``, ``t``
+    counter-clockwise of ``s`` seen from ``a``).
 
     One numba kernel: the per-cell shadow tests share the robot's edge list in
     registers.
@@ -524,7 +527,7 @@ def seen_cells_dist(ax, ay, radius, err, x0, y0, h, i0, j0, ni, nj,
                 seen[i, j] = True
                 any_seen = True
     if not any_seen:
-        return seen, dist
+        return seen, dist, np.empty((0, 4))
     reach = radius + 2.0 * err + 1e-6
     nw = 0
     ws = np.empty((64, 4))  # the wedges (s, t ends), for the distances
@@ -621,29 +624,74 @@ def seen_cells_dist(ax, ay, radius, err, x0, y0, h, i0, j0, ni, nj,
                     if dd < best:
                         best = dd
                 dist[i, j] = best
-    return seen, dist
+    return seen, dist, ws[:nw].copy()
+
+
+class SubcellState(NamedTuple):
+    """What :func:`los_raise` keeps of the partly hidden cells of X between samples.
+
+    Attributes
+    ----------
+    mask
+        ``uint64`` grid: for a cell of X that meets a disk but no robot sees whole, the
+        bits (``a * CSUB + b``, as :attr:`securezone.world.grid.CoastCells.sub`) of the
+        sub-squares that may hold X.
+    sample
+        ``int32`` grid: the sample index at which ``mask`` was written, plus one (0:
+        never). A mask is read only at the next sample, and only for a cell still in X.
+    k
+        The index of the sample being observed.
+    step_reach
+        ``vbar dt`` of this step (metres); ``inf`` at the first sample (X(t0) = O);
+        negative when the bounds were already raised at this sample (no carrying).
+    """
+
+    mask: np.ndarray
+    sample: np.ndarray
+    k: np.int32
+    step_reach: float
 
 
 @nb.njit(cache=True)
 def los_raise(E, R, px, py, radius, err, x0, y0, h, touched, cap_i, cap_j,
-              cpx, cpy, cqx, cqy, bx0, by0, bsize, bstart, bend, items, estamp):
+              cpx, cpy, cqx, cqy, bx0, by0, bsize, bstart, bend, items, estamp, coast, sub):
     """Raise ``T`` on the cells each robot sees (line of sight): ``T >= min(radius -
     farthest corner, gap)`` with the gap to the cells that touch O, meet the disk and
     are partly hidden.
 
     ``cap_i, cap_j``: cells of an open boundary (always unseen). ``estamp`` is int64
     scratch, one per edge plus a last entry holding the last stamp used; a caller of
-    :func:`seen_cells` increments that entry and passes it.
+    :func:`seen_cells` increments that entry and passes it. ``coast``: the coastal-cell
+    tables (:attr:`securezone.world.grid.CoastCells.tables`); ``sub``: a
+    :class:`SubcellState`.
+
+    Without position error or open boundary, a cell of X that no robot sees whole but
+    that meets a disk is then tried sub-square by sub-square (:func:`_union_bound`): a
+    sub-square may hold X only if no robot sees it whole and it lies within ``vbar dt``
+    of a sub-square that may have held X at the last sample; the cell is raised when
+    none may, else its mask is kept for the next sample. All raises of the call are
+    written at its end: the reach reads the bounds of the last sample.
 
     One numba kernel: the raise per robot reuses its shadow wedges for every cell of
     its window.
     """
     ny, nx = E.shape
     ncap = cap_i.shape[0]
+    nrob = px.shape[0]
     # the last entry holds the last stamp used (by any caller): start after it
     sbase = estamp[estamp.shape[0] - 1] + 1
-    estamp[estamp.shape[0] - 1] = sbase + px.shape[0]
-    for k in range(px.shape[0]):
+    estamp[estamp.shape[0] - 1] = sbase + nrob
+    union = err == 0.0 and ncap == 0
+    up_idx = np.empty(256, np.int64)  # the raises, written at the end
+    up_val = np.empty(256, np.float32)
+    nup = 0
+    wall = np.empty((64, 4))  # every robot's wedges, robot k's in wstart[k]:wstart[k + 1]
+    nwall = 0
+    wstart = np.zeros(nrob + 1, np.int64)
+    cand = np.empty(256, np.int64)  # cells (i * nx + j) that meet a disk and were not raised
+    ncand = 0
+    for k in range(nrob):
+        wstart[k + 1] = nwall
         ax = px[k]
         ay = py[k]
         m = int(math.ceil(radius / h)) + 2
@@ -654,9 +702,17 @@ def los_raise(E, R, px, py, radius, err, x0, y0, h, touched, cap_i, cap_j,
         ni = nj = 2 * m + 1
         if i0 + ni <= 0 or j0 + nj <= 0 or i0 >= ny or j0 >= nx:
             continue
-        vis, wd = seen_cells_dist(ax, ay, radius, err, x0, y0, h, i0, j0, ni, nj, cpx, cpy, cqx,
-                                  cqy, bx0, by0, bsize, bstart, bend, items, estamp, sbase + k,
-                                  err == 0.0)
+        vis, wd, ws = seen_cells_dist(ax, ay, radius, err, x0, y0, h, i0, j0, ni, nj, cpx, cpy,
+                                      cqx, cqy, bx0, by0, bsize, bstart, bend, items, estamp,
+                                      sbase + k, err == 0.0)
+        if union:  # keep this robot's wedges for the union pass
+            while nwall + ws.shape[0] > wall.shape[0]:
+                grown = np.empty((2 * wall.shape[0], 4))
+                grown[:nwall] = wall[:nwall]
+                wall = grown
+            wall[nwall:nwall + ws.shape[0]] = ws
+            nwall += ws.shape[0]
+            wstart[k + 1] = nwall
         exact = err == 0.0  # distances to the wedges themselves, else to the hidden cells
         # X after this detection lies outside the disk or in the cells that meet it
         # and are hidden (or on an open boundary): T >= min(radius - farthest corner,
@@ -701,21 +757,267 @@ def los_raise(E, R, px, py, radius, err, x0, y0, h, touched, cap_i, cap_j,
             yb = y0 + gi * h
             for j in range(nj):
                 gj = j0 + j
-                if gj < 0 or gj >= nx or not vis[i, j]:
+                if gj < 0 or gj >= nx:
                     continue
                 e = E[gi, gj]
                 if e == INF32:
                     continue
                 xl = x0 + gj * h
-                dx = max(abs(xl - ax), abs(xl + h - ax))
-                dy = max(abs(yb - ay), abs(yb + h - ay))
-                val = min(radius - math.sqrt(dx * dx + dy * dy), math.sqrt(D[i, j]) * h)
-                if exact:  # minus a hair for the rounding of the distances
-                    val = min(val, wd[i, j] - TOL_M - 1e-12 * (abs(xl) + abs(yb)))
+                val = -1.0
+                if vis[i, j]:
+                    dx = max(abs(xl - ax), abs(xl + h - ax))
+                    dy = max(abs(yb - ay), abs(yb + h - ay))
+                    val = min(radius - math.sqrt(dx * dx + dy * dy), math.sqrt(D[i, j]) * h)
+                    if exact:  # minus a hair for the rounding of the distances
+                        val = min(val, wd[i, j] - TOL_M - 1e-12 * (abs(xl) + abs(yb)))
                 if val <= 0.0:
+                    if union and e <= R:  # X, meets the disk (nearest point), not raised
+                        dx = max(xl - ax, 0.0, ax - xl - h)
+                        dy = max(yb - ay, 0.0, ay - yb - h)
+                        if dx * dx + dy * dy <= radius * radius:
+                            if ncand == cand.shape[0]:
+                                grown_c = np.empty(2 * ncand, np.int64)
+                                grown_c[:ncand] = cand
+                                cand = grown_c
+                            cand[ncand] = gi * nx + gj
+                            ncand += 1
                     continue
-                cand = down32(R + val)
-                if cand > e:
-                    E[gi, gj] = cand
-                    touched[gi // TILE, gj // TILE] = True
+                cv = down32(R + val)
+                if cv > e:
+                    if nup == up_idx.shape[0]:
+                        up_idx, up_val = _grow(up_idx, up_val, nup)
+                    up_idx[nup] = gi * nx + gj
+                    up_val[nup] = cv
+                    nup += 1
+    nmask = 0
+    if union and ncand > 0:
+        # a cell raised whole by one robot needs no union
+        done = np.zeros(0, np.int64) if nup == 0 else np.unique(up_idx[:nup])
+        cells = np.unique(cand[:ncand])
+        m_idx = np.empty(cells.shape[0], np.int64)
+        m_bits = np.empty(cells.shape[0], np.uint64)
+        for c in cells:
+            p = np.searchsorted(done, c)
+            if p < done.shape[0] and done[p] == c:
+                continue
+            gi = c // nx
+            gj = c - gi * nx
+            e = E[gi, gj]
+            if e > R or e == INF32:  # live already (the eager pass re-tightens it)
+                continue
+            val, bits = _union_bound(gi, gj, px, py, radius, x0, y0, h, wall, wstart, coast, E, R, sub)
+            if bits != np.uint64(0):
+                m_idx[nmask] = c
+                m_bits[nmask] = bits
+                nmask += 1
+                continue
+            if val <= 0.0:
+                continue
+            cv = down32(R + val)
+            if cv > e:
+                if nup == up_idx.shape[0]:
+                    up_idx, up_val = _grow(up_idx, up_val, nup)
+                up_idx[nup] = c
+                up_val[nup] = cv
+                nup += 1
+        stamp = sub.k + np.int32(1)
+        for q in range(nmask):
+            gi = m_idx[q] // nx
+            gj = m_idx[q] - gi * nx
+            sub.mask[gi, gj] = m_bits[q]
+            sub.sample[gi, gj] = stamp
+    for q in range(nup):
+        gi = up_idx[q] // nx
+        gj = up_idx[q] - gi * nx
+        if up_val[q] > E[gi, gj]:
+            E[gi, gj] = up_val[q]
+            touched[gi // TILE, gj // TILE] = True
     return None
+
+
+@nb.njit(cache=True)
+def _grow(idx, val, n):
+    i2 = np.empty(2 * n, np.int64)
+    v2 = np.empty(2 * n, np.float32)
+    i2[:n] = idx[:n]
+    v2[:n] = val[:n]
+    return i2, v2
+
+
+@nb.njit(cache=True, inline="always")
+def _row_extents(bits, lo, hi):
+    """Per row ``a`` of a sub-square mask: its first and last set column (``lo > hi``: none)."""
+    one = np.uint64(1)
+    for a in range(CSUB):
+        lo[a] = CSUB
+        hi[a] = -1
+        for b in range(CSUB):
+            if (bits >> np.uint64(a * CSUB + b)) & one:
+                lo[a] = min(lo[a], b)
+                hi[a] = b
+
+
+@nb.njit(cache=True)
+def _union_bound(gi, gj, px, py, radius, x0, y0, h, wall, wstart, coast, E, R, sub):
+    """The union of the footprints on the sub-squares of cell ``(gi, gj)`` of X.
+
+    Returns ``(bound, bits)``: ``bits``, the sub-squares that may hold X after this
+    sample (then ``bound`` is -1), or 0 and a lower bound of the distance from the
+    cell's sea part to X.
+
+    The cell's sea part lies in its sea sub-squares (``CSUB x CSUB``; all of them for a
+    cell inside O, :class:`securezone.world.grid.CoastCells` for a coastal one). After
+    this sample's detections X lies in ``X(t_{k-1}) + r D`` (eq. 2, ``r = vbar dt``) and,
+    for every robot ``k``, outside its visible part ``V(a_k)``: outside its disk or in
+    one of its shadow wedges (module docstring). So a sub-square ``s``
+
+    - that misses every wedge of robot ``k`` and lies in its disk is at least
+      ``b_k(s) = min(d - farthest corner of s, min_e dist(s, W_k(e)))`` from X;
+    - is at least ``L(s) - r`` from X, with ``L(s)`` a lower bound of its distance to
+      ``X(t_{k-1})``: the sub-squares that may have held X, i.e. the cells of the last
+      sample with ``T <= 0`` within ``r + h`` of the cell, reduced to their mask
+      (:class:`SubcellState`) where one was kept, else to their sea sub-squares (row by
+      row extents of the bits);
+
+    and ``s`` may hold X only if no robot sees it whole and ``L(s) <= r``. The cell is at
+    least ``min_s max(b(s), L(s) - r)`` from X when no ``s`` may (as the plain disks'
+    4 x 4 union test). Wedges that miss the cell's 3 x 3 neighbourhood are at least
+    ``h`` from it: only the others are tested, and the bound is capped at ``h`` (the
+    eager pass re-tightens the cell further). ``E`` must still hold the bounds of the
+    last sample, dilated (``T = E - R``, ``R`` after this step's reach).
+    """
+    ny, nx = E.shape
+    cid = coast[0]
+    csub = coast[4]
+    c = cid[gi, gj]
+    full = ~np.uint64(0)
+    mask = csub[c - 1] if c > 0 else full
+    xl = x0 + gj * h
+    yb = y0 + gi * h
+    hair = TOL_M + 1e-12 * (abs(xl) + abs(yb))
+    hs = h / CSUB
+    nrob = px.shape[0]
+    # the robots whose disk meets the cell, and their wedges that come within h of it
+    rob = np.empty(nrob, np.int64)
+    wfirst = np.zeros(nrob + 1, np.int64)
+    near = np.empty(16, np.int64)
+    nn = 0
+    nr = 0
+    for k in range(nrob):
+        ax = px[k]
+        ay = py[k]
+        dx = max(xl - ax, 0.0, ax - xl - h)
+        dy = max(yb - ay, 0.0, ay - yb - h)
+        if dx * dx + dy * dy > radius * radius:
+            continue
+        for w in range(wstart[k], wstart[k + 1]):
+            sx, sy, tx, ty = wall[w, 0], wall[w, 1], wall[w, 2], wall[w, 3]
+            tol = TOL_M + 1e-12 * (abs(ax) + abs(ay) + math.hypot(tx - sx, ty - sy))
+            if _in_wedge(ax, ay, sx, sy, tx, ty, xl - h, yb - h, 3.0 * h, tol):
+                if nn == near.shape[0]:
+                    grown = np.empty(2 * nn, np.int64)
+                    grown[:nn] = near
+                    near = grown
+                near[nn] = w
+                nn += 1
+        rob[nr] = k
+        nr += 1
+        wfirst[nr] = nn
+    # where X may have been at the last sample: row extents of the sub-squares of the
+    # cells with T <= 0 around this one (their mask if kept at that sample)
+    r = sub.step_reach
+    carry = 0.0 <= r < np.inf
+    lcap = 0.0
+    nsrc = 0
+    if carry:
+        m = int(math.ceil(r / h)) + 1
+        lcap = m * h  # every point of another cell is at least this far
+        rprev = R - r
+        side = 2 * m + 1
+        src_x = np.empty((side * side, CSUB))  # x ends of each row's run, per source cell
+        src_x1 = np.empty((side * side, CSUB))
+        src_y = np.empty(side * side)
+        lo = np.empty(CSUB, np.int64)
+        hi = np.empty(CSUB, np.int64)
+        for q in range(side * side):
+            # the cell itself first, then its neighbours: a scan within reach stops early
+            i = gi + (q // side + m) % side - m
+            j = gj + (q % side + m) % side - m
+            if i < 0 or j < 0 or i >= ny or j >= nx:
+                continue
+            e = E[i, j]
+            # not in O, or no X there at the last sample (T > 0; a hair of rounding
+            # of R - r counts as X)
+            if e == INF32 or e > rprev + 1e-9 * abs(rprev) + 1e-6:
+                continue
+            cc = cid[i, j]
+            bits = csub[cc - 1] if cc > 0 else full
+            if sub.sample[i, j] == sub.k:  # kept at the last sample (k - 1, plus one)
+                bits &= sub.mask[i, j]
+            _row_extents(bits, lo, hi)
+            for a in range(CSUB):
+                if lo[a] > hi[a]:
+                    src_x[nsrc, a] = np.inf
+                    src_x1[nsrc, a] = -np.inf
+                else:
+                    src_x[nsrc, a] = x0 + j * h + lo[a] * hs
+                    src_x1[nsrc, a] = x0 + j * h + (hi[a] + 1) * hs
+            src_y[nsrc] = y0 + i * h
+            nsrc += 1
+    one = np.uint64(1)
+    val = h - hair
+    bits_x = np.uint64(0)
+    for a in range(CSUB):
+        y0s = yb + a * hs
+        for b in range(CSUB):
+            bit = one << np.uint64(a * CSUB + b)
+            if not mask & bit:
+                continue
+            x0s = xl + b * hs
+            best = -1.0
+            for q in range(nr):
+                k = rob[q]
+                ax = px[k]
+                ay = py[k]
+                dx = max(abs(x0s - ax), abs(x0s + hs - ax))
+                dy = max(abs(y0s - ay), abs(y0s + hs - ay))
+                bnd = min(radius - math.sqrt(dx * dx + dy * dy), val)
+                if bnd <= best:
+                    continue
+                hit = False
+                for t in range(wfirst[q], wfirst[q + 1]):
+                    w = near[t]
+                    sx, sy, tx, ty = wall[w, 0], wall[w, 1], wall[w, 2], wall[w, 3]
+                    tol = TOL_M + 1e-12 * (abs(ax) + abs(ay) + math.hypot(tx - sx, ty - sy))
+                    if _in_wedge(ax, ay, sx, sy, tx, ty, x0s, y0s, hs, tol):
+                        hit = True
+                        break
+                    bnd = min(bnd, _square_wedge_dist(ax, ay, sx, sy, tx, ty, x0s, y0s, hs) - hair)
+                if not hit and bnd > best:
+                    best = bnd
+            if best <= 0.0 and carry:
+                # hidden from every robot: L(s), the gap to the last sample's possible
+                # sub-squares (capped at lcap; the scan stops at the first within reach)
+                L2 = lcap * lcap
+                for t in range(nsrc):
+                    ys = src_y[t]
+                    for a2 in range(CSUB):
+                        xa = src_x[t, a2]
+                        if xa > src_x1[t, a2]:
+                            continue
+                        ya = ys + a2 * hs
+                        gx = max(xa - (x0s + hs), x0s - src_x1[t, a2], 0.0)
+                        gy = max(ya - (y0s + hs), y0s - (ya + hs), 0.0)
+                        g2 = gx * gx + gy * gy
+                        if g2 < L2:
+                            L2 = g2
+                    if math.sqrt(L2) * (1.0 - 1e-12) - hair - r <= 0.0:
+                        break  # within reach: may hold X (the nearer sources cannot change that)
+                best = min(math.sqrt(L2) * (1.0 - 1e-12) - hair - r, val)
+            if best <= 0.0:
+                bits_x |= bit  # hidden from every robot and within reach: may hold X
+                continue
+            val = min(val, best)
+    if bits_x != np.uint64(0):
+        return -1.0, bits_x
+    return val, np.uint64(0)
