@@ -428,26 +428,52 @@ def test_archipelago_barrier_against_oracle():
     assert checks[-1][1].reported_area >= 0.99 * checks[-1][1].oracle_area
 
 
-@pytest.mark.slow
-@pytest.mark.parametrize("name", lo.WORLDS)
-def test_band_bounded_over_long_runs(name):
-    """The tracks of the four worlds driven back and forth five times (201 samples): no
-    violation, and the missed band stays under a cell without growing (at most 0.48,
-    0.70, 0.64, 0.80 cells on island, peninsula, ria, archipelago, measured)."""
+def _back_and_forth(name: str, legs: int, every: int):
+    """The world's tracks driven back and forth ``legs`` times against the oracle with
+    X regularized (``regular=True``: no zero-width spikes, whose growth the sub-squares
+    would otherwise be blamed for); ``(sample, comparison)`` every ``every`` samples."""
     w = lo.world(name)
     grid = Grid.covering(w.bounds, H)
     _, pos = lo.tracks(name, STEPS, DT)
     seq = list(pos)
-    for leg in range(1, 5):
+    for leg in range(1, legs):
         seq += (pos[::-1] if leg % 2 else pos)[1:]
     obs = Observer(rasterize(grid, w), ObserverSettings(detection_range=D, intruder_speed=VBAR,
                                                         occlusion=occlusion_for(w, D, H)))
-    ora = lo.LineOfSightOracle(w, D, VBAR)
+    ora = lo.LineOfSightOracle(w, D, VBAR, regular=True)
     checks = []
     for k, p in enumerate(seq):
         (obs.start if k == 0 else obs.update)(k * DT, p)
         (ora.start if k == 0 else ora.update)(k * DT, p)
-        if k % 20 == 0 or k == len(seq) - 1:
+        if k % every == 0 or k == len(seq) - 1:
             checks.append((k, orc.compare(obs.secure_inner(), grid.x0, grid.y0, H, w, ora.secure())))
     print(f"{name}: band by sample " + ", ".join(f"{k}: {c.band:.2f}" for k, c in checks))
+    return checks
+
+
+#: m²: what the regularized oracle may see of GEOS noise and inscribed arcs (measured at
+#: most 0.03 m² on the four worlds); a sub-square wrongly freed shows as tens of m²
+STRICT_M2 = 1.0
+
+
+def test_partly_hidden_sub_squares_on_the_ria():
+    """Behind the cape of the ria the cells that the shadows cut keep X only in the
+    sub-squares an intruder can reach (docs/visibility.md "Sub-squares of partly hidden
+    cells"): against the oracle, no violation beyond noise at any tenth sample, and the
+    band stays under 0.45 cells (0.34 at samples 40 and 80 with the sub-squares, 0.66
+    without them, measured)."""
+    for k, c in _back_and_forth("ria", 2, 10):
+        assert c.violation <= STRICT_M2, f"sample {k}: {c.violation:.2f} m² outside the oracle's S"
+        assert c.band <= 0.45, f"sample {k}: missed band {c.band:.2f} cells"
+
+
+@pytest.mark.slow
+@pytest.mark.parametrize("name", lo.WORLDS)
+def test_band_bounded_over_long_runs(name):
+    """The tracks of the four worlds driven back and forth five times (201 samples): no
+    violation beyond noise of the regularized oracle, and the missed band stays under a
+    cell without growing."""
+    checks = _back_and_forth(name, 5, 10)
+    for k, c in checks:
+        assert c.violation <= STRICT_M2, f"sample {k}: {c.violation:.2f} m² outside the oracle's S"
     _assert_band_bounded(checks, 1.0)

@@ -688,6 +688,8 @@ def los_raise(E, R, px, py, radius, err, x0, y0, h, touched, cap_i, cap_j,
     wall = np.empty((64, 4))  # every robot's wedges, robot k's in wstart[k]:wstart[k + 1]
     nwall = 0
     wstart = np.zeros(nrob + 1, np.int64)
+    win_i0 = np.zeros(nrob, np.int64)  # each robot's window (first cell)
+    win_j0 = np.zeros(nrob, np.int64)
     cand = np.empty(256, np.int64)  # cells (i * nx + j) that meet a disk and were not raised
     ncand = 0
     for k in range(nrob):
@@ -713,6 +715,8 @@ def los_raise(E, R, px, py, radius, err, x0, y0, h, touched, cap_i, cap_j,
             wall[nwall:nwall + ws.shape[0]] = ws
             nwall += ws.shape[0]
             wstart[k + 1] = nwall
+            win_i0[k] = i0
+            win_j0[k] = j0
         exact = err == 0.0  # distances to the wedges themselves, else to the hidden cells
         # X after this detection lies outside the disk or in the cells that meet it
         # and are hidden (or on an open boundary): T >= min(radius - farthest corner,
@@ -791,6 +795,8 @@ def los_raise(E, R, px, py, radius, err, x0, y0, h, touched, cap_i, cap_j,
                     nup += 1
     nmask = 0
     if union and ncand > 0:
+        m = int(math.ceil(radius / h)) + 2
+        wedges = _wedge_blocks(px, py, x0, y0, h, 2 * m + 1, wall, wstart, win_i0, win_j0)
         # a cell raised whole by one robot needs no union
         done = np.zeros(0, np.int64) if nup == 0 else np.unique(up_idx[:nup])
         cells = np.unique(cand[:ncand])
@@ -805,7 +811,7 @@ def los_raise(E, R, px, py, radius, err, x0, y0, h, touched, cap_i, cap_j,
             e = E[gi, gj]
             if e > R or e == INF32:  # live already (the eager pass re-tightens it)
                 continue
-            val, bits = _union_bound(gi, gj, px, py, radius, x0, y0, h, wall, wstart, coast, E, R, sub)
+            val, bits = _union_bound(gi, gj, px, py, radius, x0, y0, h, wedges, coast, E, R, sub)
             if bits != np.uint64(0):
                 m_idx[nmask] = c
                 m_bits[nmask] = bits
@@ -844,6 +850,75 @@ def _grow(idx, val, n):
     return i2, v2
 
 
+#: cells per side of the blocks that index each robot's wedges for the union pass
+WEDGE_BLOCK = 4
+
+
+@nb.njit(cache=True)
+def _wedge_blocks(px, py, x0, y0, h, ni, wall, wstart, win_i0, win_j0):
+    """Each robot's wedges by block of its window: ``(wall, first, items, win_i0, win_j0,
+    nb)``, where the wedges of robot ``k`` that meet block ``b`` (``WEDGE_BLOCK`` cells a
+    side, grown by ``h``: so every wedge within ``h`` of a cell of the block) are
+    ``items[first[k * nb * nb + b]:first[k * nb * nb + b + 1]]``."""
+    nb = -(-ni // WEDGE_BLOCK)
+    nrob = px.shape[0]
+    side = WEDGE_BLOCK * h
+    keys = np.empty(256, np.int64)
+    vals = np.empty(256, np.int64)
+    n = 0
+    for k in range(nrob):
+        ax = px[k]
+        ay = py[k]
+        wx0 = x0 + win_j0[k] * h
+        wy0 = y0 + win_i0[k] * h
+        for w in range(wstart[k], wstart[k + 1]):
+            sx, sy, tx, ty = wall[w, 0], wall[w, 1], wall[w, 2], wall[w, 3]
+            tol = TOL_M + 1e-12 * (abs(ax) + abs(ay) + math.hypot(tx - sx, ty - sy))
+            # the wedge's bounding box (as in seen_cells_dist), in blocks of the window
+            w0 = sx - ax
+            w1 = tx - ax
+            xlo = -np.inf if min(w0, w1) < 0 else min(sx, tx)
+            xhi = np.inf if max(w0, w1) > 0 else max(sx, tx)
+            w0 = sy - ay
+            w1 = ty - ay
+            ylo = -np.inf if min(w0, w1) < 0 else min(sy, ty)
+            yhi = np.inf if max(w0, w1) > 0 else max(sy, ty)
+            ba = max(int(math.floor((max(ylo, wy0 - side) - h - wy0) / side)), 0)
+            bb = min(int(math.floor((min(yhi, wy0 + (nb + 1) * side) + h - wy0) / side)), nb - 1)
+            ca = max(int(math.floor((max(xlo, wx0 - side) - h - wx0) / side)), 0)
+            cb = min(int(math.floor((min(xhi, wx0 + (nb + 1) * side) + h - wx0) / side)), nb - 1)
+            for bi in range(ba, bb + 1):
+                for bj in range(ca, cb + 1):
+                    if not _in_wedge(ax, ay, sx, sy, tx, ty, wx0 + bj * side - h,
+                                     wy0 + bi * side - h, side + 2.0 * h, tol):
+                        continue
+                    if n == keys.shape[0]:
+                        keys, vals = _grow2(keys, vals, n)
+                    keys[n] = (k * nb + bi) * nb + bj
+                    vals[n] = w
+                    n += 1
+    first = np.zeros(nrob * nb * nb + 1, np.int64)
+    for q in range(n):
+        first[keys[q] + 1] += 1
+    for q in range(nrob * nb * nb):
+        first[q + 1] += first[q]
+    fill = first.copy()
+    items = np.empty(n, np.int64)
+    for q in range(n):
+        items[fill[keys[q]]] = vals[q]
+        fill[keys[q]] += 1
+    return wall, first, items, win_i0, win_j0, nb
+
+
+@nb.njit(cache=True)
+def _grow2(a, b, n):
+    a2 = np.empty(2 * n, np.int64)
+    b2 = np.empty(2 * n, np.int64)
+    a2[:n] = a[:n]
+    b2[:n] = b[:n]
+    return a2, b2
+
+
 @nb.njit(cache=True, inline="always")
 def _row_extents(bits, lo, hi):
     """Per row ``a`` of a sub-square mask: its first and last set column (``lo > hi``: none)."""
@@ -858,7 +933,7 @@ def _row_extents(bits, lo, hi):
 
 
 @nb.njit(cache=True)
-def _union_bound(gi, gj, px, py, radius, x0, y0, h, wall, wstart, coast, E, R, sub):
+def _union_bound(gi, gj, px, py, radius, x0, y0, h, wedges, coast, E, R, sub):
     """The union of the footprints on the sub-squares of cell ``(gi, gj)`` of X.
 
     Returns ``(bound, bits)``: ``bits``, the sub-squares that may hold X after this
@@ -884,8 +959,10 @@ def _union_bound(gi, gj, px, py, radius, x0, y0, h, wall, wstart, coast, E, R, s
     4 x 4 union test). Wedges that miss the cell's 3 x 3 neighbourhood are at least
     ``h`` from it: only the others are tested, and the bound is capped at ``h`` (the
     eager pass re-tightens the cell further). ``E`` must still hold the bounds of the
-    last sample, dilated (``T = E - R``, ``R`` after this step's reach).
+    last sample, dilated (``T = E - R``, ``R`` after this step's reach). ``wedges``: the
+    robots' wedges by block (:func:`_wedge_blocks`).
     """
+    wall, wfirst_blk, witems, win_i0, win_j0, nb = wedges
     ny, nx = E.shape
     cid = coast[0]
     csub = coast[4]
@@ -910,7 +987,13 @@ def _union_bound(gi, gj, px, py, radius, x0, y0, h, wall, wstart, coast, E, R, s
         dy = max(yb - ay, 0.0, ay - yb - h)
         if dx * dx + dy * dy > radius * radius:
             continue
-        for w in range(wstart[k], wstart[k + 1]):
+        bi = (gi - win_i0[k]) // WEDGE_BLOCK
+        bj = (gj - win_j0[k]) // WEDGE_BLOCK
+        if bi < 0 or bj < 0 or bi >= nb or bj >= nb:
+            return -1.0, full  # outside the robot's window (cannot happen: the disk is in it)
+        key = (k * nb + bi) * nb + bj
+        for q in range(wfirst_blk[key], wfirst_blk[key + 1]):
+            w = witems[q]
             sx, sy, tx, ty = wall[w, 0], wall[w, 1], wall[w, 2], wall[w, 3]
             tol = TOL_M + 1e-12 * (abs(ax) + abs(ay) + math.hypot(tx - sx, ty - sy))
             if _in_wedge(ax, ay, sx, sy, tx, ty, xl - h, yb - h, 3.0 * h, tol):
@@ -982,7 +1065,7 @@ def _union_bound(gi, gj, px, py, radius, x0, y0, h, wall, wstart, coast, E, R, s
                 dx = max(abs(x0s - ax), abs(x0s + hs - ax))
                 dy = max(abs(y0s - ay), abs(y0s + hs - ay))
                 bnd = min(radius - math.sqrt(dx * dx + dy * dy), val)
-                if bnd <= best:
+                if bnd <= max(best, 0.0):  # not in this disk, or no better than found
                     continue
                 hit = False
                 for t in range(wfirst[q], wfirst[q + 1]):
@@ -992,8 +1075,16 @@ def _union_bound(gi, gj, px, py, radius, x0, y0, h, wall, wstart, coast, E, R, s
                     if _in_wedge(ax, ay, sx, sy, tx, ty, x0s, y0s, hs, tol):
                         hit = True
                         break
+                if hit:
+                    continue
+                if bits_x != np.uint64(0):  # the cell stays in X: only the mask matters
+                    best = 1.0
+                    break
+                for t in range(wfirst[q], wfirst[q + 1]):
+                    w = near[t]
+                    sx, sy, tx, ty = wall[w, 0], wall[w, 1], wall[w, 2], wall[w, 3]
                     bnd = min(bnd, _square_wedge_dist(ax, ay, sx, sy, tx, ty, x0s, y0s, hs) - hair)
-                if not hit and bnd > best:
+                if bnd > best:
                     best = bnd
             if best <= 0.0 and carry:
                 # hidden from every robot: L(s), the gap to the last sample's possible
