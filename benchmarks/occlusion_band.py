@@ -8,7 +8,12 @@ the oracle's S, must be 0) and the missed band (missed area / perimeter of S / h
 where the missed area lies: in coastal cells, in cells within ``d`` of a robot, or
 further away (the wake of the front of X).
 
-Run: ``python benchmarks/occlusion_band.py [--samples 60,100,200,349]``.
+``--worlds``: instead, the four test worlds of ``tests/observer/test_visibility.py``
+(50 m cells, d = 600 m, vbar dt = 25 m) with their tracks driven back and forth
+``--legs`` times, against the oracle with X regularized (``regular=True``): the band
+every 20 samples and the worst violation over every fifth sample.
+
+Run: ``python benchmarks/occlusion_band.py [--samples 60,100,200,349] [--worlds [--legs 3]]``.
 """
 
 from __future__ import annotations
@@ -55,10 +60,40 @@ def where_missed(obs: Observer, wr, grid: Grid, secure, positions) -> tuple[floa
     return float(total), float(area[coastal].sum() / total), float(area[near].sum() / total)
 
 
+def test_worlds(legs: int) -> None:
+    """The band and the worst violation on the test worlds, driven back and forth."""
+    h, d, vbar, dt = 50.0, 600.0, 1.0, 25.0
+    for name in lo.WORLDS:
+        w = lo.world(name)
+        grid = Grid.covering(w.bounds, h)
+        _, pos = lo.tracks(name, 41, dt)
+        seq = list(pos)
+        for leg in range(1, legs):
+            seq += (pos[::-1] if leg % 2 else pos)[1:]
+        obs = Observer(rasterize(grid, w), ObserverSettings(detection_range=d, intruder_speed=vbar,
+                                                            occlusion=occlusion_for(w, d, h)))
+        ora = lo.LineOfSightOracle(w, d, vbar, regular=True)
+        bands, worst = [], 0.0
+        for k, p in enumerate(seq):
+            (obs.start if k == 0 else obs.update)(k * dt, p)
+            (ora.start if k == 0 else ora.update)(k * dt, p)
+            if k % 5 == 0 or k == len(seq) - 1:
+                c = orc.compare(obs.secure_inner(), grid.x0, grid.y0, h, w, ora.secure())
+                worst = max(worst, c.violation)
+                if k % 20 == 0:
+                    bands.append(f"{k}: {c.band:.2f}")
+        print(f"{name}: worst violation {worst:.4f} m2; band " + ", ".join(bands), flush=True)
+
+
 def main() -> None:
     ap = argparse.ArgumentParser()
     ap.add_argument("--samples", default="20,60,100,150,200,250,300,349")
+    ap.add_argument("--worlds", action="store_true")
+    ap.add_argument("--legs", type=int, default=3)
     a = ap.parse_args()
+    if a.worlds:
+        test_worlds(a.legs)
+        return
     want = sorted(int(v) for v in a.samples.split(","))
     world, times, pos = bench.archipelago()
     grid = Grid.covering(world.bounds, CELL_M)

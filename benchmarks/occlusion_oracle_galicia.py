@@ -11,15 +11,14 @@ Run: ``python benchmarks/occlusion_oracle_galicia.py RUN_DIR XMIN YMIN XMAX YMAX
 (metric frame of the run's world), e.g. a ``securezone run --no-occlusion`` folder and
 ``-330000 -230000 -230000 -140000 80`` for the Galician end of the default barrier.
 
-``--drop-slivers``: after each step the oracle drops the parts of X of zero width (area
-under 1e-6 m² and nothing left after an inner buffer of 1e-7 m). GEOS leaves such
-parts along a coast edge that is the boundary of both O and a robot's visible polygon
-(an edge that faces the robot is seen, yet ``O - V`` keeps it as a polygon of area
-~1e-9 m²); buffered by vbar dt at the next step, such a line becomes a region of X no
-intruder could hold. On the Seto run (Iyo-nada box, ``-150000 -75000 -90000 -20000``)
-the plain oracle then reports 0.3-0.9 % of "violation" at samples 80-100, where the
-raster's cells cut by the line are seen by the robot facing it; with the slivers
-dropped there is none (docs/visibility.md).
+``--regular``: the oracle snaps X to 1e-6 m after each step
+(``LineOfSightOracle(regular=True)``). GEOS leaves parts of ``O - V`` of zero width
+(separate lines and spikes on polygons, area ~1e-9 m²) along a boundary that X shares
+with a visible polygon, e.g. a coast edge that faces the robot; buffered by vbar dt at
+the next step such a line becomes a region of X no intruder could hold. On the Seto run
+(Iyo-nada box, ``-150000 -75000 -90000 -20000``) the plain oracle then reports 0.3-0.9 %
+of "violation" at samples 80-100; with ``--regular`` there is none
+(docs/visibility.md).
 """
 
 import sys
@@ -37,20 +36,9 @@ from securezone.observer.visibility import occlusion_for  # noqa: E402
 from securezone.proof.run import Run  # noqa: E402
 from securezone.world.grid import Grid, rasterize  # noqa: E402
 
-drop = "--drop-slivers" in sys.argv
-if drop:
-    sys.argv.remove("--drop-slivers")
-
-
-class SliverFreeOracle(lo.LineOfSightOracle):
-    """The line-of-sight oracle without GEOS's zero-width parts of X (see above)."""
-
-    def update(self, t, positions):
-        super().update(t, positions)
-        parts = [q for q in shapely.get_parts(self.X)
-                 if q.area >= 1e-6 or not shapely.buffer(q, -1e-7).is_empty]
-        self.X = shapely.union_all(parts) if parts else shapely.Polygon()
-
+regular = "--regular" in sys.argv
+if regular:
+    sys.argv.remove("--regular")
 
 r = Run.load(sys.argv[1])
 W = r.world.geometry
@@ -66,7 +54,7 @@ d, vbar = r.detection_range, r.intruder_speed
 obs = {o: Observer(wr, ObserverSettings(detection_range=d, intruder_speed=vbar,
                                          occlusion=occlusion_for(W, d, h, o)))
        for o in (True, False)}
-ora = (SliverFreeOracle if drop else lo.LineOfSightOracle)(w, d, vbar)
+ora = lo.LineOfSightOracle(w, d, vbar, regular=regular)
 ora._edges = lo.edges(W)  # the full world's coast: the box's sides do not block
 t0 = time.perf_counter()
 for k in range(steps):
