@@ -49,12 +49,24 @@ boundary. With a position error the wedges are not used: the second term is the 
 to the cells that meet the disk and are not seen (an exact Euclidean distance
 transform, squares to squares).
 
+Partly hidden cells
+-------------------
+Without position error or open boundary, a cell of X that meets a disk but that no
+robot sees whole is judged on its ``CSUB x CSUB`` sub-squares (:func:`_union_bound`):
+after the sample, X lies in ``X(t_{k-1}) + r D`` and outside every robot's ``V(a)``,
+so a sub-square may hold X only if no robot sees it whole and it lies within
+``r = vbar dt`` of a sub-square that may have held X at the last sample
+(:class:`SubcellState` keeps those of each such cell for one sample). A cell left with
+none is raised; X behind a sliding shadow edge then moves ``r`` a step at the
+resolution ``h / CSUB``, not a whole cell.
+
 The outer approximation keeps the plain disk of radius ``d + E``: it over-estimates
 what was seen, which is what an outer bound may do.
 
-Why one module of over 600 lines: the shadow-wedge geometry, its numba kernels and
-the safe-side rasterization are one derivation (the proof of the inner bound reads
-them together); the kernels are short and named after the steps above.
+Why one module of over 1,000 lines: the shadow-wedge geometry, its numba kernels,
+the safe-side rasterization and the sub-square union over the same wedges are one
+derivation (the proof of the inner bound reads them together); the kernels are short
+and named after the steps above.
 """
 
 from __future__ import annotations
