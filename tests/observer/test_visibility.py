@@ -477,3 +477,38 @@ def test_band_bounded_over_long_runs(name):
     for k, c in checks:
         assert c.violation <= STRICT_M2, f"sample {k}: {c.violation:.2f} m² outside the oracle's S"
     _assert_band_bounded(checks, 1.0)
+
+
+@pytest.mark.parametrize("seed", range(4))
+def test_sub_squares_random_lands(seed):
+    """The observer with the sub-squares on the random star lands of
+    ``test_footprint_random_lands`` (concave, spikes thinner than a cell), three robots on
+    straight legs between random sea points, 80 samples: no violation of the regularized
+    oracle beyond noise at any fifth sample (at most 0.06 m², measured; the same with and
+    without the sub-squares)."""
+    rng = np.random.default_rng(100 + seed)
+    sea = shapely.Polygon(np.c_[[0, 3000, 3000, 1800, 1500, 1200, 0], [0, 0, 2000, 2000, 1300, 2000, 2000]])
+    lands = [_star(rng, rng.uniform([500, 400], [2500, 1600]), rng.uniform(80, 400), int(rng.integers(5, 14)))
+             for _ in range(int(rng.integers(2, 6)))]
+    w = shapely.difference(sea, shapely.union_all(lands))
+    w = max(shapely.get_parts(w), key=lambda g: g.area)
+    grid = Grid.covering(w.bounds, H)
+    pts = []
+    while len(pts) < 18:
+        p = rng.uniform([100, 100], [2900, 1900])
+        if shapely.contains_xy(w, *p):
+            pts.append(p)
+    legs = np.array(pts).reshape(3, 6, 2)
+    steps = 80
+    s = np.linspace(0, 5, steps)
+    obs = Observer(rasterize(grid, w), ObserverSettings(detection_range=D, intruder_speed=VBAR,
+                                                        occlusion=occlusion_for(w, D, H)))
+    ora = lo.LineOfSightOracle(w, D, VBAR, regular=True)
+    for k in range(steps):
+        i = min(int(s[k]), 4)
+        p = legs[:, i] * (1 - (s[k] - i)) + legs[:, i + 1] * (s[k] - i)
+        (obs.start if k == 0 else obs.update)(k * DT, p)
+        (ora.start if k == 0 else ora.update)(k * DT, p)
+        if k % 5 == 0 or k == steps - 1:
+            c = orc.compare(obs.secure_inner(), grid.x0, grid.y0, H, w, ora.secure())
+            assert c.violation <= STRICT_M2, f"sample {k}: {c.violation:.2f} m² outside the oracle's S"
