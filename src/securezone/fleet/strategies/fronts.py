@@ -1212,6 +1212,7 @@ class FrontsStrategy(Strategy):
             "robots_short_max": int(unheld.max(initial=0)),
             "smooth_m": float(self._smooth),
         }
+        self._straighten(spline, t0 + knots, pts, detours)
         info["detours"] = int(sum(len(v) for v in detours.values()))
         return FrontsPlan(knots=t0 + knots, points=pts, active=active, spline=spline,
                           sweep_time=sweep_time, fronts=nfronts, max_gap=gaps, info=info, tau=tau,
@@ -1228,18 +1229,63 @@ class FrontsStrategy(Strategy):
         """
         out: dict[int, dict[int, Array]] = {}
         paths = None
+        h = self._grid.h
+        geom = getattr(self.world, "geometry", None)
+        if geom is not None:
+            shapely.prepare(geom)
         for k in range(len(pts) - 1):
-            bad = self._crossing_land(pts[k], pts[k + 1])
-            for q in bad:
+            bad = set(self._crossing_land(pts[k], pts[k + 1]))
+            if geom is not None:  # land thinner than a cell: the raster does not see it
+                bad |= set(np.flatnonzero(_outside_along(geom, pts[k], pts[k + 1], 0.25 * h)
+                                          > 0.5 * h).tolist())
+            for q in sorted(bad):
                 if paths is None:
                     paths = self._paths()
                 a, b = pts[k, q], pts[k + 1, q]
                 chord = float(np.linalg.norm(b - a))
-                path = paths.path(a, b[None, :], limit=4.0 * chord + 8.0 * self._grid.h)
+                path = paths.path(a, b[None, :], limit=4.0 * chord + 8.0 * h)
                 if path is None or len(path) < 2:
                     continue
-                out.setdefault(k, {})[q] = np.vstack([a, path[1:-1], b])
+                path = np.vstack([a, path[1:-1], b])
+                if geom is not None and len(path) > 2:
+                    # keep whichever stays nearer the sea (a path on cells that touch O can
+                    # cross a sliver of land too)
+                    worst = _outside_along(geom, path[:-1], path[1:], 0.25 * h).max()
+                    if worst >= _outside_along(geom, a[None], b[None], 0.25 * h)[0]:
+                        continue
+                out.setdefault(k, {})[q] = path
         return out
+
+    def _straighten(self, spline, knots: Array, pts: Array, detours: dict[int, dict[int, Array]],
+                    samples: int = 7) -> None:
+        """Chords for the knot intervals where the spline bows over land.
+
+        The shape-preserving cubic stays in the box of its two knot points, not on the
+        chord between them: over a long (waited) knot step it bowed 614 m over land
+        where the chord stayed at sea (Seto sea, a 24 km move in 4 h). Where the
+        spline goes more than half a cell outside O and the chord less, the robot's
+        reference follows the chord (a two-point detour).
+        """
+        geom = getattr(self.world, "geometry", None)
+        if geom is None or len(knots) < 2:
+            return
+        h = self._grid.h
+        K, n = len(knots), pts.shape[1]
+        u = (np.arange(samples) + 1.0) / (samples + 1.0)
+        tt = knots[:-1, None] + u[None, :] * np.diff(knots)[:, None]
+        W = spline(tt.ravel()).reshape(K - 1, samples, n, 2)
+        inside = shapely.contains_xy(geom, W[..., 0].ravel(), W[..., 1].ravel()).reshape(K - 1, samples, n)
+        cand = np.argwhere(~inside.all(axis=1))
+        for k, q in cand:
+            if q in detours.get(int(k), {}):
+                continue
+            out_pts = W[k, :, q][~inside[k, :, q]]
+            bow = float(shapely.distance(geom, shapely.points(out_pts)).max())
+            if bow <= 0.5 * h:
+                continue
+            a, b = pts[k, q], pts[k + 1, q]
+            if _outside_along(geom, a[None], b[None], 0.25 * h)[0] < bow:
+                detours.setdefault(int(k), {})[int(q)] = np.vstack([a, b])
 
     # ------------------------------------------------------------------ running
     @property
@@ -1352,6 +1398,25 @@ class FrontsStrategy(Strategy):
         for p in parts:
             out.extend([p, np.full((1, 2), np.nan)])
         return np.vstack(out[:-1])
+
+
+def _outside_along(geom, a: Array, b: Array, step: float) -> Array:
+    """Largest distance (m) outside ``geom`` of the points every ``step`` along each
+    segment ``a[i] -> b[i]`` (0 for a segment that stays in it)."""
+    a = np.asarray(a, float).reshape(-1, 2)
+    b = np.asarray(b, float).reshape(-1, 2)
+    L = np.linalg.norm(b - a, axis=1)
+    m = np.maximum(2, np.ceil(L / step).astype(int) + 1)
+    seg = np.repeat(np.arange(len(a)), m)
+    u = np.concatenate([np.linspace(0.0, 1.0, int(k)) for k in m])
+    p = a[seg] + u[:, None] * (b[seg] - a[seg])
+    out = ~shapely.contains_xy(geom, p[:, 0], p[:, 1])
+    d = np.zeros(len(p))
+    if out.any():
+        d[out] = shapely.distance(geom, shapely.points(p[out]))
+    worst = np.zeros(len(a))
+    np.maximum.at(worst, seg, d)
+    return worst
 
 
 def _widest(pos: Array, move: Array, dist: Array, reach: float,
