@@ -275,6 +275,21 @@ def occlusion_of(world, range_m: float, cell_m: float, enabled: bool = True) -> 
 
 # --- kernels ------------------------------------------------------------------------
 @nb.njit(cache=True, inline="always")
+def _wedge_box(ax, ay, sx, sy, tx, ty):
+    """Bounding box of the shadow wedge of edge ``s -> t`` seen from ``a`` (unbounded
+    on the sides the wedge opens toward)."""
+    w0 = sx - ax
+    w1 = tx - ax
+    xlo = -np.inf if min(w0, w1) < 0 else min(sx, tx)
+    xhi = np.inf if max(w0, w1) > 0 else max(sx, tx)
+    w0 = sy - ay
+    w1 = ty - ay
+    ylo = -np.inf if min(w0, w1) < 0 else min(sy, ty)
+    yhi = np.inf if max(w0, w1) > 0 else max(sy, ty)
+    return xlo, xhi, ylo, yhi
+
+
+@nb.njit(cache=True, inline="always")
 def _seg_dist(ax, ay, px, py, qx, qy):
     """Distance from ``a`` to the segment ``[p, q]``."""
     ux = qx - px
@@ -596,14 +611,7 @@ def seen_cells_dist(ax, ay, radius, err, x0, y0, h, i0, j0, ni, nj,
                 if (sx - ax) * (ty - ay) - (sy - ay) * (tx - ax) < 0.0:
                     sx, sy, tx, ty = tx, ty, sx, sy
                 # the wedge's bounding box, clipped to the window
-                w0 = sx - ax
-                w1 = tx - ax
-                xlo = -np.inf if min(w0, w1) < 0 else min(sx, tx)
-                xhi = np.inf if max(w0, w1) > 0 else max(sx, tx)
-                w0 = sy - ay
-                w1 = ty - ay
-                ylo = -np.inf if min(w0, w1) < 0 else min(sy, ty)
-                yhi = np.inf if max(w0, w1) > 0 else max(sy, ty)
+                xlo, xhi, ylo, yhi = _wedge_box(ax, ay, sx, sy, tx, ty)
                 ja = max(int(math.floor((max(xlo, wx0 - h) - wx0) / h)) - 1, 0)
                 jb = min(int(math.floor((min(xhi, wx0 + (nj + 1) * h) - wx0) / h)) + 1, nj - 1)
                 ia = max(int(math.floor((max(ylo, wy0 - h) - wy0) / h)) - 1, 0)
@@ -887,14 +895,7 @@ def _wedge_blocks(px, py, x0, y0, h, ni, wall, wstart, win_i0, win_j0):
             sx, sy, tx, ty = wall[w, 0], wall[w, 1], wall[w, 2], wall[w, 3]
             tol = TOL_M + 1e-12 * (abs(ax) + abs(ay) + math.hypot(tx - sx, ty - sy))
             # the wedge's bounding box (as in seen_cells_dist), in blocks of the window
-            w0 = sx - ax
-            w1 = tx - ax
-            xlo = -np.inf if min(w0, w1) < 0 else min(sx, tx)
-            xhi = np.inf if max(w0, w1) > 0 else max(sx, tx)
-            w0 = sy - ay
-            w1 = ty - ay
-            ylo = -np.inf if min(w0, w1) < 0 else min(sy, ty)
-            yhi = np.inf if max(w0, w1) > 0 else max(sy, ty)
+            xlo, xhi, ylo, yhi = _wedge_box(ax, ay, sx, sy, tx, ty)
             ba = max(int(math.floor((max(ylo, wy0 - side) - h - wy0) / side)), 0)
             bb = min(int(math.floor((min(yhi, wy0 + (nb + 1) * side) + h - wy0) / side)), nb - 1)
             ca = max(int(math.floor((max(xlo, wx0 - side) - h - wx0) / side)), 0)
