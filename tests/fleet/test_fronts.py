@@ -308,3 +308,13 @@ def test_a_deep_inlet_gets_a_sentinel_or_a_warning():
     with pytest.warns(InputWarning, match="1 inlet"):
         st.reset(_fjord_world(), 30)
     assert st.plan.info["unguarded_inlets"] == 1 and st.plan.info["unguarded_inlets_km2"] > 1.0
+
+
+def test_linear_references_plan_too():
+    """`spline: linear` (references on the chords) plans and stays pure."""
+    sea, mouth = _basin(3, seed=3)
+    st = FrontsStrategy(FrontsParams(seeds=(), knot_dt=120.0, spline="linear"))
+    st.configure(_ctx())
+    x = st.reset(World(geometry=sea, mouth=mouth), 30)
+    t = 0.5 * st.duration
+    np.testing.assert_array_equal(st.references(t, x).w, st.references(t, None).w)

@@ -1235,9 +1235,10 @@ class FrontsStrategy(Strategy):
             shapely.prepare(geom)
         for k in range(len(pts) - 1):
             bad = set(self._crossing_land(pts[k], pts[k + 1]))
+            chord_out = None
             if geom is not None:  # land thinner than a cell: the raster does not see it
-                bad |= set(np.flatnonzero(_outside_along(geom, pts[k], pts[k + 1], 0.25 * h)
-                                          > 0.5 * h).tolist())
+                chord_out = _outside_along(geom, pts[k], pts[k + 1], 0.25 * h)
+                bad |= set(np.flatnonzero(chord_out > 0.5 * h).tolist())
             for q in sorted(bad):
                 if paths is None:
                     paths = self._paths()
@@ -1247,11 +1248,10 @@ class FrontsStrategy(Strategy):
                 if path is None or len(path) < 2:
                     continue
                 path = np.vstack([a, path[1:-1], b])
-                if geom is not None and len(path) > 2:
+                if chord_out is not None and len(path) > 2:
                     # keep whichever stays nearer the sea (a path on cells that touch O can
                     # cross a sliver of land too)
-                    worst = _outside_along(geom, path[:-1], path[1:], 0.25 * h).max()
-                    if worst >= _outside_along(geom, a[None], b[None], 0.25 * h)[0]:
+                    if _outside_along(geom, path[:-1], path[1:], 0.25 * h).max() >= chord_out[q]:
                         continue
                 out.setdefault(k, {})[q] = path
         return out
@@ -1267,8 +1267,8 @@ class FrontsStrategy(Strategy):
         reference follows the chord (a two-point detour).
         """
         geom = getattr(self.world, "geometry", None)
-        if geom is None or len(knots) < 2:
-            return
+        if geom is None or len(knots) < 2 or isinstance(spline, LinearPath):
+            return  # (linear references already follow the chords)
         h = self._grid.h
         K, n = len(knots), pts.shape[1]
         u = (np.arange(samples) + 1.0) / (samples + 1.0)
