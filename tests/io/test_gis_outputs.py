@@ -176,28 +176,19 @@ def test_kml_has_timespans(lonlat_run):
     assert shapely.difference(g, rec["world"]).area < 1e-6 * g.area
 
 
+def _observe_patrol(out, crs: str) -> int:
+    """`securezone observe` of the example patrol on a metric box, with ``--crs``."""
+    return main(["observe", str(ROOT / "examples" / "patrol.csv"), "--range", "900",
+                 "--intruder-speed", "1", "--bbox", "0,0,20000,8000", "--crs", crs,
+                 "--out", str(out), "--no-progress"])
+
+
 def test_metric_run_carries_the_given_crs(tmp_path, capsys):
     import pyogrio
     import rasterio
 
     out = tmp_path / "m"
-    rc = main(
-        [
-            "observe",
-            str(ROOT / "examples" / "patrol.csv"),
-            "--range",
-            "900",
-            "--intruder-speed",
-            "1",
-            "--bbox",
-            "0,0,20000,8000",
-            "--crs",
-            "EPSG:32630",
-            "--out",
-            str(out),
-            "--no-progress",
-        ]
-    )
+    rc = _observe_patrol(out, "EPSG:32630")
     assert rc == 0, capsys.readouterr().err
     with rasterio.open(out / "secure_zone.tif") as ds:
         assert ds.crs.to_epsg() == 32630
@@ -206,26 +197,7 @@ def test_metric_run_carries_the_given_crs(tmp_path, capsys):
         == 32630
     )
     assert not (out / "secure_zone.kml").exists()  # KML is lon/lat only
-    assert (
-        main(
-            [
-                "observe",
-                str(ROOT / "examples" / "patrol.csv"),
-                "--range",
-                "900",
-                "--intruder-speed",
-                "1",
-                "--bbox",
-                "0,0,20000,8000",
-                "--crs",
-                "EPSG:nope",
-                "--out",
-                str(tmp_path / "x"),
-                "--no-progress",
-            ]
-        )
-        == 2
-    )
+    assert _observe_patrol(tmp_path / "x", "EPSG:nope") == 2
     assert not (tmp_path / "x").exists()
 
 
