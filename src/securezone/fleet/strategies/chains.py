@@ -195,39 +195,59 @@ class SeaPaths:
         self._cols = np.empty(len(order), np.int64)
         self._rows[order], self._cols[order] = ii, jj
 
-    def path(self, start: Array, goals: Array, limit: float = np.inf) -> Array | None:
-        """Polyline (cell centres) from ``start`` to the nearest of ``goals`` through the sea.
-
-        ``None`` when no goal is reachable within ``limit`` metres.
-        """
+    def node(self, p: Array) -> int:
+        """Graph node of the cell holding point ``p`` (``-1``: not on the sea)."""
         g = self.grid
-        xc, yc = g.centers()
-        si, sj = g.cell_of(start[0], start[1])
-        si, sj = int(np.clip(si, 0, g.ny - 1)), int(np.clip(sj, 0, g.nx - 1))
-        s = int(self.index[si, sj])
+        i, j = g.cell_of(p[0], p[1])
+        return int(self.index[int(np.clip(i, 0, g.ny - 1)), int(np.clip(j, 0, g.nx - 1))])
+
+    def tree(self, start: Array, limit: float = np.inf) -> tuple[int, Array, Array] | None:
+        """Shortest paths from ``start``: its node, distances (m) and predecessors of
+        every node (``None`` when ``start`` is not on the sea)."""
+        s = self.node(start)
         if s < 0:
-            return None
-        gi, gj = g.cell_of(goals[:, 0], goals[:, 1])
-        ok = (gi >= 0) & (gi < g.ny) & (gj >= 0) & (gj < g.nx)
-        nodes = self.index[gi[ok], gj[ok]]
-        nodes = nodes[nodes >= 0]
-        if not len(nodes):
             return None
         # the graph holds both directions of every step: as a directed graph scipy
         # uses it as it is (undirected, it converts it to CSC at every call: 38 s of
         # the bay plan's 297 s)
         dist, pred = dijkstra(self.graph, directed=True, indices=s, return_predecessors=True,
                               limit=limit)
-        d = dist[nodes]
-        if not np.isfinite(d).any():
-            return None
-        q = int(nodes[int(np.argmin(d))])
+        return s, dist, pred
+
+    def walk(self, s: int, pred: Array, q: int) -> Array:
+        """Polyline (cell centres) from node ``s`` to node ``q`` along ``pred``."""
+        xc, yc = self.grid.centers()
         chain = [q]
         while chain[-1] != s and pred[chain[-1]] >= 0:
             chain.append(int(pred[chain[-1]]))
         chain.reverse()
         c = np.asarray(chain)
         return np.column_stack([xc[self._cols[c]], yc[self._rows[c]]])
+
+    def nodes(self, pts: Array) -> Array:
+        """Graph nodes of the cells holding ``pts`` (``-1`` where not on the sea)."""
+        g = self.grid
+        gi, gj = g.cell_of(pts[:, 0], pts[:, 1])
+        ok = (gi >= 0) & (gi < g.ny) & (gj >= 0) & (gj < g.nx)
+        out = -np.ones(len(pts), np.int64)
+        out[ok] = self.index[gi[ok], gj[ok]]
+        return out
+
+    def path(self, start: Array, goals: Array, limit: float = np.inf) -> Array | None:
+        """Polyline (cell centres) from ``start`` to the nearest of ``goals`` through the sea.
+
+        ``None`` when no goal is reachable within ``limit`` metres.
+        """
+        nodes = self.nodes(goals)
+        nodes = nodes[nodes >= 0]
+        tr = self.tree(start, limit) if len(nodes) else None
+        if tr is None:
+            return None
+        s, dist, pred = tr
+        d = dist[nodes]
+        if not np.isfinite(d).any():
+            return None
+        return self.walk(s, pred, int(nodes[int(np.argmin(d))]))
 
 
 def advance_along(path: Array, dist: float) -> tuple[Array, Array]:

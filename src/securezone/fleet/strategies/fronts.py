@@ -68,7 +68,7 @@ from typing import Any
 import numpy as np
 import shapely
 from scipy.interpolate import CubicSpline, PchipInterpolator
-from scipy.ndimage import distance_transform_edt, label
+from scipy.ndimage import binary_dilation, distance_transform_edt, label
 from scipy.optimize import linear_sum_assignment
 from scipy.sparse import coo_matrix
 from scipy.sparse.csgraph import dijkstra
@@ -92,6 +92,7 @@ from .chains import (
     simultaneous_peaks,
     smooth_polyline,
 )
+from .cleaners import CleanerSquad
 
 __all__ = [
     "FrontsParams",
@@ -217,6 +218,14 @@ class FrontsParams:
         (:func:`~securezone.fleet.strategies.chains.chain_slots`); ``None``: none (the robots
         move toward the equal spacing at ``reference_speed``, lagging behind the front
         while their chain stays closed).
+    cleaners
+        Robots kept back from the chains that read the secure zone at each sample and
+        look into what leaked behind the fronts (:mod:`~securezone.fleet.strategies.cleaners`;
+        the observer then runs during the mission). With line-of-sight footprints a
+        chain cannot see behind every headland it passes.
+    cleaner_lag_s
+        A cleaner with no leak to look into waits near the end of a front where it was
+        this long ago (s).
     """
 
     reference_speed: float | None = None
@@ -244,6 +253,8 @@ class FrontsParams:
     opening_m: float | None = None
     max_sentinels: int | None = None
     respace_budget: float | None = None
+    cleaners: int = 0
+    cleaner_lag_s: float = 1800.0
 
     def __post_init__(self) -> None:
         checks = {
@@ -265,6 +276,8 @@ class FrontsParams:
             "smooth_m": self.smooth_m is None or self.smooth_m >= 0,
             "opening_m": self.opening_m is None or self.opening_m >= 0,
             "max_sentinels": self.max_sentinels is None or self.max_sentinels >= 0,
+            "cleaners": self.cleaners >= 0,
+            "cleaner_lag_s": self.cleaner_lag_s >= 0,
         }
         for key, ok in checks.items():
             if not ok:
@@ -306,7 +319,7 @@ class FrontsParams:
                 if not isinstance(value, bool):
                     raise InputError(f"{key} must be true or false, got {value!r}")
                 kw[key] = value
-            elif key in ("max_seeds", "fill_islets_cells", "max_sentinels"):
+            elif key in ("max_seeds", "fill_islets_cells", "max_sentinels", "cleaners"):
                 if isinstance(value, bool) or not isinstance(value, int):
                     raise InputError(f"{key} must be a whole number, got {value!r}")
                 kw[key] = value
@@ -593,6 +606,10 @@ class FrontsStrategy(Strategy):
         self._seeds_m: Array = np.zeros((0, 2))
         self._sentinels: Array = np.zeros((0, 2))
         self._info: dict[str, Any] = {}
+        self.squad: CleanerSquad | None = None
+        self._paths_memo: SeaPaths | None = None
+        # cleaners read the secure zone (the observer runs online)
+        self.needs_secure_zone = self.params.cleaners > 0
 
     @classmethod
     def from_params(cls, params: Mapping[str, Any]) -> FrontsStrategy:
@@ -655,6 +672,10 @@ class FrontsStrategy(Strategy):
         made together, each from the previous one's result.
         """
         cell, spacing, v, r0, vref = self._settings()
+        n_clean = self.params.cleaners
+        if n_clean >= robots:
+            raise InputError(f"strategy.cleaners ({n_clean}) must be fewer than the robots ({robots})")
+        robots -= n_clean  # the fronts and sentinels get the others
         if self.context.open_boundary and self.params.from_mouth and world.mouth is not None:
             raise InputError("open_boundary lets intruders in behind a front that leaves the mouth: "
                              "set strategy.from_mouth: false (fronts from seeds toward the mouth)")
@@ -755,6 +776,8 @@ class FrontsStrategy(Strategy):
                 f"close off the inlets they leave out, got {robots}: use at least "
                 f"{need + len(sentinels)} robots, a longer range or smaller cells")
         self._sentinels = sentinels
+        # what the cleaners leave alone: inlets closed off or left out (never swept)
+        self._excluded = binary_dilation(guarded | unguarded, iterations=1)
         self._grid, self._T, self._sea = grid, T, full_sea
         self._contours = None  # front_points' contour generator of this T (built on first use)
         self._plan_sea = sea
@@ -797,10 +820,19 @@ class FrontsStrategy(Strategy):
             "seen_fraction": float(seen.sum() / max(1, int(full_sea.sum()))),
             **{f"arithmetic_{k}": float(x) for k, x in self._arith.items()},
         })
+        self.squad = None
         ref = self.references(t0, np.zeros((robots, 4)))
-        sp = np.linalg.norm(ref.dw, axis=1)
-        theta = np.arctan2(ref.dw[:, 1], ref.dw[:, 0])
-        return np.column_stack([ref.w, theta, np.maximum(sp, 0.05)])
+        x0 = np.column_stack([ref.w, np.arctan2(ref.dw[:, 1], ref.dw[:, 0]),
+                              np.maximum(np.linalg.norm(ref.dw, axis=1), 0.05)])
+        if n_clean:
+            # cleaners start at the ends of the first fronts, in turn
+            ends = [p[[0, -1]] for p in self.front_points(t0) if not np.allclose(p[0], p[-1])]
+            ends = np.vstack(ends) if ends else x0[:, :2]
+            start = self._snap(ends[np.arange(n_clean) % len(ends)])
+            self.squad = CleanerSquad(self, start, vref, lag_s=self.params.cleaner_lag_s)
+            self.plan.info["cleaners"] = n_clean
+            x0 = np.vstack([x0, np.column_stack([start, np.zeros(n_clean), np.full(n_clean, 0.05)])])
+        return x0
 
     def _reach_through_narrows(self, grid, full_sea, T, mouth_src, seeds, r0, v, f, q, big_m2) -> Array:
         """Arrival times through narrow passages into large parts the opened sea cuts off.
@@ -985,6 +1017,12 @@ class FrontsStrategy(Strategy):
         G = coo_matrix((np.concatenate([ww, ww]), (np.concatenate([rr, cc]), np.concatenate([cc, rr]))),
                        shape=(nn, nn)).tocsr()
         return SeaPaths(self._grid, G, idx)
+
+    def _paths_cached(self) -> SeaPaths:
+        """:meth:`_paths`, built once."""
+        if self._paths_memo is None:
+            self._paths_memo = self._paths()
+        return self._paths_memo
 
     def _crossing_land(self, a: Array, b: Array) -> list[int]:
         """Robots whose straight move from ``a`` to ``b`` passes over a cell off the planning sea."""
@@ -1296,7 +1334,25 @@ class FrontsStrategy(Strategy):
     def references(
         self, t: float, fleet_state: Array, secure_zone: SecureZoneView | None = None
     ) -> Reference:
-        """Reference points at ``t`` (a function of ``t`` only: the plan's spline)."""
+        """Reference points at ``t``: the plan's spline (a function of ``t`` only), and
+        the cleaners' paths, re-planned at each new secure zone (:mod:`.cleaners`)."""
+        plan = self._need()
+        n = plan.points.shape[1]
+        if self.squad is not None:
+            if secure_zone is not None:
+                self.squad.update(secure_zone)
+            ref = self._plan_references(t)
+            wc, dwc = self.squad.references(t)
+            w = np.vstack([ref.w, wc])
+            dw = np.vstack([ref.dw, dwc])
+            ddw = np.vstack([ref.ddw, np.zeros_like(wc)])
+            idle = np.zeros(len(w), bool)
+            idle[n:] = np.linalg.norm(dwc, axis=1) == 0
+            return Reference(*self._loiter(t, w, dw, ddw, idle))
+        return self._plan_references(t)
+
+    def _plan_references(self, t: float) -> Reference:
+        """The plan's reference points at ``t`` (its spline, detours and holding circles)."""
         plan = self._need()
         n = plan.points.shape[1]
         t_end = float(plan.spline.x[-1])
@@ -1324,6 +1380,11 @@ class FrontsStrategy(Strategy):
                     dw[q] = tan * (L / max(span, 1e-9))
                     ddw[q] = 0.0
                     idle[q] = False
+        return Reference(*self._loiter(t, w, dw, ddw, idle))
+
+    def _loiter(self, t: float, w: Array, dw: Array, ddw: Array, idle: Array) -> tuple[Array, Array, Array]:
+        """Holding circles for the ``idle`` robots (within the robots' sea)."""
+        n = len(w)
         if idle.any():
             # a robot that holds circles slowly about its point: a unicycle cannot stop
             # (det A = -v in eq. 1), and one left at its lowest speed drifts off
@@ -1342,7 +1403,7 @@ class FrontsStrategy(Strategy):
             w[idle] = w[idle] + r * np.hstack([c, sn])
             dw[idle] = r * om * np.hstack([-sn, c])
             ddw[idle] = -r * om * om * np.hstack([c, sn])
-        return Reference(w, dw, ddw)
+        return w, dw, ddw
 
     def _need(self) -> FrontsPlan:
         if self.plan is None:
@@ -1356,6 +1417,8 @@ class FrontsStrategy(Strategy):
             list(q) for q in self.params.seeds]
         if self.plan is not None:
             d.update(self.plan.info)
+        if self.squad is not None:
+            d["cleaners_log"] = dict(self.squad.log)
         return {k: (None if isinstance(v, float) and not math.isfinite(v) else v) for k, v in d.items()}
 
     def front_points(self, t: float) -> list[Array]:
