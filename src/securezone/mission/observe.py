@@ -33,8 +33,10 @@ from ..world.sea import World, load_world
 
 __all__ = ["Observation", "check_crs", "observe", "world_for_tracks", "write_observation"]
 
-#: packed possible sets are stored up to this many cell-samples (about 500 MB)
-STORE_POSSIBLE_MAX_CELL_SAMPLES = 4e9
+#: possible sets are stored up to this many cell-samples: 5 GB packed, held compressed
+#: plane by plane (``observer/planes.py``: 11-47x on the Biscay missions, so about
+#: 100-450 MB; a sample's plane is at most its packed size)
+STORE_POSSIBLE_MAX_CELL_SAMPLES = 4e10
 def world_for_tracks(tracks: Tracks, world: str | World | None = None,
                      bbox: Sequence[float] | None = None) -> World:
     """The world of an observation, in the tracks' frame (lon/lat or metric).

@@ -71,8 +71,12 @@ def plan_text(sc: Scenario, info: dict[str, Any]) -> str:
         f"{(info['chain_gap_max_m'] or math.nan) / 1e3:.2f} km",
         f"  robots needed: {need} (the fronts' largest simultaneous need: chains / c) + "
         f"{info.get('sentinels', 0)} sentinels at deep inlets left out of the planning sea "
-        f"(opened by {info.get('opening_m', 0) / 1e3:.2f} km); fleet "
-        f"{info['robots']}: {'OK' if need + info.get('sentinels', 0) <= info['robots'] else 'NOT ENOUGH'}",
+        f"(opened by {info.get('opening_m', 0) / 1e3:.2f} km)"
+        + (f" + {info['cleaners']} cleaners (they look into what leaks behind the fronts)"
+           if info.get("cleaners") else "")
+        + f"; fleet {info['robots']}: "
+        + ("OK" if need + info.get("sentinels", 0) + info.get("cleaners", 0) <= info["robots"]
+           else "NOT ENOUGH"),
         f"  inlets neither seen by the chains nor closed off: {info.get('unguarded_inlets', 0)} "
         f"({info.get('unguarded_inlets_km2', 0.0):.0f} km²)"
         + (": they leak behind the fronts" if info.get("unguarded_inlets") else ""),
