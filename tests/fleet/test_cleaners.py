@@ -1,10 +1,13 @@
 """Cleaners: robots of a fronts plan that read the secure zone and look into leaks.
 
 The mission test uses a basin whose north coast has two hooks (walls 100 m thick): the
-cove behind each opens away from the approaching front and its far end lies beyond the
-detection range of every robot passing its entrance, so with line-of-sight footprints the
-chain leaves intruders there, and they flow out behind it (measured: 27 % of the basin
-proven at the end without cleaners, 69 % with two).
+far end of the cove behind each is beyond the detection range of every robot passing its
+entrance, and the observer's possible set (eq. 2: dilated by ``vbar dt`` = 120 m, then
+cut to O) crosses walls that thin, so the coves' X flows out behind the chain (measured:
+27 % of the basin proven at the end without cleaners, 69 % with two). The loss is the
+dilation's, not the intruders': the continuous line-of-sight oracle loses the same with
+eq. (2)'s dilation (31.5 % proven) and nothing when X is dilated in four steps of 30 m,
+each cut to O (an intruder cannot cross the wall).
 """
 
 from __future__ import annotations

@@ -224,7 +224,8 @@ def run_mission(
         for k in range(nsamp):
             for j in range(per):
                 t = times[k] + j * sc.control_dt_s
-                if online is not None:
+                if online is not None and (view is None or view.t != online.state.t):
+                    # the zone changes at samples only: one view per sample
                     view = SecureZoneView(t=online.state.t, grid=grid, secure=online.secure_inner(),
                                           fraction=online.secure_area() / world_area)
                 ref = strategy.references(float(t), known.copy(), view)

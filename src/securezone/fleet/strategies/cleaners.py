@@ -170,7 +170,6 @@ class CleanerSquad:
         if self.t_zone is not None and zone.t <= self.t_zone:
             return
         self.t_zone = t = float(zone.t)
-        f = self.fronts
         lab, m = self.leaks(zone)
         here = np.array([self.point(q, t)[0] for q in range(len(self.cleaners))])
         pool = [q for q, c in enumerate(self.cleaners) if not c.holding]
@@ -181,7 +180,6 @@ class CleanerSquad:
             self._send(zone.grid, lab, m, here, pool, routes, targets)
             self._hold_or_give_up(t, lab, routes, targets)
         free = [q for q in pool if q not in routes and not self.cleaners[q].holding]
-        paths = f._paths_cached()
         if free:
             S = self._standby(t, len(free))
             if len(S):
@@ -189,7 +187,7 @@ class CleanerSquad:
                 cost = np.tile(cost, (1, int(np.ceil(len(free) / len(S)))))
                 for a, b in zip(*linear_sum_assignment(cost), strict=True):
                     q, goal = free[a], S[b % len(S)]
-                    path = paths.path(here[q], goal[None, :])
+                    path = self._path(here[q], goal)
                     routes[q] = path if path is not None and len(path) >= 2 else np.vstack([here[q], goal])
         for q, cl in enumerate(self.cleaners):
             cl.target = targets.get(q, (-1, 0.0))[0]
@@ -211,7 +209,6 @@ class CleanerSquad:
         a cell next to a hidden cove watches the side of the wall that intruders cross
         to (the raster's dilation does not stop at land thinner than a cell).
         """
-        paths = self.fronts._paths_cached()
         idx = np.flatnonzero(lab.ravel())
         ii, jj = np.unravel_index(idx, lab.shape)
         self.log["leak_cells_max"] = max(self.log["leak_cells_max"], int(len(idx)))
@@ -238,11 +235,20 @@ class CleanerSquad:
                 continue
             q, b = pool[a], int(cols[cc])
             goal = self.fronts._snap(near[a, b][None, :])[0]
-            route = paths.path(here[q], goal[None, :])
+            route = self._path(here[q], goal)
             routes[q] = (np.vstack([here[q], route[1:-1], goal]) if route is not None and len(route) >= 2
                          else np.vstack([here[q], goal]))
             targets[q] = (b, float(np.linalg.norm(here[q] - goal)))
         self.log["assignments"] += len(targets)
+
+    def _path(self, a: Array, b: Array) -> Array | None:
+        """A path through the sea from ``a`` to ``b``: searched within a few times the
+        straight distance first (a search of the whole bay's sea costs a tenth of a
+        second, and the runs make thousands), then without a bound."""
+        paths = self.fronts._paths_cached()
+        lim = 4.0 * float(np.linalg.norm(b - a)) + 4.0 * self.fronts._grid.h
+        path = paths.path(a, b[None, :], limit=lim)
+        return path if path is not None else paths.path(a, b[None, :])
 
     def _hold_or_give_up(self, t: float, lab: Array, routes: dict, targets: dict) -> None:
         """A leak that stays while its cleaner holds within ``d / 3`` of its goal for
@@ -272,6 +278,9 @@ class CleanerSquad:
                 targets.pop(q)
 
     def references(self, t: float) -> tuple[Array, Array]:
-        """``(k, 2)`` points and velocities of the cleaners at ``t``."""
+        """``(k, 2)`` points and velocities of the cleaners at ``t``: along their paths,
+        moved into the robots' sea (a path runs through cell centres that may lie
+        0.71 cell over land)."""
         pv = [self.point(q, t) for q in range(len(self.cleaners))]
-        return np.array([p for p, _ in pv]).reshape(-1, 2), np.array([v for _, v in pv]).reshape(-1, 2)
+        w = np.array([p for p, _ in pv]).reshape(-1, 2)
+        return self.fronts._snap(w), np.array([v for _, v in pv]).reshape(-1, 2)
