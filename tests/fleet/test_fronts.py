@@ -318,3 +318,18 @@ def test_linear_references_plan_too():
     x = st.reset(World(geometry=sea, mouth=mouth), 30)
     t = 0.5 * st.duration
     np.testing.assert_array_equal(st.references(t, x).w, st.references(t, None).w)
+
+
+def test_fronts_may_start_at_the_mouth_line():
+    # deploy_radius 0 starts the fronts on the start set itself (a planning cell out:
+    # no level line traces D = 0); it used to fail with "found no front in the sea"
+    sea, mouth = _basin(0)
+    st = FrontsStrategy(FrontsParams(seeds=(), knot_dt=120.0, deploy_radius=0.0))
+    st.configure(_ctx())
+    x = st.reset(World(geometry=sea, mouth=mouth), 12)
+    assert np.isfinite(x).all()
+    # the mouth's cells (within 1.5 cells of its line) plus a cell
+    assert x[:, 0].max() <= 3 * st._grid.h
+    st2 = FrontsStrategy(FrontsParams(seeds=(), knot_dt=120.0))
+    st2.configure(_ctx())
+    assert st2.reset(World(geometry=sea, mouth=mouth), 12)[:, 0].min() > x[:, 0].max()

@@ -155,8 +155,8 @@ class FrontsParams:
     max_seeds
         Largest number of automatic seeds tried.
     deploy_radius
-        ``r0``: the fronts start at ``D = r0`` (m; ``None``: half the sure radius), the
-        robots' disks covering what lies behind.
+        ``r0``: the fronts start at ``D = r0`` (m; ``None``: half the sure radius; at
+        least a planning cell), the robots' disks covering what lies behind.
     plan_cell
         Cell of the planning raster (m); ``None``: the mission's cell.
     knot_dt
@@ -655,6 +655,8 @@ class FrontsStrategy(Strategy):
                 )
             v = 0.95 * ar["max_advance_speed"]
         r0 = p.deploy_radius if p.deploy_radius is not None else 0.5 * ar["d_eff"]
+        # a front at D = 0 is the start set itself, which no level line traces
+        r0 = max(r0, float(p.plan_cell or ctx.cell_m))
         self._vref = vref
         self._v = v
         return cell, spacing, v, r0, vref
