@@ -119,3 +119,22 @@ def test_cleaners_recover_what_hidden_coves_leak(tmp_path):
     # measured 0.27 without and 0.69 with two cleaners
     assert frac[0] < 0.5
     assert frac[2] > frac[0] + 0.25
+
+
+def test_the_online_observer_is_the_forward_pass(tmp_path):
+    # a strategy that reads the zone runs the observer in the fleet loop; its record is
+    # the mission's forward pass (not run again): the same as running it afterwards
+    from securezone.mission.runner import observer_settings
+    from securezone.observer.pipeline import run_pass
+
+    sc = _scenario(_hooks_world(tmp_path), 8, duration_s=5400.0,
+                   strategy={"name": "fronts", "seeds": [], "knot_dt": 120.0, "cleaners": 2})
+    res = run_mission(sc, tmp_path / "online", outputs=False)
+    wr = res.raster
+    pos = [res.positions[k][res.reported[k]] for k in range(len(res.times))]
+    ref = run_pass(wr, observer_settings(sc, res.world, wr.grid), res.times, pos, store_possible=True)
+    np.testing.assert_array_equal(res.forward.secure_area, ref.secure_area)
+    np.testing.assert_array_equal(res.forward.secure_area_outer, ref.secure_area_outer)
+    for k in range(len(res.times)):
+        np.testing.assert_array_equal(res.forward.possible[k], ref.possible[k])
+    np.testing.assert_array_equal(res.forward.inner, ref.inner)

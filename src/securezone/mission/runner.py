@@ -191,7 +191,8 @@ def run_mission(
     gains = TrackingGains(kp=rs.gains.kp, kd=rs.gains.kd, heading_gain=rs.gains.heading_gain)
     n = sc.robots
     passes = 2 if sc.smoother else 1
-    bar = Progress(nsamp + passes * (nsamp + 1), "mission", progress)
+    # a strategy that reads the secure zone runs the forward pass online, in the fleet loop
+    bar = Progress(nsamp + (passes - strategy.needs_secure_zone) * (nsamp + 1), "mission", progress)
     world_area = wr.area
     # --- the fleet (strategy -> references -> eq. (1) -> positions at the sample times)
     positions = np.empty((nsamp + 1, n, 2))
@@ -214,11 +215,23 @@ def run_mission(
     # own tracking law (step_tracking)
     known = x.copy()
     strategy.report(0.0, reported[0].copy(), known.copy())
+    # samples whose masks the outputs draw (the GIS layers' frames, securezone.io.exports)
+    keep = sorted({nsamp // 2, nsamp})
+    if outputs:
+        from ..io.exports import frame_indices
+
+        keep = sorted(set(keep) | set(frame_indices(nsamp + 1, grid.ny * grid.nx, max_bytes=1e8 / passes)
+                                      .tolist()))
+    recorder, t_online = None, 0.0
     if strategy.needs_secure_zone:
         from ..observer.bound import Observer
+        from ..observer.pipeline import PassRecorder
 
         online = Observer(wr, settings)
         online.start(0.0, x[reported[0], :2], errors=errs(0))
+        # the online observer is the forward pass: recorded, not run again afterwards
+        recorder = PassRecorder(online.model, times, keep=keep, store_possible=True)
+        recorder.record(0, online.state)
     t0_fleet = time.perf_counter()
     try:
         for k in range(nsamp):
@@ -243,11 +256,14 @@ def run_mission(
             known[reported[k + 1]] = x[reported[k + 1]]
             strategy.report(float(times[k + 1]), reported[k + 1].copy(), known.copy())
             if online is not None:
+                t1 = time.perf_counter()
                 online.update(float(times[k + 1]), x[reported[k + 1], :2], errors=errs(k + 1))
+                recorder.record(k + 1, online.state)
+                t_online += time.perf_counter() - t1
             if bar is not None:
                 bar.set_postfix_str(f"fleet t={times[k + 1] / 3600:.1f} h", refresh=False)
                 bar.update(1)
-        fleet_s = time.perf_counter() - t0_fleet
+        fleet_s = time.perf_counter() - t0_fleet - (0.0 if recorder is None else t_online)
         if not np.isfinite(positions).all():
             raise InputError("the fleet simulation diverged: lower the gains or max_substep_s")
 
@@ -262,26 +278,23 @@ def run_mission(
                     bar.update(1)
             return f
 
-        mid = nsamp // 2
-        keep = sorted({mid, nsamp})
-        if outputs:  # the GIS layers' frames (securezone.io.exports), with their outer masks
-            from ..io.exports import frame_indices
-
-            keep = sorted(set(keep) | set(frame_indices(nsamp + 1, grid.ny * grid.nx, max_bytes=1e8 / passes)
-                                          .tolist()))
         t0_obs = time.perf_counter()
         pos_list = [positions[k][reported[k]] for k in range(nsamp + 1)]
         err_list = None if errors is None else [errs(k) for k in range(nsamp + 1)]
+        online_fwd = None if recorder is None else recorder.result(online.state, t_online)
         if sc.smoother:
             res = run_smoother(wr, settings, times, pos_list, keep=keep,
-                               progress=lambda stage, k, t, f: cb(stage)(k, t, f), errors=err_list)
+                               progress=lambda stage, k, t, f: cb(stage)(k, t, f), errors=err_list,
+                               forward=online_fwd)
             fwd, bwd = res.forward, res.backward
             smoothed = res.smoothed_area
+        elif online_fwd is not None:
+            fwd, bwd, smoothed = online_fwd, None, None
         else:
             fwd = run_pass(wr, settings, times, pos_list, keep=keep, store_possible=True,
                            progress=cb("forward"), errors=err_list)
             bwd, smoothed = None, None
-        observer_s = time.perf_counter() - t0_obs
+        observer_s = time.perf_counter() - t0_obs + (0.0 if recorder is None else t_online)
     finally:
         if bar is not None:
             bar.close()

@@ -93,16 +93,9 @@ def run_pass(
     """
     t0 = _time.perf_counter()
     times = np.asarray(times, dtype=float)
-    K = len(times)
-    order = np.arange(K)[::-1] if reverse else np.arange(K)
+    order = np.arange(len(times))[::-1] if reverse else np.arange(len(times))
     model = ObserverModel.build(world, settings)
-    area_in = np.zeros(K)
-    area_out = np.zeros(K)
-    keep = set(int(k) for k in keep)
-    kept: dict[int, tuple[np.ndarray, np.ndarray]] = {}
-    ny, nx = world.grid.shape
-    possible = PackedPlanes(K, ny, nx) if store_possible else None
-    world_area = max(world.area, 1e-300)
+    rec = PassRecorder(model, times, keep=keep, store_possible=store_possible, progress=progress)
     state = None
     for idx in order:
         t = -times[idx] if reverse else times[idx]
@@ -111,25 +104,60 @@ def run_pass(
             state = init(model, t, positions[idx], errors=err)
         else:
             state = step(model, state, t, positions[idx], inplace=True, errors=err)
-        area_in[idx] = state.tile_area_inner.sum() * world.grid.cell_area
-        area_out[idx] = state.tile_area_outer.sum() * world.grid.cell_area
-        if possible is not None:  # packed straight from the bounds (bound.possible_packed)
-            possible[idx] = possible_packed(model, state)
-        if idx in keep:
-            kept[idx] = secure_masks(model, state)
-        if progress is not None:
-            progress(int(idx), float(times[idx]), area_in[idx] / world_area)
-    inner, outer = secure_masks(model, state)
-    return PassResult(
-        times=times,
-        secure_area=area_in,
-        secure_area_outer=area_out,
-        possible=possible,
-        inner=inner,
-        outer=outer,
-        kept=kept,
-        elapsed_s=_time.perf_counter() - t0,
-    )
+        rec.record(int(idx), state)
+    return rec.result(state, _time.perf_counter() - t0)
+
+
+class PassRecorder:
+    """What a pass keeps of each sample: areas, the packed possible set, chosen masks.
+
+    :func:`run_pass` records its own states; a mission whose observer runs during the
+    fleet simulation (a strategy that reads the secure zone) records the online
+    observer's states instead of running the same pass again afterwards.
+
+    Parameters
+    ----------
+    model
+        The observer model of the pass.
+    times
+        ``(K,)`` sample times.
+    keep, store_possible, progress
+        As in :func:`run_pass`.
+    """
+
+    def __init__(self, model: ObserverModel, times: Sequence[float], *, keep: Sequence[int] = (),
+                 store_possible: bool = False,
+                 progress: Callable[[int, float, float], None] | None = None):
+        self.model = model
+        self.times = np.asarray(times, dtype=float)
+        K = len(self.times)
+        self.area_in = np.zeros(K)
+        self.area_out = np.zeros(K)
+        self.keep = set(int(k) for k in keep)
+        self.kept: dict[int, tuple[np.ndarray, np.ndarray]] = {}
+        ny, nx = model.grid.shape
+        self.possible = PackedPlanes(K, ny, nx) if store_possible else None
+        self.progress = progress
+        self._world_area = max(model.world.area, 1e-300)
+
+    def record(self, idx: int, state) -> None:
+        """Sample ``idx`` (original order) has observer state ``state``."""
+        cell = self.model.grid.cell_area
+        self.area_in[idx] = state.tile_area_inner.sum() * cell
+        self.area_out[idx] = state.tile_area_outer.sum() * cell
+        if self.possible is not None:  # packed straight from the bounds (bound.possible_packed)
+            self.possible[idx] = possible_packed(self.model, state)
+        if idx in self.keep:
+            self.kept[idx] = secure_masks(self.model, state)
+        if self.progress is not None:
+            self.progress(idx, float(self.times[idx]), self.area_in[idx] / self._world_area)
+
+    def result(self, state, elapsed_s: float) -> PassResult:
+        """The pass, ``state`` being its last (the masks of the last sample)."""
+        inner, outer = secure_masks(self.model, state)
+        return PassResult(times=self.times, secure_area=self.area_in, secure_area_outer=self.area_out,
+                          possible=self.possible, inner=inner, outer=outer, kept=self.kept,
+                          elapsed_s=elapsed_s)
 
 
 def unpack(packed: np.ndarray, nx: int) -> np.ndarray:
@@ -156,14 +184,17 @@ def run_smoother(
     keep: Sequence[int] = (),
     progress: Callable[[str, int, float, float], None] | None = None,
     errors: Sequence[np.ndarray | None] | None = None,
+    forward: PassResult | None = None,
 ) -> SmootherResult:
     """Forward-backward smoother of section 4.2.
 
     The complete secure zone at sample k is ``S_f(k) ∪ S_b(k)``: a cell is proven
     free when the forward pass proves no intruder can have reached it undetected, or
     the backward pass proves that any intruder there will be detected later.
+    ``forward``: the forward pass when it was already run (it must store the possible
+    sets), e.g. recorded online by :class:`PassRecorder`.
     """
-    fwd = run_pass(
+    fwd = forward if forward is not None else run_pass(
         world,
         settings,
         times,
