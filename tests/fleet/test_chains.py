@@ -149,3 +149,28 @@ def test_a_tiny_loop_keeps_its_robots_near_it():
     point = np.array([[5.0, 5.0], [5.0, 5.0]])
     slots, _, _ = chain_slots(point, True, np.array([[0.0, 0.0]]), 0.0, math.inf)
     np.testing.assert_allclose(slots, [[5.0, 5.0]])
+
+
+def test_sea_paths_start_from_a_point_on_the_edge_of_a_sea_cell():
+    # a reference moved into a sea cell may sit on its edge, which rounds to the land
+    # cell beside it: onto() puts it back on the sea so that its path is searched
+    from scipy.sparse import coo_matrix
+
+    from securezone.fleet.strategies.chains import SeaPaths
+    from securezone.fleet.strategies.fronts import sea_graph
+
+    g = Grid.covering((0.0, 0.0, 1000.0, 1000.0), 100.0)
+    sea = np.ones(g.shape, bool)
+    sea[:, 5] = False  # a wall at x in [500, 600)
+    sea[0, 5] = True  # with a gap at the bottom
+    rr, cc, ww, idx = sea_graph(sea, g.h)
+    nn = int(sea.sum())
+    G = coo_matrix((np.r_[ww, ww], (np.r_[rr, cc], np.r_[cc, rr])), shape=(nn, nn)).tocsr()
+    paths = SeaPaths(g, G, idx)
+    xc, yc = g.centers()
+    edge = np.array([xc[4] + 0.5 * g.h, yc[7]])  # the east edge of a sea cell: rounds onto the wall
+    assert paths.node(edge) < 0 and paths.path(edge, np.array([[xc[8], yc[7]]])) is None
+    p = paths.onto(edge[None, :])[0]
+    np.testing.assert_allclose(p, [xc[4], yc[7]])
+    route = paths.path(p, np.array([[xc[8], yc[7]]]))
+    assert route is not None and route[:, 1].min() <= yc[0] + 1e-9  # round the wall's end

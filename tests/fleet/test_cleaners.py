@@ -4,7 +4,7 @@ The mission test uses a basin whose north coast has two hooks (walls 100 m thick
 far end of the cove behind each is beyond the detection range of every robot passing its
 entrance, and the observer's possible set (eq. 2: dilated by ``vbar dt`` = 120 m, then
 cut to O) crosses walls that thin, so the coves' X flows out behind the chain (measured:
-27 % of the basin proven at the end without cleaners, 69 % with two). The loss is the
+27 % of the basin proven at the end without cleaners, 62 % with two). The loss is the
 dilation's, not the intruders': the continuous line-of-sight oracle loses the same with
 eq. (2)'s dilation (31.5 % proven) and nothing when X is dilated in four steps of 30 m,
 each cut to O (an intruder cannot cross the wall).
@@ -116,7 +116,7 @@ def test_cleaners_recover_what_hidden_coves_leak(tmp_path):
         frac[k] = res.summary["secured_fraction_final"]
         dist = shapely.distance(res.world.geometry, shapely.points(res.positions.reshape(-1, 2)))
         assert dist.max() <= res.raster.grid.h  # cleaners too stay at sea
-    # measured 0.27 without and 0.69 with two cleaners
+    # measured 0.27 without and 0.62 with two cleaners
     assert frac[0] < 0.5
     assert frac[2] > frac[0] + 0.25
 

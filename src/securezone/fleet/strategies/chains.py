@@ -197,9 +197,7 @@ class SeaPaths:
 
     def node(self, p: Array) -> int:
         """Graph node of the cell holding point ``p`` (``-1``: not on the sea)."""
-        g = self.grid
-        i, j = g.cell_of(p[0], p[1])
-        return int(self.index[int(np.clip(i, 0, g.ny - 1)), int(np.clip(j, 0, g.nx - 1))])
+        return int(self.nodes(np.asarray(p, float).reshape(1, 2))[0])
 
     def tree(self, start: Array, limit: float = np.inf) -> tuple[int, Array, Array] | None:
         """Shortest paths from ``start``: its node, distances (m) and predecessors of
@@ -227,11 +225,35 @@ class SeaPaths:
     def nodes(self, pts: Array) -> Array:
         """Graph nodes of the cells holding ``pts`` (``-1`` where not on the sea)."""
         g = self.grid
+        pts = np.asarray(pts, float).reshape(-1, 2)
         gi, gj = g.cell_of(pts[:, 0], pts[:, 1])
-        ok = (gi >= 0) & (gi < g.ny) & (gj >= 0) & (gj < g.nx)
         out = -np.ones(len(pts), np.int64)
+        ok = (gi >= 0) & (gi < g.ny) & (gj >= 0) & (gj < g.nx)
         out[ok] = self.index[gi[ok], gj[ok]]
         return out
+
+    def onto(self, pts: Array) -> Array:
+        """``pts``, each one whose cell is off the sea moved to the centre of the nearest
+        of the 8 cells around it that is on it (a point moved into a sea cell may lie on
+        its edge, which rounds to the next cell; a path from there is not searched)."""
+        g = self.grid
+        pts = np.array(pts, float).reshape(-1, 2)
+        miss = np.flatnonzero(self.nodes(pts) < 0)
+        if not len(miss):
+            return pts
+        xc, yc = g.centers()
+        gi, gj = g.cell_of(pts[miss, 0], pts[miss, 1])
+        best = np.full(len(miss), np.inf)
+        for di in (-1, 0, 1):
+            for dj in (-1, 0, 1):
+                i, j = gi + di, gj + dj
+                inside = (i >= 0) & (i < g.ny) & (j >= 0) & (j < g.nx)
+                ic, jc = np.clip(i, 0, g.ny - 1), np.clip(j, 0, g.nx - 1)
+                d = np.hypot(xc[jc] - pts[miss, 0], yc[ic] - pts[miss, 1])
+                better = inside & (self.index[ic, jc] >= 0) & (d < best)
+                pts[miss[better]] = np.column_stack([xc[jc], yc[ic]])[better]
+                best[better] = d[better]
+        return pts
 
     def path(self, start: Array, goals: Array, limit: float = np.inf) -> Array | None:
         """Polyline (cell centres) from ``start`` to the nearest of ``goals`` through the sea.

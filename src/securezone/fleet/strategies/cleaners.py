@@ -205,7 +205,7 @@ class CleanerSquad:
         within ``call_m`` of it (at least the nearest). Measured against the nearest
         cell through the sea and against the cell nearest to the leak's centroid, the
         straight-line nearest cell proves more (Kvarner with line of sight, 20
-        cleaners: 53 % against 42 % and 47 %): a cleaner stopped by a wall thinner than
+        cleaners, measured before the paths' start fix: 53 % against 42 % and 47 %): a cleaner stopped by a wall thinner than
         a cell next to a hidden cove watches the side of the wall that intruders cross
         to (the raster's dilation does not stop at land thinner than a cell).
         """
@@ -246,9 +246,11 @@ class CleanerSquad:
         straight distance first (a search of the whole bay's sea costs a tenth of a
         second, and the runs make thousands), then without a bound."""
         paths = self.fronts._paths_cached()
+        a0, b0 = paths.onto(np.vstack([a, b]))
         lim = 4.0 * float(np.linalg.norm(b - a)) + 4.0 * self.fronts._grid.h
-        path = paths.path(a, b[None, :], limit=lim)
-        return path if path is not None else paths.path(a, b[None, :])
+        path = paths.path(a0, b0[None, :], limit=lim)
+        path = path if path is not None else paths.path(a0, b0[None, :])
+        return None if path is None else np.vstack([a, path[1:-1], b])
 
     def _hold_or_give_up(self, t: float, lab: Array, routes: dict, targets: dict) -> None:
         """A leak that stays while its cleaner holds within ``d / 3`` of its goal for
