@@ -204,10 +204,11 @@ class CleanerSquad:
         Each leak gets one cleaner per disk of radius ``d / 2`` it covers, from those
         within ``call_m`` of it (at least the nearest). Measured against the nearest
         cell through the sea and against the cell nearest to the leak's centroid, the
-        straight-line nearest cell proves more (Kvarner with line of sight, 20
-        cleaners, measured before the paths' start fix: 53 % against 42 % and 47 %): a cleaner stopped by a wall thinner than
-        a cell next to a hidden cove watches the side of the wall that intruders cross
-        to (the raster's dilation does not stop at land thinner than a cell).
+        straight-line nearest cell proves more (Kvarner with line of sight, 20 cleaners,
+        before paths started from sea cells: 53 % against 42 % and 47 %): a cleaner
+        stopped by a wall thinner than a cell next to a hidden cove watches the side of
+        the wall that intruders cross to (the raster's dilation does not stop at land
+        thinner than a cell).
         """
         idx = np.flatnonzero(lab.ravel())
         ii, jj = np.unravel_index(idx, lab.shape)
