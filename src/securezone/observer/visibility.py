@@ -862,12 +862,13 @@ def los_raise(E, R, px, py, radius, err, x0, y0, h, touched, cap_i, cap_j,
 
 
 @nb.njit(cache=True)
-def _grow(idx, val, n):
-    i2 = np.empty(2 * n, np.int64)
-    v2 = np.empty(2 * n, np.float32)
-    i2[:n] = idx[:n]
-    v2[:n] = val[:n]
-    return i2, v2
+def _grow(a, b, n):
+    """Two parallel buffers of ``n`` used entries, doubled (same dtypes)."""
+    a2 = np.empty(2 * n, a.dtype)
+    b2 = np.empty(2 * n, b.dtype)
+    a2[:n] = a[:n]
+    b2[:n] = b[:n]
+    return a2, b2
 
 
 #: cells per side of the blocks that index each robot's wedges for the union pass
@@ -906,7 +907,7 @@ def _wedge_blocks(px, py, x0, y0, h, ni, wall, wstart, win_i0, win_j0):
                                      wy0 + bi * side - h, side + 2.0 * h, tol):
                         continue
                     if n == keys.shape[0]:
-                        keys, vals = _grow2(keys, vals, n)
+                        keys, vals = _grow(keys, vals, n)
                     keys[n] = (k * nb + bi) * nb + bj
                     vals[n] = w
                     n += 1
@@ -923,13 +924,6 @@ def _wedge_blocks(px, py, x0, y0, h, ni, wall, wstart, win_i0, win_j0):
     return wall, first, items, win_i0, win_j0, nb
 
 
-@nb.njit(cache=True)
-def _grow2(a, b, n):
-    a2 = np.empty(2 * n, np.int64)
-    b2 = np.empty(2 * n, np.int64)
-    a2[:n] = a[:n]
-    b2[:n] = b[:n]
-    return a2, b2
 
 
 @nb.njit(cache=True, inline="always")
