@@ -785,6 +785,7 @@ class FrontsStrategy(Strategy):
         self._plan_sea = sea
         # cells the robots may be over: the opened sea and what the fronts reach through narrows
         self._sea_swept = full_sea & np.isfinite(T)
+        self._paths_memo = None  # the sea graph of this plan (built on first use)
         # ...and where reference points go: cell centres in O, a quarter cell from its
         # coast (a centre of a cell that only touches O may be 0.71 cell over land)
         deep = robot_sea(grid, wr.inner, wr.outer, world.geometry, 0.25 * grid.h)
@@ -1021,7 +1022,7 @@ class FrontsStrategy(Strategy):
         return SeaPaths(self._grid, G, idx)
 
     def _paths_cached(self) -> SeaPaths:
-        """:meth:`_paths`, built once."""
+        """:meth:`_paths`, built once per plan (the plan's moves, detours and cleaners)."""
         if self._paths_memo is None:
             self._paths_memo = self._paths()
         return self._paths_memo
@@ -1126,7 +1127,7 @@ class FrontsStrategy(Strategy):
                         joins.setdefault(j, []).append(int(q))
                         continue
                     if paths is None:
-                        paths = self._paths()
+                        paths = self._paths_cached()
                     path = paths.path(pos[q], new[j].pts)
                     if path is not None and len(path) > 1:
                         transit[int(q)] = path
@@ -1201,7 +1202,7 @@ class FrontsStrategy(Strategy):
             new_pos = pos + mv * f[:, None]
             for q in self._crossing_land(pos, new_pos):
                 if paths is None:
-                    paths = self._paths()
+                    paths = self._paths_cached()
                 path = paths.path(pos[q], target[q][None, :], limit=4.0 * float(dist[q]) + 4 * grid.h)
                 if path is not None and len(path) > 1:
                     new_pos[q] = advance_along(np.vstack([pos[q], path[1:]]), float(vref * step[k]))[0]
@@ -1281,7 +1282,7 @@ class FrontsStrategy(Strategy):
                 bad |= set(np.flatnonzero(chord_out > 0.5 * h).tolist())
             for q in sorted(bad):
                 if paths is None:
-                    paths = self._paths()
+                    paths = self._paths_cached()
                 a, b = pts[k, q], pts[k + 1, q]
                 chord = float(np.linalg.norm(b - a))
                 path = paths.path(a, b[None, :], limit=4.0 * chord + 8.0 * h)
