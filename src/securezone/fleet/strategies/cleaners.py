@@ -14,17 +14,21 @@ back from the chains (``strategy.cleaners``) read the guaranteed secure zone at 
 observer sample (:attr:`~securezone.fleet.strategies.base.Strategy.needs_secure_zone`),
 
 - find the *leaks*: connected parts of ``X = O \\ S`` in cells the fronts swept more than
-  ``d_eff`` of advance (plus two cells) ago, outside the inlets the plan closes off or
+  three cells and a sample of advance ago, outside the inlets the plan closes off or
   leaves out;
 - send the nearest cleaners to them (:func:`scipy.optimize.linear_sum_assignment` on
-  distances), each through the sea to the leak's cell nearest to it;
-- keep the others on stand-by near the ends of the fronts where they were ``lag`` ago
-  (where new leaks appear: a front's end sliding along a coast);
-- give up on a leak that stays after a cleaner held near it (a ria deeper than its
-  reach: it stays unproven, reported in ``summary.json``).
+  distances; one per disk of radius ``d / 2`` a leak covers), each through the sea to
+  the leak's cell nearest to it;
+- keep the others on stand-by on the fronts where they were ``lag_s`` ago: their ends
+  first (a front's end sliding along a coast is where new leaks appear), then the
+  points farthest from those chosen;
+- keep a cleaner that stayed near a leak for ``give_up_s`` without clearing it where it
+  is, watching it (an inlet that bends out of sight: it stays unproven but does not
+  flow out); a leak a cleaner cannot get closer to is left to the others.
 
 What a cleaner must know: the secure zone at the last sample (shared, a bit raster), the
-plan (shared before the mission) and its own reported position.
+plan (shared before the mission) and its own path since that sample; it never reads
+another robot's state.
 """
 
 from __future__ import annotations
@@ -48,11 +52,10 @@ Array = np.ndarray
 
 @dataclass
 class _Cleaner:
-    """One cleaner's path (from its point at the last sample) and its target."""
+    """One cleaner's path (from its point at the last sample, at ``t0``)."""
 
     path: Array
     t0: float
-    target: int = -1  # leak label at the last sample, -1: stand-by
     near_since: float | None = None
     best: tuple[float, float] | None = None  # closest it came to its leak, and when
     holding: bool = False  # watching a source it cannot clear, for the rest of the mission
@@ -190,7 +193,6 @@ class CleanerSquad:
                     path = self._path(here[q], goal)
                     routes[q] = path if path is not None and len(path) >= 2 else np.vstack([here[q], goal])
         for q, cl in enumerate(self.cleaners):
-            cl.target = targets.get(q, (-1, 0.0))[0]
             route = routes.get(q)
             # holding, or nothing to do: circle where it is; else from where it is now
             cl.path = here[q][None, :] if route is None else np.vstack([here[q], route[1:]])
