@@ -263,7 +263,7 @@ def run_mission(
             if bar is not None:
                 bar.set_postfix_str(f"fleet t={times[k + 1] / 3600:.1f} h", refresh=False)
                 bar.update(1)
-        fleet_s = time.perf_counter() - t0_fleet - (0.0 if recorder is None else t_online)
+        fleet_s = time.perf_counter() - t0_fleet - t_online  # the online observer counts as the observer
         if not np.isfinite(positions).all():
             raise InputError("the fleet simulation diverged: lower the gains or max_substep_s")
 
@@ -294,7 +294,7 @@ def run_mission(
             fwd = run_pass(wr, settings, times, pos_list, keep=keep, store_possible=True,
                            progress=cb("forward"), errors=err_list)
             bwd, smoothed = None, None
-        observer_s = time.perf_counter() - t0_obs + (0.0 if recorder is None else t_online)
+        observer_s = time.perf_counter() - t0_obs + t_online
     finally:
         if bar is not None:
             bar.close()
