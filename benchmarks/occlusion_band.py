@@ -66,10 +66,7 @@ def test_worlds(legs: int) -> None:
     for name in lo.WORLDS:
         w = lo.world(name)
         grid = Grid.covering(w.bounds, h)
-        _, pos = lo.tracks(name, 41, dt)
-        seq = list(pos)
-        for leg in range(1, legs):
-            seq += (pos[::-1] if leg % 2 else pos)[1:]
+        seq = lo.back_and_forth(name, 41, dt, legs)
         obs = Observer(rasterize(grid, w), ObserverSettings(detection_range=d, intruder_speed=vbar,
                                                             occlusion=occlusion_for(w, d, h)))
         ora = lo.LineOfSightOracle(w, d, vbar, regular=True)

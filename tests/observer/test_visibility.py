@@ -434,10 +434,7 @@ def _back_and_forth(name: str, legs: int, every: int):
     would otherwise be blamed for); ``(sample, comparison)`` every ``every`` samples."""
     w = lo.world(name)
     grid = Grid.covering(w.bounds, H)
-    _, pos = lo.tracks(name, STEPS, DT)
-    seq = list(pos)
-    for leg in range(1, legs):
-        seq += (pos[::-1] if leg % 2 else pos)[1:]
+    seq = lo.back_and_forth(name, STEPS, DT, legs)
     obs = Observer(rasterize(grid, w), ObserverSettings(detection_range=D, intruder_speed=VBAR,
                                                         occlusion=occlusion_for(w, D, H)))
     ora = lo.LineOfSightOracle(w, D, VBAR, regular=True)

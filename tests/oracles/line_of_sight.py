@@ -171,3 +171,13 @@ def tracks(name: str, steps: int, dt: float) -> tuple[np.ndarray, list[np.ndarra
     else:
         raise KeyError(name)
     return t, pos
+
+
+def back_and_forth(name: str, steps: int, dt: float, legs: int) -> list[np.ndarray]:
+    """The positions of :func:`tracks` driven there and back ``legs`` times (one list of
+    samples, ``dt`` apart): a long mission over the same coast, for pile-up checks."""
+    _, pos = tracks(name, steps, dt)
+    seq = list(pos)
+    for leg in range(1, legs):
+        seq += (pos[::-1] if leg % 2 else pos)[1:]
+    return seq
