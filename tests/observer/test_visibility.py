@@ -302,6 +302,19 @@ def test_scenario_key_occlusion(tmp_path):
     (tmp_path / "b.yaml").write_text("name: t\nworld: biscay\nocclusion: maybe\n")
     with pytest.raises(InputError, match="b.yaml:3"):
         load_scenario(tmp_path / "b.yaml")
+    # the union of the footprints is opt-in, and reaches the observer's settings
+    from securezone.mission.runner import observer_settings
+    from securezone.world.sea import load_world
+
+    (tmp_path / "c.yaml").write_text("name: t\nworld: biscay\noccluion_typo: 1\n")
+    with pytest.raises(InputError):
+        load_scenario(tmp_path / "c.yaml")
+    (tmp_path / "d.yaml").write_text("name: t\nworld: biscay\nocclusion_union: true\n")
+    sc = load_scenario(tmp_path / "d.yaml")
+    world = load_world(sc.world_spec())
+    grid = Grid.covering(world.bounds, 5000.0)
+    assert observer_settings(sc, world, grid).union_geometry is True
+    assert observer_settings(Scenario(), world, grid).union_geometry is False
 
 
 def test_grown_sea_is_not_used_for_obstacles():
@@ -509,3 +522,54 @@ def test_sub_squares_random_lands(seed):
         if k % 5 == 0 or k == steps - 1:
             c = orc.compare(obs.secure_inner(), grid.x0, grid.y0, H, w, ora.secure())
             assert c.violation <= STRICT_M2, f"sample {k}: {c.violation:.2f} m² outside the oracle's S"
+
+
+def _islet_run(seed: int, union: bool, steps: int = 40):
+    """A thin bar of land (a breakwater, a sandbank: narrower than a sub-square, at a
+    random angle) and a random star islet, two robots drifting along either side of the
+    bar and one circling the islet: the observer and the regularized oracle."""
+    rng = np.random.default_rng(300 + seed)
+    c = np.array([1500.0, 1000.0])
+    ang = rng.uniform(0, np.pi)
+    u = np.array([np.cos(ang), np.sin(ang)])
+    n = np.array([-u[1], u[0]])
+    half = rng.uniform(80, 200)
+    bar = shapely.LineString([c - half * u, c + half * u]).buffer(rng.uniform(1.0, 2.5), cap_style="flat")
+    islet = _star(rng, c + np.array([800.0, 400.0]), rng.uniform(8, 30), int(rng.integers(5, 12)))
+    w = shapely.difference(shapely.box(0, 0, 3000, 2000), shapely.union_all([bar, islet]))
+    grid = Grid.covering(w.bounds, H)
+    st = ObserverSettings(detection_range=D, intruder_speed=VBAR, occlusion=occlusion_for(w, D, H),
+                          union_geometry=union)
+    obs = Observer(rasterize(grid, w), st)
+    ora = lo.LineOfSightOracle(w, D, VBAR, regular=True)
+    off = rng.uniform(200, 350, 2)
+    out = []
+    for k in range(steps):
+        slide = (k / steps - 0.5) * 0.5 * half
+        q = c + slide * u
+        p = np.vstack([q + off[0] * n, q - off[1] * n,
+                       c + np.array([800.0, 400.0]) + 300 * np.array([np.cos(0.1 * k), np.sin(0.1 * k)])])
+        (obs.start if k == 0 else obs.update)(k * DT, p)
+        (ora.start if k == 0 else ora.update)(k * DT, p)
+        if k % 5 == 0 or k == steps - 1:
+            out.append((k, orc.compare(obs.secure_inner(), grid.x0, grid.y0, H, w, ora.secure())))
+    return out
+
+
+@pytest.mark.parametrize("seed", range(3))
+def test_robots_that_see_thin_land_together_clear_it(seed):
+    """Land thinner than a sub-square seen from both sides at once: no robot sees the
+    sub-squares that hold it whole (each robot's far side is hidden), but every point of
+    them is seen by one robot or the other (``union_geometry``,
+    :func:`securezone.observer.visibility.union_raise`). Against the regularized oracle:
+    no violation beyond noise at any fifth sample, with and without the union; with it
+    the raster keeps more of the oracle's S at the end."""
+    on = _islet_run(seed, True)
+    off = _islet_run(seed, False)
+    for k, c in on + off:
+        assert c.violation <= STRICT_M2, f"sample {k}: {c.violation:.2f} m² outside the oracle's S"
+    last_on, last_off = on[-1][1], off[-1][1]
+    assert last_on.reported_area > last_off.reported_area
+    assert last_on.missed < last_off.missed
+    print(f"seed {seed}: reported {last_off.reported_area:.0f} -> {last_on.reported_area:.0f} m² "
+          f"of {last_on.oracle_area:.0f}; band {last_off.band:.2f} -> {last_on.band:.2f} cells")

@@ -92,7 +92,7 @@ def observer_settings(sc: Scenario, world, grid, *, occlusion: bool | None = Non
     return world_settings(
         world, grid.h, detection_range=sc.range_m, intruder_speed=sc.intruder_speed_mps,
         position_error=sc.position_error_m, open_boundary=sc.open_boundary,
-        occlusion=sc.occlusion if occlusion is None else occlusion)
+        occlusion=sc.occlusion if occlusion is None else occlusion, union=sc.occlusion_union)
 
 
 def run_mission(

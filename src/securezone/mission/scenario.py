@@ -98,6 +98,12 @@ class Scenario(_Strict):
         Land blocks detection: a robot with land within ``range_m`` sees only what its
         line of sight reaches (:mod:`securezone.observer.visibility`); ``false``: the
         paper's plain disks.
+    occlusion_union
+        With line of sight, also clear what several robots see together in vector
+        geometry (an islet, a breakwater or a thin cape seen from several sides;
+        :func:`securezone.observer.visibility.union_raise`). Off by default: on the
+        built-in missions it changes no result measurably and costs 2 to 4 times the
+        observer's time.
     robots
         Fleet size ``n``.
     range_m
@@ -135,6 +141,7 @@ class Scenario(_Strict):
     world: str = "biscay"
     open_boundary: bool = False
     occlusion: bool = True
+    occlusion_union: bool = False
     robots: int = Field(100, ge=1, le=100000)
     range_m: float = Field(6000.0, gt=0)
     position_error_m: float = Field(0.0, ge=0)

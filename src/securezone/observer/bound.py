@@ -102,6 +102,13 @@ class ObserverSettings:
         (:func:`securezone.observer.eager.retighten_near_parallel`): about twice as fast
         on two free cores, as guaranteed, but not the same bounds to the bit (a few
         cells a step end a few hundredths of a cell lower, more end higher).
+    union_geometry
+        With line of sight: a partly hidden cell of X that no robot sees whole is also
+        tried against the union of the robots' visible sets in vector geometry
+        (:func:`securezone.observer.visibility.union_raise`: islets and thin capes that
+        robots see from several sides; 2 to 4 times the observer's time on the built-in
+        missions, for no measurable change of their results: off by default);
+        ``False``: one robot must see each sub-square.
     """
 
     detection_range: float
@@ -114,6 +121,7 @@ class ObserverSettings:
     search_cells: int = 64
     occlusion: object | None = None
     eager_parallel: bool = False
+    union_geometry: bool = False
 
     def __post_init__(self):
         if not (math.isfinite(self.detection_range) and self.detection_range > 0):
@@ -496,7 +504,7 @@ def _observe_visible(model: ObserverModel, state: ObserverState, px, py, touched
     ``step_reach``: this step's inner dilation (``inf`` at the first sample; negative:
     the bounds were already raised at this sample, so the sub-squares of partly hidden
     cells are not carried from the last sample, see :func:`.visibility.los_raise`)."""
-    from .visibility import SubcellState, los_raise
+    from .visibility import SubcellState, los_raise, union_raise
 
     s = model.settings if s is None else s
     g = model.grid
@@ -509,13 +517,19 @@ def _observe_visible(model: ObserverModel, state: ObserverState, px, py, touched
         state.subcell_mask = lazy_zeros(g.shape, np.uint64)
         state.subcell_sample = lazy_zeros(g.shape, np.int32)
     sub = SubcellState(state.subcell_mask, state.subcell_sample, np.int32(state.k), float(step_reach))
-    los_raise(
-        state.inner_field, state.inner_reach, np.ascontiguousarray(px[near]), np.ascontiguousarray(py[near]),
+    npx, npy = np.ascontiguousarray(px[near]), np.ascontiguousarray(py[near])
+    wedges, first, kept = los_raise(
+        state.inner_field, state.inner_reach, npx, npy,
         s.inner_range, err, g.x0, g.y0, g.h, touched, model.mouth_i, model.mouth_j,
         *coast.args(), coast.estamp, model.coast, sub,
     )
     far = ~near
-    return np.ascontiguousarray(px[far]), np.ascontiguousarray(py[far])
+    fpx, fpy = np.ascontiguousarray(px[far]), np.ascontiguousarray(py[far])
+    if len(kept) and s.union_geometry:
+        # what no robot sees whole but the robots may see together (islets, thin capes)
+        union_raise(state.inner_field, state.inner_reach, npx, npy, s.inner_range, g, model.coast,
+                    sub, wedges, first, kept, touched, fpx, fpy)
+    return fpx, fpy
 
 
 def _buckets(px, py, radius, grid: Grid):

@@ -238,10 +238,11 @@ def occlusion_for(world: BaseGeometry, range_m: float, cell_m: float,
 
 def world_settings(world, cell_m: float, *, detection_range: float, intruder_speed: float,
                    position_error: float = 0.0, open_boundary: bool = False,
-                   occlusion: bool = True):
+                   occlusion: bool = True, union: bool = False):
     """The observer settings (eq. 2) for a :class:`securezone.world.sea.World` on cells of
     ``cell_m``: the frame's scale factors, the mouth (when ``open_boundary``) with the
-    world's margin, and line of sight (:func:`occlusion_of`) unless ``occlusion`` is off."""
+    world's margin, and line of sight (:func:`occlusion_of`) unless ``occlusion`` is off
+    (``union``: :attr:`~securezone.observer.bound.ObserverSettings.union_geometry`)."""
     from .bound import ObserverSettings
 
     return ObserverSettings(
@@ -251,6 +252,7 @@ def world_settings(world, cell_m: float, *, detection_range: float, intruder_spe
         open_boundary=world.mouth if open_boundary else None,
         open_boundary_margin=world.margin_m,
         occlusion=occlusion_of(world, float(detection_range), float(cell_m), occlusion),
+        union_geometry=bool(union),
     )
 
 
@@ -692,6 +694,11 @@ def los_raise(E, R, px, py, radius, err, x0, y0, h, touched, cap_i, cap_j,
     none may, else its mask is kept for the next sample. All raises of the call are
     written at its end: the reach reads the bounds of the last sample.
 
+    Returns ``(wedges, first, kept)``: every robot's shadow wedges (robot ``k``'s in
+    ``wedges[first[k]:first[k + 1]]``, rows ``s, t`` as :func:`seen_cells_dist`; empty
+    without the union), and the cells (``i * nx + j``) whose sub-square mask this call
+    kept (partly hidden cells of X, for :func:`union_raise`).
+
     One numba kernel: the raise per robot reuses its shadow wedges for every cell of
     its window.
     """
@@ -814,6 +821,7 @@ def los_raise(E, R, px, py, radius, err, x0, y0, h, touched, cap_i, cap_j,
                     up_val[nup] = cv
                     nup += 1
     nmask = 0
+    m_idx = np.empty(0, np.int64)
     if union and ncand > 0:
         m = int(math.ceil(radius / h)) + 2
         wedges = _wedge_blocks(px, py, x0, y0, h, 2 * m + 1, wall, wstart, win_i0, win_j0)
@@ -858,7 +866,7 @@ def los_raise(E, R, px, py, radius, err, x0, y0, h, touched, cap_i, cap_j,
         if up_val[q] > E[gi, gj]:
             E[gi, gj] = up_val[q]
             touched[gi // TILE, gj // TILE] = True
-    return None
+    return wall[:nwall].copy(), wstart, m_idx[:nmask].copy()
 
 
 @nb.njit(cache=True)
@@ -1119,3 +1127,242 @@ def _union_bound(gi, gj, px, py, radius, x0, y0, h, wedges, coast, E, R, sub):
     if bits_x != np.uint64(0):
         return -1.0, bits_x
     return val, np.uint64(0)
+
+
+# --- the union of the footprints, in vector geometry ------------------------------------
+@nb.njit(cache=True)
+def _wedges_meeting(ax, ay, ws, xl, yb, side):
+    """Rows of ``ws`` (wedges seen from ``a``) that meet the square ``[xl, xl + side] x
+    [yb, yb + side]`` (the tolerance of :func:`los_raise`: never fewer)."""
+    out = np.empty(ws.shape[0], np.int64)
+    n = 0
+    for w in range(ws.shape[0]):
+        sx, sy, tx, ty = ws[w, 0], ws[w, 1], ws[w, 2], ws[w, 3]
+        tol = TOL_M + 1e-12 * (abs(ax) + abs(ay) + math.hypot(tx - sx, ty - sy))
+        if _in_wedge(ax, ay, sx, sy, tx, ty, xl, yb, side, tol):
+            out[n] = w
+            n += 1
+    return out[:n]
+
+
+@nb.njit(cache=True)
+def _surely_hidden(ax, ay, kidx, wall, first, radius, sx0, sy0, hs):
+    """Is one of the squares ``[sx0, sx0 + hs] x [sy0, sy0 + hs]`` hidden from every robot
+    (wholly outside its disk or wholly inside one of its wedges)? Then the union of the
+    footprints cannot clear its cell (a quick test before the vector geometry)."""
+    for q in range(sx0.shape[0]):
+        xl = sx0[q]
+        yb = sy0[q]
+        hidden = True
+        for r in range(ax.shape[0]):
+            a_x = ax[r]
+            a_y = ay[r]
+            dx = max(xl - a_x, 0.0, a_x - xl - hs)
+            dy = max(yb - a_y, 0.0, a_y - yb - hs)
+            if dx * dx + dy * dy > radius * radius:
+                continue  # wholly outside this disk
+            k = kidx[r]
+            inside = False
+            if k >= 0:
+                for w in range(first[k], first[k + 1]):
+                    px, py, qx, qy = wall[w, 0], wall[w, 1], wall[w, 2], wall[w, 3]
+                    if (_side(qx - px, qy - py, px, py, xl, yb, hs, 0.0) == -1
+                            and _side(px - a_x, py - a_y, a_x, a_y, xl, yb, hs, 0.0) == 1
+                            and _side(qx - a_x, qy - a_y, a_x, a_y, xl, yb, hs, 0.0) == -1):
+                        inside = True
+                        break
+            if not inside:
+                hidden = False
+                break
+        if hidden:
+            return True
+    return False
+
+
+#: vertices of the polygon inscribed in a unit disk (the disk's polygon ``a + d _CIRCLE``)
+_CIRCLE = np.column_stack([np.cos(np.linspace(0.0, 2.0 * np.pi, 257)[:-1]),
+                           np.sin(np.linspace(0.0, 2.0 * np.pi, 257)[:-1])])
+
+#: chain points of a wedge's polygon: 16 chords of at most pi / 16 (a wedge spans < pi)
+_CHAIN = np.linspace(0.0, 1.0, 17)
+
+
+def _wedge_polygons(a: np.ndarray, ws: np.ndarray, far: float) -> np.ndarray:
+    """Polygons holding each wedge ``{a + t (w - a): w in [s, t], t >= 1}`` out to ``far``
+    from ``a``: the edge, its two rays and a chain of points outside that circle (chords
+    of at most pi / 16 at ``far / cos(pi / 32)``), vectorized."""
+    sx, sy, tx, ty = ws[:, 0], ws[:, 1], ws[:, 2], ws[:, 3]
+    ts = np.arctan2(sy - a[1], sx - a[0])
+    tt = np.arctan2(ty - a[1], tx - a[0])
+    sweep = (tt - ts) % (2.0 * math.pi)  # t is counter-clockwise of s, sweep < pi
+    rad = (np.maximum(np.maximum(far, np.hypot(sx - a[0], sy - a[1])), np.hypot(tx - a[0], ty - a[1]))
+           + 1.0) / math.cos(math.pi / 32)
+    ang = tt[:, None] - sweep[:, None] * _CHAIN[None, :]
+    chain = np.stack([a[0] + rad[:, None] * np.cos(ang), a[1] + rad[:, None] * np.sin(ang)], axis=2)
+    ends = np.stack([np.column_stack([sx, sy]), np.column_stack([tx, ty])], axis=1)
+    return shapely.polygons(np.concatenate([ends, chain], axis=1))
+
+
+def _areal(g):
+    """The parts of ``g`` of positive area (points and lines dropped)."""
+    if g.is_empty:
+        return g
+    parts = [p for p in shapely.get_parts(g) if p.geom_type in ("Polygon", "MultiPolygon") and p.area > 0]
+    return shapely.union_all(parts) if parts else shapely.Polygon()
+
+
+_SUB_SHIFTS = np.arange(CSUB * CSUB, dtype=np.uint64)
+#: :func:`union_raise` tries a kept cell only when at most this many of its sub-squares
+#: may hold X (a quarter of them)
+UNION_MAX_SUBSQUARES = CSUB * CSUB // 4
+
+
+def union_raise(E, R, px, py, radius, grid, coast_tables, sub: SubcellState, wedges, first, kept,
+                touched, far_px=None, far_py=None) -> int:
+    """Raise the partly hidden cells of X that the robots see *together* (vector geometry).
+
+    :func:`los_raise` clears a sub-square only when one robot sees all of it, so a
+    sub-square that holds a piece of an islet or of a thin headland, whose sea sides
+    face different robots, is never cleared, although every point of it may be seen by
+    one robot or another: X then survives there for as long as the robots pass, and
+    flows out once they are gone (measured on the Kvarner gulf's fronts: the first leak
+    at a 0.1 km² islet that eight robots around it see on all sides, by the continuous
+    line-of-sight oracle). Here, for each cell :func:`los_raise` kept (``kept``), the set
+    that may still hold X after this sample,
+
+    .. math:: H = N \\cap \\bigcap_k \\big( (N \\setminus D_k) \\cup \\textstyle\\bigcup_e W_k(e) \\big),
+
+    is computed in vector geometry over ``N``, the cell grown by a sub-square, for every
+    robot ``k`` whose disk meets ``N`` (``D_k``: a polygon inscribed in its disk;
+    ``W_k(e)``: its shadow wedges, the lengthened edges of :func:`los_raise`, as
+    polygons that hold them within ``N``). Every point of O outside ``H`` is within
+    ``d`` of a robot and in none of its wedges: seen (the module docstring), so X lies
+    in ``H``. Only the parts of ``H`` of positive area are kept: the exact hidden set is
+    open in O (a point hidden from every robot has a neighbourhood hidden from every
+    robot), so it lies in the closure of those parts; what is dropped are the points
+    and lines where closed wedges of different robots touch (a ray grazing a vertex).
+    A cell whose sea sub-squares are at a distance ``g > 0`` from ``H`` is raised to
+    ``T >= min(g, h / CSUB)`` less a hair (a point outside ``N`` is at least a
+    sub-square away; the eager pass re-tightens it further); otherwise its kept mask
+    loses the sub-squares that do not meet ``H``.
+
+    Returns the number of cells raised. Costs a few milliseconds a cell (shapely), so
+    only the cells kept are tried.
+    """
+    if kept.shape[0] == 0:
+        return 0
+    h = grid.h
+    nx = grid.nx
+    cid, csub = coast_tables[0], coast_tables[4]
+    pts = [(float(x), float(y), k) for k, (x, y) in enumerate(zip(px, py, strict=True))]
+    if far_px is not None:
+        pts += [(float(x), float(y), -1) for x, y in zip(far_px, far_py, strict=True)]
+    P = np.array([(x, y) for x, y, _ in pts]).reshape(-1, 2)
+    hs = h / CSUB
+    # a robot over land sees nothing (its wedges hide every point of O): left out
+    ri = np.floor((P[:, 1] - grid.y0) / h).astype(np.int64)
+    rj = np.floor((P[:, 0] - grid.x0) / h).astype(np.int64)
+    inside = (ri >= 0) & (ri < grid.ny) & (rj >= 0) & (rj < nx)
+    afloat = np.zeros(len(P), bool)
+    afloat[inside] = E[ri[inside], rj[inside]] != INF32
+    raised = 0
+    disks: dict[int, object] = {}
+    polys: dict[tuple[int, int], object] = {}
+    reach = radius + math.sqrt(2.0) * (h + 2.0 * hs) + 1.0
+    nfar = 0 if far_px is None else len(far_px)
+    for c in kept:
+        gi, gj = divmod(int(c), nx)
+        e = E[gi, gj]
+        # only a cell that holds land can hold a sub-square whose sea sides face
+        # different robots for good (a shadow's edge crossing open sea moves on)
+        if e == INF32 or e > R or cid[gi, gj] == 0:
+            continue
+        # a piece of land seen from several sides keeps a few sub-squares; a cell with
+        # many is in a shadow (or a nook) that no robot sees into: not worth the geometry
+        if bin(int(sub.mask[gi, gj])).count("1") > UNION_MAX_SUBSQUARES:
+            continue
+        xl = grid.x0 + gj * h
+        yb = grid.y0 + gi * h
+        if nfar:  # wholly in the disk of a robot with no land in reach: raised anyway
+            fx = np.maximum(np.abs(xl - far_px), np.abs(xl + h - far_px))
+            fy = np.maximum(np.abs(yb - far_py), np.abs(yb + h - far_py))
+            if np.any(fx * fx + fy * fy <= radius * radius):
+                continue
+        nxl, nyb, side = xl - hs, yb - hs, h + 2.0 * hs
+        dx = np.maximum(np.maximum(nxl - P[:, 0], 0.0), P[:, 0] - (nxl + side))
+        dy = np.maximum(np.maximum(nyb - P[:, 1], 0.0), P[:, 1] - (nyb + side))
+        near = np.flatnonzero((dx * dx + dy * dy <= radius * radius) & afloat)
+        if len(near) < 2:
+            continue  # one robot: los_raise's test is the whole story
+        near = near[np.argsort(dx[near] ** 2 + dy[near] ** 2)]
+        cc = cid[gi, gj]
+        bits = csub[cc - 1] if cc > 0 else ~np.uint64(0)
+        sel = ((np.uint64(bits) >> _SUB_SHIFTS) & np.uint64(1)).astype(bool)
+        a_idx, b_idx = np.divmod(np.flatnonzero(sel), CSUB)
+        # a sea sub-square that no disk holds whole stays in X (most kept cells: the rims
+        # of the disks): the wedges cannot change that
+        fx = np.maximum(np.abs(xl + b_idx[:, None] * hs - P[near, 0]),
+                        np.abs(xl + (b_idx[:, None] + 1) * hs - P[near, 0]))
+        fy = np.maximum(np.abs(yb + a_idx[:, None] * hs - P[near, 1]),
+                        np.abs(yb + (a_idx[:, None] + 1) * hs - P[near, 1]))
+        if not np.all(np.any(fx * fx + fy * fy <= radius * radius, axis=1)):
+            continue
+        kidx = np.array([pts[q][2] for q in near], np.int64)
+        if _surely_hidden(P[near, 0], P[near, 1], kidx, wedges, first, radius,
+                          xl + b_idx * hs, yb + a_idx * hs, hs):
+            continue
+        box = shapely.box(nxl, nyb, nxl + side, nyb + side)
+        H = box
+        corners = np.array([[nxl, nyb], [nxl + side, nyb], [nxl, nyb + side], [nxl + side, nyb + side]])
+        for q in near:
+            a = P[q]
+            k = pts[q][2]
+            far = float(np.max(np.hypot(corners[:, 0] - a[0], corners[:, 1] - a[1])))
+            parts = []
+            if far > radius:  # N is not wholly in the disk: its outside may hold X
+                if q not in disks:  # a polygon inscribed in the disk (vertices on it)
+                    disks[q] = shapely.Polygon(a + radius * _CIRCLE)
+                parts.append(box.difference(disks[q]))
+            if k >= 0:
+                ws = wedges[first[k]:first[k + 1]]
+                if len(ws):
+                    idx = _wedges_meeting(a[0], a[1], ws, nxl, nyb, side)
+                    if len(idx):
+                        # one polygon per wedge and sample, out to the farthest point of
+                        # any neighbourhood that meets the disk
+                        todo = [w for w in idx if (k, w) not in polys]
+                        if todo:
+                            made = _wedge_polygons(a, ws[todo], reach)
+                            polys.update({(k, w): g for w, g in zip(todo, made, strict=True)})
+                        # clipped to N first: their union is then a few small polygons
+                        parts += list(shapely.clip_by_rect(np.array([polys[(k, w)] for w in idx]),
+                                                           nxl, nyb, nxl + side, nyb + side))
+            hid = shapely.union_all(parts) if parts else shapely.Polygon()
+            H = _areal(shapely.intersection(H, hid))
+            if H.is_empty:
+                break
+        subs = shapely.box(xl + b_idx * hs, yb + a_idx * hs, xl + (b_idx + 1) * hs, yb + (a_idx + 1) * hs)
+        if H.is_empty:
+            gap = math.inf
+        else:
+            dist = shapely.distance(subs, H)
+            gap = float(dist.min()) if len(dist) else math.inf
+        hair = TOL_M + 1e-12 * (abs(xl) + abs(yb))
+        val = min(gap, hs) - hair
+        if val > 0.0:
+            cv = down32(R + val)
+            if cv > E[gi, gj]:
+                E[gi, gj] = cv
+                touched[gi // TILE, gj // TILE] = True
+                raised += 1
+            continue
+        # still X: only the sub-squares that meet H may hold it
+        if sub.sample[gi, gj] == sub.k + 1:
+            keep = np.uint64(0)
+            hit = shapely.distance(subs, H) <= 0.0
+            for q, ok in zip(np.flatnonzero(sel), hit, strict=True):
+                if ok:
+                    keep |= np.uint64(1) << np.uint64(q)
+            sub.mask[gi, gj] = np.uint64(sub.mask[gi, gj]) & keep
+    return raised
+
