@@ -45,6 +45,16 @@ def plan_scenario(sc: Scenario) -> dict[str, Any]:
         raise InputError("securezone plan checks the fronts strategy; the barrier checks its "
                          "arithmetic when the mission starts (securezone run)")
     strategy.reset(world, sc.robots, t0=0.0)
+    if strategy.wants_rehearsal:  # lookouts: where the plan leaks, through the observer
+        import numpy as np
+
+        from ..world.grid import rasterize
+        from .runner import observer_settings, rehearse
+
+        hold = sc.hold_s if sc.duration_s == "auto" else 0.0
+        end = strategy.duration + hold if sc.duration_s == "auto" else float(sc.duration_s)
+        times = sc.dt_s * np.arange(int(math.ceil(end / sc.dt_s - 1e-9)) + 1)
+        rehearse(strategy, rasterize(grid, world.geometry), observer_settings(sc, world, grid), times)
     info = strategy.info()
     info["robots"] = sc.robots
     info["world_area_km2"] = world.area / 1e6
@@ -74,8 +84,11 @@ def plan_text(sc: Scenario, info: dict[str, Any]) -> str:
         f"(opened by {info.get('opening_m', 0) / 1e3:.2f} km)"
         + (f" + {info['cleaners']} cleaners (they look into what leaks behind the fronts)"
            if info.get("cleaners") else "")
+        + (f" + {info['lookouts']} lookouts (sent where a rehearsal shows leaks)"
+           if info.get("lookouts") else "")
         + f"; fleet {info['robots']}: "
-        + ("OK" if need + info.get("sentinels", 0) + info.get("cleaners", 0) <= info["robots"]
+        + ("OK" if need + info.get("sentinels", 0) + info.get("cleaners", 0) + info.get("lookouts", 0)
+           <= info["robots"]
            else "NOT ENOUGH"),
         f"  inlets neither seen by the chains nor closed off: {info.get('unguarded_inlets', 0)} "
         f"({info.get('unguarded_inlets_km2', 0.0):.0f} km²)"
@@ -88,6 +101,14 @@ def plan_text(sc: Scenario, info: dict[str, Any]) -> str:
         "the time for chains to close); sweep limit "
         f"area / (2 n d V) = {info['sweep_limit_s'] / 86400:.2f} days",
     ]
+    look = info.get("lookouts_log")
+    if look:
+        rounds = look["rounds"]
+        lines.append(
+            f"  lookouts: {info['lookouts']}; rehearsals of the plan through the observer found "
+            + ", ".join(str(r["new_leaks"]) for r in rounds) + " new leak(s) in "
+            f"{len(rounds)} round(s); {look['visits']} visits scheduled ({look['visits_late']} late, "
+            f"{look['visits_dropped']} dropped: no lookout in time), {look['holding']} held for good")
     for ch in info.get("start_choices", []):
         lines.append(f"    start with {ch['seeds']} seed(s) at {ch['seed_speed_fraction']:g} v: "
                      f"{ch['robots_needed']} robots, {ch['sweep_time_s'] / 86400:.2f} days (nominal)")

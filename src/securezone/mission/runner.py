@@ -95,6 +95,46 @@ def observer_settings(sc: Scenario, world, grid, *, occlusion: bool | None = Non
         occlusion=sc.occlusion if occlusion is None else occlusion, union=sc.occlusion_union)
 
 
+def rehearsal_observer(wr, settings):
+    """``observe(times, positions)``: the secure zones (eq. 2) the mission's observer gives
+    for robots at ``positions`` (``(K, m, 2)``) at ``times``, one
+    :class:`~securezone.fleet.strategies.base.SecureZoneView` per sample (what a
+    strategy's rehearsal reads, :meth:`FrontsStrategy.rehearse`)."""
+    from ..fleet.strategies import SecureZoneView
+    from ..observer.bound import Observer
+
+    def observe(times, positions):
+        ob = Observer(wr, settings)
+        for k, t in enumerate(times):
+            if k == 0:
+                ob.start(float(t), positions[0])
+            else:
+                ob.update(float(t), positions[k])
+            yield SecureZoneView(t=float(t), grid=wr.grid, secure=ob.secure_inner(),
+                                 fraction=ob.secure_area() / wr.area)
+
+    return observe
+
+
+def rehearse(strategy, wr, settings, times, progress: bool | None = None) -> float:
+    """Run the strategy's rehearsal when it wants one (lookouts); its time (s)."""
+    if not getattr(strategy, "wants_rehearsal", False):
+        return 0.0
+    t0 = time.perf_counter()
+    rounds = strategy.params.rehearsals
+    bar = Progress(rounds * len(times), "rehearsal", progress)
+    observe = rehearsal_observer(wr, settings)
+
+    def counted(times_, positions):
+        for zone in observe(times_, positions):
+            bar.update(1)
+            yield zone
+
+    strategy.rehearse(counted, times)
+    bar.close()
+    return time.perf_counter() - t0
+
+
 def run_mission(
     scenario: Scenario,
     out: str | Path,
@@ -191,6 +231,9 @@ def run_mission(
     gains = TrackingGains(kp=rs.gains.kp, kd=rs.gains.kd, heading_gain=rs.gains.heading_gain)
     n = sc.robots
     passes = 2 if sc.smoother else 1
+    t_rehearsal = rehearse(strategy, wr, settings, times, progress)
+    if getattr(strategy, "wants_rehearsal", False):
+        x = strategy.initial_states(x)
     # a strategy that reads the secure zone runs the forward pass online, in the fleet loop
     bar = Progress(nsamp + (passes - strategy.needs_secure_zone) * (nsamp + 1), "mission", progress)
     world_area = wr.area
@@ -365,6 +408,7 @@ def run_mission(
         "strategy": strategy.info(),
         "arithmetic": arith,
         "fleet_s": fleet_s,
+        "rehearsal_s": t_rehearsal,
         "observer_s": observer_s,
     }
     from ..io.exports import summary_common

@@ -11,6 +11,9 @@ the interface hands the current zone to the strategy when it wants it
 Life cycle, as :func:`securezone.mission.runner.run_mission` drives it::
 
     x = strategy.reset(world, robots, t0=0.0)      # plan; initial (n, 4) states
+    if strategy.wants_rehearsal:                   # fronts with lookouts only
+        strategy.rehearse(observe, times)          # the plan through the observer
+        x = strategy.initial_states(x)
     for each control step t:
         ref = strategy.references(t, known, zone)  # Reference(w, dw, ddw), each (n, 2)
         x = step_tracking(x, t, dt, ref, dynamics, gains)

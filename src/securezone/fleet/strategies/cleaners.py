@@ -50,6 +50,66 @@ if TYPE_CHECKING:
 Array = np.ndarray
 
 
+def leak_labels(fronts: FrontsStrategy, zone: SecureZoneView, index: tuple[Array, Array, Array],
+                given_up: Array | None = None) -> tuple[Array, int]:
+    """Leaks of a fronts plan in a secure zone: connected parts (8-neighbours) of X.
+
+    A leak is a cell of ``X = O \\ S`` that the fronts swept more than three planning
+    cells and a sample of advance ago (there the chain's robots have passed: they lag
+    their slots by at most about a sample), outside the inlets the plan closes off or
+    leaves out, and outside ``given_up``.
+
+    Parameters
+    ----------
+    fronts
+        The planned fronts.
+    zone
+        The secure zone (observer grid).
+    index
+        ``(i, j, ok)``: the planning-raster cell of every observer cell
+        (:meth:`CleanerSquad._plan_index`).
+    given_up
+        Observer cells not counted.
+
+    Returns
+    -------
+    labels, count
+        ``scipy.ndimage.label`` of the leaks.
+    """
+    i, j, ok = index
+    T = fronts._T[i, j]
+    band = 3.0 * fronts._grid.h / max(fronts._v, 1e-9) + fronts.context.dt_s
+    behind = ok & np.isfinite(T) & (T <= fronts.level_at(zone.t) - band) & ~fronts._excluded[i, j]
+    leak = behind & ~zone.secure & fronts._sea[i, j]
+    if given_up is not None:
+        leak &= ~given_up
+    return label(leak, structure=np.ones((3, 3), bool))
+
+
+def plan_index(fronts: FrontsStrategy, grid) -> tuple[Array, Array, Array]:
+    """Planning-raster cell ``(i, j, inside)`` of every cell of ``grid`` (the observer's)."""
+    pg = fronts._grid
+    xc, yc = grid.centers()
+    i, j = pg.cell_of(np.broadcast_to(xc[None, :], grid.shape), np.broadcast_to(yc[:, None], grid.shape))
+    ok = (i >= 0) & (i < pg.ny) & (j >= 0) & (j < pg.nx)
+    return np.clip(i, 0, pg.ny - 1), np.clip(j, 0, pg.nx - 1), ok
+
+
+def sea_route(fronts: FrontsStrategy, a: Array, b: Array) -> Array | None:
+    """A path through the plan's sea from ``a`` to ``b`` (first row ``a``, last ``b``).
+
+    Searched within a few times the straight distance first (a search of the whole
+    bay's sea costs a tenth of a second, and a mission makes thousands), then without a
+    bound; ``None`` when the two are not connected.
+    """
+    paths = fronts._paths_cached()
+    a0, b0 = paths.onto(np.vstack([a, b]))
+    lim = 4.0 * float(np.linalg.norm(b - a)) + 4.0 * fronts._grid.h
+    path = paths.path(a0, b0[None, :], limit=lim)
+    path = path if path is not None else paths.path(a0, b0[None, :])
+    return None if path is None else np.vstack([a, path[1:-1], b])
+
+
 @dataclass
 class _Cleaner:
     """One cleaner's path (from its point at the last sample, at ``t0``)."""
@@ -104,29 +164,12 @@ class CleanerSquad:
     def _plan_index(self, grid) -> tuple[Array, Array, Array]:
         """Planning-raster cell of every observer cell (the two grids may differ)."""
         if self._map is None:
-            pg = self.fronts._grid
-            xc, yc = grid.centers()
-            i, j = pg.cell_of(np.broadcast_to(xc[None, :], grid.shape),
-                              np.broadcast_to(yc[:, None], grid.shape))
-            ok = (i >= 0) & (i < pg.ny) & (j >= 0) & (j < pg.nx)
-            self._map = (np.clip(i, 0, pg.ny - 1), np.clip(j, 0, pg.nx - 1), ok)
+            self._map = plan_index(self.fronts, grid)
         return self._map
 
     def leaks(self, zone: SecureZoneView) -> tuple[Array, int]:
         """Labelled leaks (observer grid) at ``zone.t`` and their number."""
-        f = self.fronts
-        i, j, ok = self._plan_index(zone.grid)
-        T = f._T[i, j]
-        excl = f._excluded[i, j]
-        # behind the fronts by three cells and a sample of advance: there the chain's
-        # robots have passed (they lag their slots by at most about a sample)
-        band = 3.0 * f._grid.h / max(f._v, 1e-9) + f.context.dt_s
-        behind = ok & np.isfinite(T) & (T <= f.level_at(zone.t) - band) & ~excl
-        leak = behind & ~zone.secure & f._sea[i, j]
-        if self._given_up is not None:
-            leak &= ~self._given_up
-        lab, m = label(leak, structure=np.ones((3, 3), bool))
-        return lab, m
+        return leak_labels(self.fronts, zone, self._plan_index(zone.grid), self._given_up)
 
     def _standby(self, t: float, k: int) -> Array:
         """``k`` points to wait at, on the fronts where they were ``lag_s`` ago: the ends
@@ -190,7 +233,7 @@ class CleanerSquad:
                 cost = np.tile(cost, (1, int(np.ceil(len(free) / len(S)))))
                 for a, b in zip(*linear_sum_assignment(cost), strict=True):
                     q, goal = free[a], S[b % len(S)]
-                    path = self._path(here[q], goal)
+                    path = sea_route(self.fronts, here[q], goal)
                     routes[q] = path if path is not None and len(path) >= 2 else np.vstack([here[q], goal])
         for q, cl in enumerate(self.cleaners):
             route = routes.get(q)
@@ -238,22 +281,11 @@ class CleanerSquad:
                 continue
             q, b = pool[a], int(cols[cc])
             goal = self.fronts._snap(near[a, b][None, :])[0]
-            route = self._path(here[q], goal)
+            route = sea_route(self.fronts, here[q], goal)
             routes[q] = (np.vstack([here[q], route[1:-1], goal]) if route is not None and len(route) >= 2
                          else np.vstack([here[q], goal]))
             targets[q] = (b, float(np.linalg.norm(here[q] - goal)))
         self.log["assignments"] += len(targets)
-
-    def _path(self, a: Array, b: Array) -> Array | None:
-        """A path through the sea from ``a`` to ``b``: searched within a few times the
-        straight distance first (a search of the whole bay's sea costs a tenth of a
-        second, and the runs make thousands), then without a bound."""
-        paths = self.fronts._paths_cached()
-        a0, b0 = paths.onto(np.vstack([a, b]))
-        lim = 4.0 * float(np.linalg.norm(b - a)) + 4.0 * self.fronts._grid.h
-        path = paths.path(a0, b0[None, :], limit=lim)
-        path = path if path is not None else paths.path(a0, b0[None, :])
-        return None if path is None else np.vstack([a, path[1:-1], b])
 
     def _hold_or_give_up(self, t: float, lab: Array, routes: dict, targets: dict) -> None:
         """A leak that stays while its cleaner holds within ``d / 3`` of its goal for

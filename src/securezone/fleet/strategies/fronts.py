@@ -61,7 +61,7 @@ recycling, sea paths, opened sea) are in :mod:`.chains`. Experimental (docs/stra
 from __future__ import annotations
 
 import math
-from collections.abc import Mapping
+from collections.abc import Callable, Iterator, Mapping
 from dataclasses import asdict, dataclass, field
 from typing import Any
 
@@ -92,7 +92,8 @@ from .chains import (
     simultaneous_peaks,
     smooth_polyline,
 )
-from .cleaners import CleanerSquad
+from .cleaners import CleanerSquad, leak_labels, plan_index, sea_route
+from .lookouts import LookoutSquad, Visit
 
 __all__ = [
     "FrontsParams",
@@ -226,6 +227,14 @@ class FrontsParams:
     cleaner_lag_s
         A cleaner with no leak to look into waits near the end of a front where it was
         this long ago (s).
+    lookouts
+        Robots kept back from the chains and sent, on a schedule fixed before the
+        mission, where a rehearsal of the plan through the observer shows leaks
+        (:mod:`~securezone.fleet.strategies.lookouts`); they need nothing during the
+        mission.
+    rehearsals
+        Rounds of rehearsal (each runs the observer over the plan once and adds
+        visits for the leaks it shows).
     """
 
     reference_speed: float | None = None
@@ -255,6 +264,8 @@ class FrontsParams:
     respace_budget: float | None = None
     cleaners: int = 0
     cleaner_lag_s: float = 1800.0
+    lookouts: int = 0
+    rehearsals: int = 3
 
     def __post_init__(self) -> None:
         checks = {
@@ -278,6 +289,8 @@ class FrontsParams:
             "max_sentinels": self.max_sentinels is None or self.max_sentinels >= 0,
             "cleaners": self.cleaners >= 0,
             "cleaner_lag_s": self.cleaner_lag_s >= 0,
+            "lookouts": self.lookouts >= 0,
+            "rehearsals": self.rehearsals >= 1,
         }
         for key, ok in checks.items():
             if not ok:
@@ -319,7 +332,8 @@ class FrontsParams:
                 if not isinstance(value, bool):
                     raise InputError(f"{key} must be true or false, got {value!r}")
                 kw[key] = value
-            elif key in ("max_seeds", "fill_islets_cells", "max_sentinels", "cleaners"):
+            elif key in ("max_seeds", "fill_islets_cells", "max_sentinels", "cleaners", "lookouts",
+                         "rehearsals"):
                 if isinstance(value, bool) or not isinstance(value, int):
                     raise InputError(f"{key} must be a whole number, got {value!r}")
                 kw[key] = value
@@ -607,6 +621,7 @@ class FrontsStrategy(Strategy):
         self._sentinels: Array = np.zeros((0, 2))
         self._info: dict[str, Any] = {}
         self.squad: CleanerSquad | None = None
+        self.lookout_squad: LookoutSquad | None = None
         self._paths_memo: SeaPaths | None = None
         # cleaners read the secure zone (the observer runs online)
         self.needs_secure_zone = self.params.cleaners > 0
@@ -675,9 +690,11 @@ class FrontsStrategy(Strategy):
         """
         cell, spacing, v, r0, vref = self._settings()
         n_clean = self.params.cleaners
-        if n_clean >= robots:
-            raise InputError(f"strategy.cleaners ({n_clean}) must be fewer than the robots ({robots})")
-        robots -= n_clean  # the fronts and sentinels get the others
+        n_look = self.params.lookouts
+        if n_clean + n_look >= robots:
+            raise InputError(f"strategy.cleaners + strategy.lookouts ({n_clean} + {n_look}) must be "
+                             f"fewer than the robots ({robots})")
+        robots -= n_clean + n_look  # the fronts and sentinels get the others
         if self.context.open_boundary and self.params.from_mouth and world.mouth is not None:
             raise InputError("open_boundary lets intruders in behind a front that leaves the mouth: "
                              "set strategy.from_mouth: false (fronts from seeds toward the mouth)")
@@ -827,14 +844,20 @@ class FrontsStrategy(Strategy):
         ref = self.references(t0, np.zeros((robots, 4)))
         x0 = np.column_stack([ref.w, np.arctan2(ref.dw[:, 1], ref.dw[:, 0]),
                               np.maximum(np.linalg.norm(ref.dw, axis=1), 0.05)])
+        # cleaners and lookouts start at the ends of the first fronts, in turn
+        ends = [p[[0, -1]] for p in self.front_points(t0) if not np.allclose(p[0], p[-1])]
+        ends = np.vstack(ends) if ends else x0[:, :2]
         if n_clean:
-            # cleaners start at the ends of the first fronts, in turn
-            ends = [p[[0, -1]] for p in self.front_points(t0) if not np.allclose(p[0], p[-1])]
-            ends = np.vstack(ends) if ends else x0[:, :2]
             start = self._snap(ends[np.arange(n_clean) % len(ends)])
             self.squad = CleanerSquad(self, start, vref, lag_s=self.params.cleaner_lag_s)
             self.plan.info["cleaners"] = n_clean
             x0 = np.vstack([x0, np.column_stack([start, np.zeros(n_clean), np.full(n_clean, 0.05)])])
+        self.lookout_squad = None
+        if n_look:
+            start = self._snap(ends[(n_clean + np.arange(n_look)) % len(ends)])
+            self.lookout_squad = LookoutSquad(start, vref)
+            self.plan.info["lookouts"] = n_look
+            x0 = np.vstack([x0, np.column_stack([start, np.zeros(n_look), np.full(n_look, 0.05)])])
         return x0
 
     def _reach_through_narrows(self, grid, full_sea, T, mouth_src, seeds, r0, v, f, q, big_m2) -> Array:
@@ -1339,20 +1362,123 @@ class FrontsStrategy(Strategy):
     ) -> Reference:
         """Reference points at ``t``: the plan's spline (a function of ``t`` only), and
         the cleaners' paths, re-planned at each new secure zone (:mod:`.cleaners`)."""
-        plan = self._need()
-        n = plan.points.shape[1]
-        if self.squad is not None:
-            if secure_zone is not None:
-                self.squad.update(secure_zone)
-            ref = self._plan_references(t)
-            wc, dwc = self.squad.references(t)
-            w = np.vstack([ref.w, wc])
-            dw = np.vstack([ref.dw, dwc])
-            ddw = np.vstack([ref.ddw, np.zeros_like(wc)])
-            idle = np.zeros(len(w), bool)
-            idle[n:] = np.linalg.norm(dwc, axis=1) == 0
-            return Reference(*self._loiter(t, w, dw, ddw, idle))
-        return self._plan_references(t)
+        if self.squad is None and self.lookout_squad is None:
+            return self._plan_references(t)
+        if self.squad is not None and secure_zone is not None:
+            self.squad.update(secure_zone)
+        ref = self._plan_references(t)
+        ws, dws = [ref.w], [ref.dw]
+        for sq in (self.squad, self.lookout_squad):
+            if sq is not None:
+                a, b = sq.references(t)
+                ws.append(a)
+                dws.append(b)
+        w, dw = np.vstack(ws), np.vstack(dws)
+        ddw = np.vstack([ref.ddw, np.zeros((len(w) - len(ref.w), 2))])
+        idle = np.zeros(len(w), bool)
+        idle[len(ref.w):] = np.linalg.norm(dw[len(ref.w):], axis=1) == 0
+        return Reference(*self._loiter(t, w, dw, ddw, idle))
+
+    # ------------------------------------------------------------------ rehearsal
+    @property
+    def wants_rehearsal(self) -> bool:
+        """Whether :meth:`rehearse` should run before the mission (the plan has lookouts)."""
+        return self.lookout_squad is not None
+
+    def rehearse(self, observe: Callable[[Array, Array], Iterator[SecureZoneView]],
+                 times: Array) -> dict[str, Any]:
+        """Schedule the lookouts from rehearsals of the plan (:mod:`.lookouts`).
+
+        Parameters
+        ----------
+        observe
+            ``observe(times, positions)``: the secure zones the mission's observer (eq. 2,
+            its footprints) gives for robots at ``positions`` (``(K, m, 2)``) at ``times``,
+            one :class:`SecureZoneView` per sample, in order.
+        times
+            The mission's sample times (s).
+
+        Returns
+        -------
+        dict
+            What each round found (leaks, visits), also in ``info()["lookouts_log"]``.
+        """
+        sq = self.lookout_squad
+        if sq is None:
+            return {}
+        times = np.asarray(times, float)
+        visits: list[Visit] = []
+        rounds = []
+        for r in range(self.params.rehearsals):
+            sq.plan(visits, self._route)
+            pos = np.stack([np.vstack([self._plan_references(float(t)).w, sq.references(float(t))[0]])
+                            for t in times])
+            new, first = self._new_leaks(observe(times, pos), visits)
+            rounds.append({"round": r, "new_leaks": len(first), "visits_before": len(visits),
+                           "leaks": first[:50], **sq.log})
+            if not new:
+                break
+            visits = _merge_visits(visits + new, 0.1 * self.context.range_m)
+        else:
+            sq.plan(visits, self._route)
+        log = {"rounds": rounds, **sq.log, "visits_planned": len(visits),
+               "robots_on_plan": int(self.plan.points.shape[1])}
+        self.plan.info["lookouts_log"] = log
+        return log
+
+    def _new_leaks(self, zones: Iterator[SecureZoneView], visits: list[Visit]) -> tuple[list[Visit], list]:
+        """Visits for the leaks that appear in a rehearsal's ``zones`` (a leak that grew
+        out of the last sample's leaks is not new), and ``[t, x, y, cells, again]`` of
+        each: three points a quarter of ``d`` around the leak's cell nearest its centre
+        (seen from one side only, X slips round the islet or headland that hides it),
+        from two samples before it appeared to one after; one point held for the rest
+        of the mission where a visit of an earlier round did not stop it."""
+        dt = float(self.context.dt_s)
+        d = float(self.context.range_m)
+        ang = 2.0 * np.pi * np.arange(3) / 3.0
+        ring = 0.25 * d * np.column_stack([np.cos(ang), np.sin(ang)])
+        new: list[Visit] = []
+        first: list[list] = []
+        prev = index = None
+        grow = 0
+        for zone in zones:
+            if index is None:
+                index = plan_index(self, zone.grid)
+                # X moves vbar dt a sample and the band behind the fronts v dt
+                grow = int(math.ceil((self.context.intruder_speed_mps + self._v) * dt / zone.grid.h)) + 2
+            lab, m = leak_labels(self, zone, index)
+            old = None if prev is None or not m else binary_dilation(prev, iterations=grow)
+            xc, yc = zone.grid.centers()
+            for b in range(1, m + 1):
+                ii, jj = np.nonzero(lab == b)
+                if old is not None and old[ii, jj].any():
+                    continue
+                P = np.column_stack([xc[jj], yc[ii]])
+                c = P[int(np.argmin(np.linalg.norm(P - P.mean(axis=0), axis=1)))]
+                goal = self._snap(c[None, :])[0]
+                again = any(math.hypot(v.point[0] - goal[0], v.point[1] - goal[1]) < 0.5 * d
+                            and v.t_from < zone.t for v in visits)
+                first.append([float(zone.t), float(goal[0]), float(goal[1]), int(len(ii)), bool(again)])
+                for g in ([goal] if again else self._snap(c + ring)):
+                    new.append(Visit(point=(float(g[0]), float(g[1])),
+                                     t_from=max(0.0, float(zone.t) - 2 * dt),
+                                     t_to=math.inf if again else float(zone.t) + dt))
+            prev = lab > 0
+        return new, first
+
+    def initial_states(self, x0: Array) -> Array:
+        """``x0`` (the states :meth:`reset` returned) with the lookouts where the
+        rehearsal starts them (their first visits)."""
+        if self.lookout_squad is None:
+            return x0
+        x = x0.copy()
+        p = self.lookout_squad.initial_points()
+        x[len(x) - len(p):, :2] = p
+        return x
+
+    def _route(self, a: Array, b: Array) -> Array:
+        path = sea_route(self, a, b)
+        return np.vstack([a, b]) if path is None or len(path) < 2 else path
 
     def _plan_references(self, t: float) -> Reference:
         """The plan's reference points at ``t`` (its spline, detours and holding circles)."""
@@ -1422,6 +1548,8 @@ class FrontsStrategy(Strategy):
             d.update(self.plan.info)
         if self.squad is not None:
             d["cleaners_log"] = dict(self.squad.log)
+        if self.lookout_squad is not None:
+            d["lookouts_schedule"] = dict(self.lookout_squad.log)
         return {k: (None if isinstance(v, float) and not math.isfinite(v) else v) for k, v in d.items()}
 
     def front_points(self, t: float) -> list[Array]:
@@ -1464,6 +1592,21 @@ class FrontsStrategy(Strategy):
         for p in parts:
             out.extend([p, np.full((1, 2), np.nan)])
         return np.vstack(out[:-1])
+
+
+def _merge_visits(visits: list[Visit], radius: float) -> list[Visit]:
+    """One visit for visits within ``radius`` of each other whose times overlap (the
+    union of their times, at the earlier one's point)."""
+    out: list[Visit] = []
+    for v in sorted(visits, key=lambda v: (v.t_from, v.point)):
+        for k, u in enumerate(out):
+            if (math.hypot(u.point[0] - v.point[0], u.point[1] - v.point[1]) <= radius
+                    and v.t_from <= u.t_to and u.t_from <= v.t_to):
+                out[k] = Visit(point=u.point, t_from=min(u.t_from, v.t_from), t_to=max(u.t_to, v.t_to))
+                break
+        else:
+            out.append(v)
+    return out
 
 
 def _outside_along(geom, a: Array, b: Array, step: float) -> Array:
