@@ -275,14 +275,22 @@ def test_a_worker_killed_in_the_middle_of_a_case(coarse, cluster, tmp_path):
     th = threading.Thread(target=lambda: box.setdefault("res", run_sweep(study, out, client=cluster)))
     th.start()
     killed = None
+    seen: dict[str, float] = {}  # when each running case was first seen running
     deadline = time.monotonic() + 60
     while killed is None and time.monotonic() < deadline and th.is_alive():
+        now = time.monotonic()
         busy = {w: keys for w, keys in cluster.run(_executing).items() if keys}
-        if busy and (out / "cases").is_dir():  # a case is finished and another one is running
-            w, keys = next(iter(busy.items()))
+        for keys in busy.values():
+            for k in keys:
+                seen.setdefault(k, now)
+        # a case is finished and another one has been running a while (killed just as
+        # it ends, its result may already be on its way: then nothing is rerun)
+        ripe = [(w, k) for w, keys in busy.items() for k in keys if now - seen[k] >= 0.3]
+        if ripe and (out / "cases").is_dir():
+            w, key = ripe[0]
             pid = cluster.run(os.getpid, workers=[w])[w]
             os.kill(pid, signal.SIGKILL)
-            killed = (pid, keys[0])
+            killed = (pid, key)
         time.sleep(0.05)
     th.join(timeout=120)
     assert killed is not None, "no case was running to kill"
