@@ -46,15 +46,11 @@ def plan_scenario(sc: Scenario) -> dict[str, Any]:
                          "arithmetic when the mission starts (securezone run)")
     strategy.reset(world, sc.robots, t0=0.0)
     if strategy.wants_rehearsal:  # lookouts: where the plan leaks, through the observer
-        import numpy as np
-
         from ..world.grid import rasterize
-        from .runner import observer_settings, rehearse
+        from .runner import observer_settings, rehearse, sample_times
 
-        hold = sc.hold_s if sc.duration_s == "auto" else 0.0
-        end = strategy.duration + hold if sc.duration_s == "auto" else float(sc.duration_s)
-        times = sc.dt_s * np.arange(int(math.ceil(end / sc.dt_s - 1e-9)) + 1)
-        rehearse(strategy, rasterize(grid, world.geometry), observer_settings(sc, world, grid), times)
+        rehearse(strategy, rasterize(grid, world.geometry), observer_settings(sc, world, grid),
+                 sample_times(sc, strategy))
     info = strategy.info()
     info["robots"] = sc.robots
     info["world_area_km2"] = world.area / 1e6

@@ -95,6 +95,20 @@ def observer_settings(sc: Scenario, world, grid, *, occlusion: bool | None = Non
         occlusion=sc.occlusion if occlusion is None else occlusion, union=sc.occlusion_union)
 
 
+def sample_times(sc: Scenario, strategy) -> np.ndarray:
+    """The mission's observer sample times (s): ``duration_s``, or with ``auto`` the
+    strategy's plan plus ``hold_s``, rounded up to whole samples."""
+    if sc.duration_s == "auto":
+        plan = strategy.duration
+        if plan is None:
+            raise InputError(f"strategy {sc.strategy.name!r} has no end: give duration_s")
+        duration = plan + sc.hold_s
+    else:
+        duration = float(sc.duration_s)
+    nsamp = max(1, int(math.ceil(duration / sc.dt_s - 1e-9)))
+    return sc.dt_s * np.arange(nsamp + 1)
+
+
 def rehearsal_observer(wr, settings):
     """``observe(times, positions)``: the secure zones (eq. 2) the mission's observer gives
     for robots at ``positions`` (``(K, m, 2)``) at ``times``, one
@@ -213,16 +227,8 @@ def run_mission(
         speed_max_mps=sc.robot.speed_max_mps, waist_cells=sc.waist_cells,
         position_error_m=sc.position_error_m, scale_min=frame.scale_min, open_boundary=sc.open_boundary))
     x = strategy.reset(world, sc.robots, t0=0.0)
-    if sc.duration_s == "auto":
-        plan = strategy.duration
-        if plan is None:
-            raise InputError(f"strategy {sc.strategy.name!r} has no end: give duration_s")
-        duration = plan + sc.hold_s
-    else:
-        duration = float(sc.duration_s)
-    nsamp = max(1, int(math.ceil(duration / sc.dt_s - 1e-9)))
-    duration = nsamp * sc.dt_s
-    times = sc.dt_s * np.arange(nsamp + 1)
+    times = sample_times(sc, strategy)
+    nsamp = len(times) - 1
     per = int(round(sc.dt_s / sc.control_dt_s))
     sub = max(1, int(math.ceil(sc.control_dt_s / sc.max_substep_s - 1e-9)))
     rs = sc.robot

@@ -1254,10 +1254,11 @@ def union_raise(E, R, px, py, radius, grid, coast_tables, sub: SubcellState, wed
     h = grid.h
     nx = grid.nx
     cid, csub = coast_tables[0], coast_tables[4]
-    pts = [(float(x), float(y), k) for k, (x, y) in enumerate(zip(px, py, strict=True))]
-    if far_px is not None:
-        pts += [(float(x), float(y), -1) for x, y in zip(far_px, far_py, strict=True)]
-    P = np.array([(x, y) for x, y, _ in pts]).reshape(-1, 2)
+    nfar = 0 if far_px is None else len(far_px)
+    # every robot, and the row of its wedges (-1: no land in reach, a plain disk)
+    P = np.column_stack([np.concatenate([px, far_px if nfar else []]),
+                         np.concatenate([py, far_py if nfar else []])])
+    kidx_all = np.concatenate([np.arange(len(px)), np.full(nfar, -1)]).astype(np.int64)
     hs = h / CSUB
     # a robot over land sees nothing (its wedges hide every point of O): left out
     ri = np.floor((P[:, 1] - grid.y0) / h).astype(np.int64)
@@ -1269,7 +1270,6 @@ def union_raise(E, R, px, py, radius, grid, coast_tables, sub: SubcellState, wed
     disks: dict[int, object] = {}
     polys: dict[tuple[int, int], object] = {}
     reach = radius + math.sqrt(2.0) * (h + 2.0 * hs) + 1.0
-    nfar = 0 if far_px is None else len(far_px)
     for c in kept:
         gi, gj = divmod(int(c), nx)
         e = E[gi, gj]
@@ -1295,9 +1295,7 @@ def union_raise(E, R, px, py, radius, grid, coast_tables, sub: SubcellState, wed
         if len(near) < 2:
             continue  # one robot: los_raise's test is the whole story
         near = near[np.argsort(dx[near] ** 2 + dy[near] ** 2)]
-        cc = cid[gi, gj]
-        bits = csub[cc - 1] if cc > 0 else ~np.uint64(0)
-        sel = ((np.uint64(bits) >> _SUB_SHIFTS) & np.uint64(1)).astype(bool)
+        sel = ((np.uint64(csub[cid[gi, gj] - 1]) >> _SUB_SHIFTS) & np.uint64(1)).astype(bool)
         a_idx, b_idx = np.divmod(np.flatnonzero(sel), CSUB)
         # a sea sub-square that no disk holds whole stays in X (most kept cells: the rims
         # of the disks): the wedges cannot change that
@@ -1307,8 +1305,7 @@ def union_raise(E, R, px, py, radius, grid, coast_tables, sub: SubcellState, wed
                         np.abs(yb + (a_idx[:, None] + 1) * hs - P[near, 1]))
         if not np.all(np.any(fx * fx + fy * fy <= radius * radius, axis=1)):
             continue
-        kidx = np.array([pts[q][2] for q in near], np.int64)
-        if _surely_hidden(P[near, 0], P[near, 1], kidx, wedges, first, radius,
+        if _surely_hidden(P[near, 0], P[near, 1], kidx_all[near], wedges, first, radius,
                           xl + b_idx * hs, yb + a_idx * hs, hs):
             continue
         box = shapely.box(nxl, nyb, nxl + side, nyb + side)
@@ -1316,7 +1313,7 @@ def union_raise(E, R, px, py, radius, grid, coast_tables, sub: SubcellState, wed
         corners = np.array([[nxl, nyb], [nxl + side, nyb], [nxl, nyb + side], [nxl + side, nyb + side]])
         for q in near:
             a = P[q]
-            k = pts[q][2]
+            k = kidx_all[q]
             far = float(np.max(np.hypot(corners[:, 0] - a[0], corners[:, 1] - a[1])))
             parts = []
             if far > radius:  # N is not wholly in the disk: its outside may hold X
@@ -1342,11 +1339,8 @@ def union_raise(E, R, px, py, radius, grid, coast_tables, sub: SubcellState, wed
             if H.is_empty:
                 break
         subs = shapely.box(xl + b_idx * hs, yb + a_idx * hs, xl + (b_idx + 1) * hs, yb + (a_idx + 1) * hs)
-        if H.is_empty:
-            gap = math.inf
-        else:
-            dist = shapely.distance(subs, H)
-            gap = float(dist.min()) if len(dist) else math.inf
+        dist = np.full(len(subs), np.inf) if H.is_empty else shapely.distance(subs, H)
+        gap = float(dist.min()) if len(dist) else math.inf
         hair = TOL_M + 1e-12 * (abs(xl) + abs(yb))
         val = min(gap, hs) - hair
         if val > 0.0:
@@ -1359,8 +1353,7 @@ def union_raise(E, R, px, py, radius, grid, coast_tables, sub: SubcellState, wed
         # still X: only the sub-squares that meet H may hold it
         if sub.sample[gi, gj] == sub.k + 1:
             keep = np.uint64(0)
-            hit = shapely.distance(subs, H) <= 0.0
-            for q, ok in zip(np.flatnonzero(sel), hit, strict=True):
+            for q, ok in zip(np.flatnonzero(sel), dist <= 0.0, strict=True):
                 if ok:
                     keep |= np.uint64(1) << np.uint64(q)
             sub.mask[gi, gj] = np.uint64(sub.mask[gi, gj]) & keep

@@ -844,9 +844,9 @@ class FrontsStrategy(Strategy):
         ref = self.references(t0, np.zeros((robots, 4)))
         x0 = np.column_stack([ref.w, np.arctan2(ref.dw[:, 1], ref.dw[:, 0]),
                               np.maximum(np.linalg.norm(ref.dw, axis=1), 0.05)])
-        # cleaners and lookouts start at the ends of the first fronts, in turn
-        ends = [p[[0, -1]] for p in self.front_points(t0) if not np.allclose(p[0], p[-1])]
-        ends = np.vstack(ends) if ends else x0[:, :2]
+        if n_clean or n_look:  # cleaners and lookouts start at the first fronts' ends, in turn
+            ends = [p[[0, -1]] for p in self.front_points(t0) if not np.allclose(p[0], p[-1])]
+            ends = np.vstack(ends) if ends else x0[:, :2]
         if n_clean:
             start = self._snap(ends[np.arange(n_clean) % len(ends)])
             self.squad = CleanerSquad(self, start, vref, lag_s=self.params.cleaner_lag_s)
