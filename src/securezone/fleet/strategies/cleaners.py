@@ -67,7 +67,7 @@ def leak_labels(fronts: FrontsStrategy, zone: SecureZoneView, index: tuple[Array
         The secure zone (observer grid).
     index
         ``(i, j, ok)``: the planning-raster cell of every observer cell
-        (:meth:`CleanerSquad._plan_index`).
+        (:func:`plan_index`).
     given_up
         Observer cells not counted.
 

@@ -11,14 +11,15 @@ The plan is *rehearsed*: the mission runs the guaranteed observer (eq. 2, the sa
 footprints) over the plan's own reference points at the sample times
 (:meth:`~securezone.fleet.strategies.fronts.FrontsStrategy.rehearse`; the strategy gets
 the secure zones from a function the mission hands it, so the fleet never imports the
-observer). Every leak that appears (a connected part of X behind the fronts, the rule of
-:func:`~securezone.fleet.strategies.cleaners.leak_labels`) becomes a *visit*: be at its
-cell nearest its centre from one sample before it appeared until one after (the leak
-is then small and a robot inside it sees all of it). A place that leaks again after a
-visit gets a visit that stays (a source the visit cannot clear: it is watched). The
-visits are given to the ``lookouts`` robots kept back from the plan (:func:`schedule`:
-in order of time, each to the lookout that gets there soonest through the sea), and
-the rehearsal is run again with them, for a few rounds.
+observer). Every new leak (a connected part of X behind the fronts, the rule of
+:func:`~securezone.fleet.strategies.cleaners.leak_labels`, that did not grow out of the
+last sample's leaks) becomes *visits*: three points a quarter of ``d`` around its cell
+nearest its centre (a robot on one side of an islet or a headland does not see its
+lee), from two samples before it appeared until one after, when it is small. A place
+that leaks again after a visit gets one visit that stays (a source a visit cannot
+clear: it is watched). The visits are given to the ``lookouts`` robots kept back from
+the plan (:func:`schedule`: in order of time, each to the lookout that gets there
+soonest through the sea), and the rehearsal is run again with them, for a few rounds.
 
 A lookout's reference is a function of time only, fixed before the mission: its path
 and its waits. It needs nothing during the mission (no secure zone, no other robot's
@@ -71,9 +72,10 @@ def schedule(start: Array, visits: list[Visit], speed: float,
     """Give ``visits`` to lookouts starting at ``start`` (``(k, 2)``), in order of time.
 
     Each visit goes to the lookout that reaches it soonest (straight-line distance, to
-    rank; the route through the sea, to time it), among those not holding; it leaves its
-    last place as late as lets it arrive at ``t_from`` and stays to ``t_to``. A visit no
-    lookout reaches by ``t_from + max_late_s`` is dropped (counted in the log).
+    rank; the route through the sea, to time it), among those used and not holding, or,
+    when none is there in time, to one not used yet, which then starts at the visit; it
+    leaves its last place as late as lets it arrive at ``t_from`` and stays to ``t_to``.
+    A visit no lookout reaches by ``t_from + max_late_s`` is dropped (counted in the log).
 
     Parameters
     ----------
