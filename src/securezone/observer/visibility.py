@@ -866,7 +866,7 @@ def los_raise(E, R, px, py, radius, err, x0, y0, h, touched, cap_i, cap_j,
         if up_val[q] > E[gi, gj]:
             E[gi, gj] = up_val[q]
             touched[gi // TILE, gj // TILE] = True
-    return wall[:nwall].copy(), wstart, m_idx[:nmask].copy()
+    return wall[:nwall], wstart, m_idx[:nmask]
 
 
 @nb.njit(cache=True)

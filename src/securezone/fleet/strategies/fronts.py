@@ -68,7 +68,7 @@ from typing import Any
 import numpy as np
 import shapely
 from scipy.interpolate import CubicSpline, PchipInterpolator
-from scipy.ndimage import binary_dilation, distance_transform_edt, label
+from scipy.ndimage import binary_dilation, distance_transform_edt, find_objects, label
 from scipy.optimize import linear_sum_assignment
 from scipy.sparse import coo_matrix
 from scipy.sparse.csgraph import dijkstra
@@ -93,7 +93,7 @@ from .chains import (
     smooth_polyline,
 )
 from .cleaners import CleanerSquad, leak_labels, plan_index, sea_route
-from .lookouts import LookoutSquad, Visit
+from .lookouts import LookoutSquad, Visit, merge_visits
 
 __all__ = [
     "FrontsParams",
@@ -1418,7 +1418,7 @@ class FrontsStrategy(Strategy):
                            "leaks": first[:50], **sq.log})
             if not new:
                 break
-            visits = _merge_visits(visits + new, 0.1 * self.context.range_m)
+            visits = merge_visits(visits + new, 0.1 * self.context.range_m)
         else:
             sq.plan(visits, self._route)
         log = {"rounds": rounds, **sq.log, "visits_planned": len(visits),
@@ -1449,8 +1449,9 @@ class FrontsStrategy(Strategy):
             lab, m = leak_labels(self, zone, index)
             old = None if prev is None or not m else binary_dilation(prev, iterations=grow)
             xc, yc = zone.grid.centers()
-            for b in range(1, m + 1):
-                ii, jj = np.nonzero(lab == b)
+            for b, box in enumerate(find_objects(lab), start=1):  # each leak in its own box
+                ii, jj = np.nonzero(lab[box] == b)
+                ii, jj = ii + box[0].start, jj + box[1].start
                 if old is not None and old[ii, jj].any():
                     continue
                 P = np.column_stack([xc[jj], yc[ii]])
@@ -1592,21 +1593,6 @@ class FrontsStrategy(Strategy):
         for p in parts:
             out.extend([p, np.full((1, 2), np.nan)])
         return np.vstack(out[:-1])
-
-
-def _merge_visits(visits: list[Visit], radius: float) -> list[Visit]:
-    """One visit for visits within ``radius`` of each other whose times overlap (the
-    union of their times, at the earlier one's point)."""
-    out: list[Visit] = []
-    for v in sorted(visits, key=lambda v: (v.t_from, v.point)):
-        for k, u in enumerate(out):
-            if (math.hypot(u.point[0] - v.point[0], u.point[1] - v.point[1]) <= radius
-                    and v.t_from <= u.t_to and u.t_from <= v.t_to):
-                out[k] = Visit(point=u.point, t_from=min(u.t_from, v.t_from), t_to=max(u.t_to, v.t_to))
-                break
-        else:
-            out.append(v)
-    return out
 
 
 def _outside_along(geom, a: Array, b: Array, step: float) -> Array:

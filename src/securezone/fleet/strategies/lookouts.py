@@ -37,7 +37,7 @@ import numpy as np
 
 Array = np.ndarray
 
-__all__ = ["LookoutSquad", "Visit", "schedule"]
+__all__ = ["LookoutSquad", "Visit", "merge_visits", "schedule"]
 
 
 @dataclass(frozen=True)
@@ -47,6 +47,21 @@ class Visit:
     point: tuple[float, float]
     t_from: float
     t_to: float
+
+
+def merge_visits(visits: list[Visit], radius: float) -> list[Visit]:
+    """One visit for visits within ``radius`` of each other whose times overlap (the
+    union of their times, at the earlier one's point)."""
+    out: list[Visit] = []
+    for v in sorted(visits, key=lambda v: (v.t_from, v.point)):
+        for k, u in enumerate(out):
+            if (math.hypot(u.point[0] - v.point[0], u.point[1] - v.point[1]) <= radius
+                    and v.t_from <= u.t_to and u.t_from <= v.t_to):
+                out[k] = Visit(point=u.point, t_from=min(u.t_from, v.t_from), t_to=max(u.t_to, v.t_to))
+                break
+        else:
+            out.append(v)
+    return out
 
 
 @dataclass
