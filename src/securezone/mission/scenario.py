@@ -102,8 +102,8 @@ class Scenario(_Strict):
         With line of sight, also clear what several robots see together in vector
         geometry (an islet, a breakwater or a thin cape seen from several sides;
         :func:`securezone.observer.visibility.union_raise`). Off by default: on the
-        built-in missions it changes no result measurably and costs 2 to 4 times the
-        observer's time.
+        built-in missions it changes no result measurably and costs up to twice the
+        observer's time (archipelagos).
     robots
         Fleet size ``n``.
     range_m

@@ -106,7 +106,7 @@ class ObserverSettings:
         With line of sight: a partly hidden cell of X that no robot sees whole is also
         tried against the union of the robots' visible sets in vector geometry
         (:func:`securezone.observer.visibility.union_raise`: islets and thin capes that
-        robots see from several sides; 2 to 4 times the observer's time on the built-in
+        robots see from several sides; up to twice the observer's time on the built-in
         missions, for no measurable change of their results: off by default);
         ``False``: one robot must see each sub-square.
     """
