@@ -76,7 +76,8 @@ def test_retightened_bounds_stay_below_the_true_distance(seed):
         b = K._search(eager, R, i, j, t, 0.0, tables, H, coast)
         assert b <= true[i, j] + 1e-4, f"eager search: cell {i, j} bound {b:.4f} > {true[i, j]:.4f}"
     # the lazy pass: every live cell (r covers all bounds), no tile shortcut
-    K.retighten(E, R, 1e9, ti, tj, np.zeros((nt, nt)), tables, H, coast)
+    no_block_gap = np.zeros((nt * K.TILE // K.BLOCK,) * 2, np.int32)
+    K.retighten(E, R, 1e9, ti, tj, np.zeros((nt, nt)), no_block_gap, tables, H, coast)
     got = E.astype(np.float64) - R
     live = ~outside & near
     over = got[live] - true[live]
@@ -85,3 +86,61 @@ def test_retightened_bounds_stay_below_the_true_distance(seed):
     # than kernels.FAR cells the lazy pass trades a cell per step along a row for speed)
     near_x = live & (true < K.FAR * H)
     assert np.mean(true[near_x] - got[near_x] < H) > 0.9
+
+
+@pytest.mark.parametrize("seed", range(20))
+def test_block_gaps_against_brute_force(seed):
+    """``eager.block_gaps``: the squared gap (blocks) from every block to the nearest block
+    whose smallest ``E`` is at most ``R``, as the formula over all pairs gives it."""
+    from securezone.observer.eager import _BIG, block_gaps
+
+    rng = np.random.default_rng(seed)
+    nbi, nbj = (int(v) for v in rng.integers(1, 40, 2))
+    R = 10.0
+    bmin = rng.uniform(R + 0.1, 50.0, (nbi, nbj)).astype(np.float32)
+    bmin[rng.random((nbi, nbj)) < rng.choice([0.0, 0.005, 0.05])] = R - 1.0
+    bmin[rng.random((nbi, nbj)) < 0.1] = np.inf  # all land
+    got = block_gaps(bmin, R)
+    pi, pj = np.nonzero(bmin <= R)
+    if not len(pi):
+        assert (got >= _BIG).all()
+        return
+    ai, aj = np.mgrid[0:nbi, 0:nbj]
+    gi = np.maximum(np.abs(ai[..., None] - pi) - 1, 0)
+    gj = np.maximum(np.abs(aj[..., None] - pj) - 1, 0)
+    assert np.array_equal(got, (gi * gi + gj * gj).min(axis=-1))
+
+
+@pytest.mark.parametrize("seed", range(20))
+def test_the_lazy_pass_skips_only_searches_that_find_nothing(seed):
+    """With a search radius of 8 cells, the cells whose block is that far from every block
+    that may hold X take the radius without a search: the same field, to the bit, as
+    searching every cell, and many cells take the shortcut."""
+    from securezone.observer.eager import block_gaps
+
+    rng = np.random.default_rng(100 + seed)
+    n = 96
+    # a few possible cells (T <= 0) in a live field of random valid bounds
+    E = rng.uniform(0.5, 30.0, (n, n)).astype(np.float32)
+    for _ in range(int(rng.integers(1, 4))):
+        i, j = rng.integers(0, n, 2)
+        E[max(i - 2, 0) : i + 2, max(j - 3, 0) : j + 1] = 0.0
+    E[rng.random((n, n)) < 0.02] = np.inf  # a few cells outside O
+    R = 0.25
+    h = 1.0
+    nb_ = n // K.BLOCK
+    bmin = E.reshape(nb_, K.BLOCK, nb_, K.BLOCK).min(axis=(1, 3))
+    di, dj, g, near = K.gap_offsets(4)
+    bdi, bdj, blb, bcomplete = K.block_offsets(2)
+    tables = K.SearchTables(di, dj, g, float(near), bmin, bdi, bdj, blb, float(bcomplete))
+    nt = -(-n // K.TILE)
+    ti, tj = (a.ravel().astype(np.int64) for a in np.mgrid[0:nt, 0:nt])
+    coast = CoastCells.empty(E.shape).tables
+    r = 40.0  # every live cell is a candidate
+    searched, skipped = E.copy(), E.copy()
+    K.retighten(searched, R, r, ti, tj, np.zeros((nt, nt)), np.zeros((nb_, nb_), np.int32), tables,
+                h, coast)
+    gaps = block_gaps(bmin, R)
+    K.retighten(skipped, R, r, ti, tj, np.zeros((nt, nt)), gaps, tables, h, coast)
+    assert np.array_equal(searched, skipped)
+    assert (gaps >= (bcomplete / K.BLOCK) ** 2).mean() > 0.3

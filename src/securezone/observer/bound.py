@@ -776,6 +776,7 @@ def step(
             ti,
             tj,
             tg,
+            EG.block_gaps(st.block_min, st.inner_reach),
             model.search_tables(st.block_min),
             g.h,
             model.coast,

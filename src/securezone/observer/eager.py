@@ -43,7 +43,18 @@ from functools import lru_cache
 import numba as nb
 import numpy as np
 
-from .kernels import INF32, TILE, _part_dist, _window, down32, eager_candidate, gap_offsets
+from .kernels import (
+    INF32,
+    TILE,
+    _box_dist,
+    _corner_dist,
+    _part_dist,
+    _sea_box,
+    _window,
+    down32,
+    eager_candidate,
+    gap_offsets,
+)
 
 
 def edt_margin(reach_cells: float, complete_cells: float) -> int:
@@ -54,6 +65,7 @@ def edt_margin(reach_cells: float, complete_cells: float) -> int:
     return int(min(math.ceil(complete_cells) + 1, 2 * math.ceil(reach_cells) + 4))
 
 _BIG = 1 << 28  # "no feature" in the integer column distances
+_NO_LOC = np.zeros((1, 1), np.float32)  # the parallel pass reads strips from E itself
 
 
 @lru_cache(maxsize=8)
@@ -138,38 +150,102 @@ def _gap_transform(E, R, ri0, ri1, rj0, rj1, wi0, wi1, mask, col, out, v, fv, z)
             out[a, q] = (q - p) * (q - p) + fv[k]
 
 
+def block_gaps(bmin: np.ndarray, R: float) -> np.ndarray:
+    """Squared gap (blocks) from each block of ``kernels.BLOCK`` x ``BLOCK`` cells to the
+    nearest block that may hold a cell of X (``bmin <= R``; ``_BIG`` or more: none), by
+    :func:`_gap_transform` over the block grid. ``bmin`` is never above a block's
+    smallest ``E``, so ``BLOCK h sqrt(gap)`` bounds the distance from each cell to X."""
+    nbi, nbj = bmin.shape
+    out = np.empty((nbi, nbj), np.int32)
+    _gap_transform(bmin, R, 0, nbi - 1, 0, nbj - 1, 0, nbi - 1, np.empty((nbi, nbj), np.uint8),
+                   np.empty((nbi, nbj), np.uint8), out, np.empty(nbj, np.int64),
+                   np.empty(nbj, np.int64), np.empty(nbj + 1))
+    return out
+
+
 @nb.njit(cache=True, inline="always")
-def _ring_search(E, R, i, j, T, lb, di, dj, g, complete, h, coast, mask, ri0, rj0, H, W):
+def _ring_search(E, R, i, j, T, lb, ring, complete, h, coast, mask, ri0, rj0, H, W, loc, lcoast,
+                 local, sea):
     """:func:`securezone.observer.kernels._search`'s distance for cell (i, j), reading
     only the offsets with gap at least ``lb`` (cells; no possible cell is nearer).
 
     Which cells are possible is read from ``mask`` (``E <= R`` over the region of
     ``H x W`` cells from ``(ri0, rj0)``, a few tens of kB that stay in cache), and from
-    ``E`` beyond it."""
+    ``E`` beyond it. With ``local``, the bounds of a possible cell's neighbours (its
+    strips) are read from ``loc``, the region's copy of ``E`` (kept current by the
+    caller), and whether it is coastal from ``lcoast``: :func:`_region_part_dist`, the
+    same distance as :func:`~securezone.observer.kernels._part_dist` without reading the
+    whole grid's arrays at random (a third of the search's time on the Bay of Biscay at
+    250 m). ``sea``: the sea box of cell (i, j)
+    (:func:`~securezone.observer.kernels._sea_box`)."""
+    di, dj, g = ring
     ny, nx = E.shape
     best = complete * h
     a0 = i - ri0
     b0 = j - rj0
+    cx0, cy0, cx1, cy1 = sea
     o0 = np.searchsorted(g, lb * (1.0 - 1e-12))  # first offset at that gap
     for o in range(o0, di.shape[0]):
         if g[o] * h >= best:
             break
         a = a0 + di[o]
         b = b0 + dj[o]
+        ii = i + di[o]
+        jj = j + dj[o]
         if a < 0 or b < 0 or a >= H or b >= W:
             # beyond the region: the grid itself (the region is clipped to it)
-            ii = i + di[o]
-            jj = j + dj[o]
             if ii < 0 or jj < 0 or ii >= ny or jj >= nx or not E[ii, jj] <= R:
                 continue
         elif not mask[a, b]:
             continue
-        d = _part_dist(E, R, i, j, i + di[o], j + dj[o], h, best, T, coast)
+        if local and a > 0 and b > 0 and a < H - 1 and b < W - 1 and not lcoast[a, b]:
+            d = _region_part_dist(loc, R, a, b, ii, jj, h, best, T, cx0, cy0, cx1, cy1)
+        else:
+            d = _part_dist(E, R, i, j, ii, jj, h, best, T, coast)
         if d < best:
             best = d
             if best <= T:
                 return best  # the bound already holds: no raise
     return best
+
+
+@nb.njit(cache=True, inline="always")
+def _loc_strip(loc, R, a, b, h):
+    """:func:`securezone.observer.kernels._strip` of region cell (a, b) from ``loc``."""
+    e = loc[a, b]
+    if e == INF32:
+        return 0.0
+    t = e - R
+    if t <= 0.0:
+        return 0.0
+    return min(t, h)
+
+
+@nb.njit(cache=True, inline="always")
+def _region_part_dist(loc, R, a, b, ii, jj, h, cap, floor, cx0, cy0, cx1, cy1):
+    """:func:`securezone.observer.kernels._part_dist` for a possible cell (ii, jj) that is
+    not coastal and whose eight neighbours lie in the region (region cell (a, b)), from
+    the searched cell's sea box ``[cx0, cx1] x [cy0, cy1]``: the same arithmetic on the
+    same bounds, read from the region's copy ``loc``."""
+    aw = _loc_strip(loc, R, a, b - 1, h)
+    ae = _loc_strip(loc, R, a, b + 1, h)
+    as_ = _loc_strip(loc, R, a - 1, b, h)
+    an = _loc_strip(loc, R, a + 1, b, h)
+    d0 = _box_dist(ii, jj, h, aw, ae, as_, an, cx0, cy0, cx1, cy1)
+    if d0 >= cap:
+        return d0
+    return _corner_dist(ii, jj, h, aw, ae, as_, an, _loc_strip(loc, R, a - 1, b - 1, h),
+                        _loc_strip(loc, R, a - 1, b + 1, h), _loc_strip(loc, R, a + 1, b - 1, h),
+                        _loc_strip(loc, R, a + 1, b + 1, h), cx0, cy0, cx1, cy1, d0, floor)
+
+
+@nb.njit(cache=True)
+def _region_copy(E, cid, ri0, ri1, rj0, rj1, loc, lcoast):
+    """``E`` and whether each cell is coastal over the region, into ``loc`` and ``lcoast``."""
+    for a in range(ri1 - ri0 + 1):
+        for b in range(rj1 - rj0 + 1):
+            loc[a, b] = E[ri0 + a, rj0 + b]
+            lcoast[a, b] = 1 if cid[ri0 + a, rj0 + b] > 0 else 0
 
 
 @nb.njit(cache=True, inline="always")
@@ -208,17 +284,20 @@ def retighten_near(E, R, px, py, reach, x0, y0, h, tile_gap, ring, complete, sla
     :func:`_gap_transform` over the window grown by ``margin`` cells (beyond, a cell's
     lower bound is its gap to the region's edge: valid, only less sharp).
     """
-    di, dj, g = ring
     ny, nx = E.shape
     lim = complete * h - slack
     side = 2 * (int(reach / h) + 2 + margin) + 1
     mask = np.empty((side, side), np.uint8)
     col = np.empty((side, side), np.uint8)
     out = np.empty((side, side), np.int32)
+    loc = np.empty((side, side), np.float32)
+    lcoast = np.empty((side, side), np.uint8)
     v = np.empty(side, np.int64)
     fv = np.empty(side, np.int64)
     z = np.empty(side + 1, np.float64)
     ri0 = ri1 = rj0 = rj1 = 0
+    cid = coast[0]  # (taken out of the tuple once: not per search)
+    cbox = coast[1]
     for k in range(px.shape[0]):
         i0, i1, j0, j1 = _window(px[k], py[k], reach, x0, y0, h, ny, nx)
         if i0 > i1 or j0 > j1:
@@ -232,6 +311,7 @@ def retighten_near(E, R, px, py, reach, x0, y0, h, tile_gap, ring, complete, sla
             rj0 = max(j0 - m, 0)
             rj1 = min(j1 + m, nx - 1)
             _gap_transform(E, R, ri0, ri1, rj0, rj1, i0, i1, mask, col, out, v, fv, z)
+            _region_copy(E, cid, ri0, ri1, rj0, rj1, loc, lcoast)
         for i in range(i0, i1 + 1):
             for j in range(j0, j1 + 1):
                 T = eager_candidate(E, R, stamp, sval, i, j, lim)
@@ -241,12 +321,16 @@ def retighten_near(E, R, px, py, reach, x0, y0, h, tile_gap, ring, complete, sla
                 if best <= T:
                     tg = best
                     lb = _lower_gap(i, j, ri0, ri1, rj0, rj1, out, ny, nx)
-                    best = _ring_search(E, R, i, j, T, lb, di, dj, g, complete, h, coast, mask,
-                                        ri0, rj0, ri1 - ri0 + 1, rj1 - rj0 + 1)
+                    c = cid[i, j]
+                    sea = ((cbox[c - 1, 0], cbox[c - 1, 1], cbox[c - 1, 2], cbox[c - 1, 3])
+                           if c > 0 else (j * h, i * h, j * h + h, i * h + h))
+                    best = _ring_search(E, R, i, j, T, lb, ring, complete, h, coast, mask, ri0,
+                                        rj0, ri1 - ri0 + 1, rj1 - rj0 + 1, loc, lcoast, True, sea)
                     if best < tg:
                         best = tg
                 if best > T:
                     E[i, j] = down32(R + best)
+                    loc[i - ri0, j - rj0] = E[i, j]  # (window cells lie in the region)
                     touched[i // TILE, j // TILE] = True
 
 
@@ -297,7 +381,7 @@ def _window_gaps(E, R, wins, regs, lim, h, margin, stamp, masks, outs):
 
 
 @nb.njit(cache=True, parallel=True)
-def _raise_listed(E, R, cells, lbs, T, wk, regs, di, dj, g, complete, h, coast, masks, tile_gap,
+def _raise_listed(E, R, cells, lbs, T, wk, regs, ring, complete, h, coast, masks, tile_gap,
                   touched, n):
     """The searches of the cells listed by :func:`retighten_near_parallel`, in parallel."""
     for c in nb.prange(n):
@@ -306,8 +390,9 @@ def _raise_listed(E, R, cells, lbs, T, wk, regs, di, dj, g, complete, h, coast, 
         k = wk[c]
         ri0 = regs[k, 0]
         rj0 = regs[k, 2]
-        best = _ring_search(E, R, i, j, T[c], lbs[c], di, dj, g, complete, h, coast, masks[k],
-                            ri0, rj0, regs[k, 1] - ri0 + 1, regs[k, 3] - rj0 + 1)
+        best = _ring_search(E, R, i, j, T[c], lbs[c], ring, complete, h, coast, masks[k], ri0,
+                            rj0, regs[k, 1] - ri0 + 1, regs[k, 3] - rj0 + 1, _NO_LOC, masks[k],
+                            False, _sea_box(i, j, h, coast))
         tg = tile_gap[i // TILE, j // TILE]
         if best < tg:
             best = tg
@@ -341,7 +426,6 @@ def retighten_near_parallel(E, R, px, py, reach, x0, y0, h, tile_gap, ring, comp
     input is a valid bound at the same time). The possible cells do not change during
     the pass, so every window's gap transform is computed first, in parallel.
     """
-    di, dj, g = ring
     ny, nx = E.shape
     n = px.shape[0]
     lim = complete * h - slack
@@ -357,15 +441,15 @@ def retighten_near_parallel(E, R, px, py, reach, x0, y0, h, tile_gap, ring, comp
     masks = np.empty((n, side, side), np.uint8)
     outs = np.empty((n, side, side), np.int32)
     _window_gaps(E, R, wins, regs, lim, h, margin, stamp, masks, outs)
-    cells, lbs, T, wk, m = _sweep(E, R, wins, regs, lim, tile_gap, di, dj, g, complete, h, coast,
-                                  masks, outs, touched, stamp, sval)
-    _raise_listed(E, R, cells, lbs, T, wk, regs, di, dj, g, complete, h, coast, masks, tile_gap,
-                  touched, m)
+    cells, lbs, T, wk, m = _sweep(E, R, wins, regs, lim, tile_gap, ring, complete, h, coast, masks,
+                                  outs, touched, stamp, sval)
+    _raise_listed(E, R, cells, lbs, T, wk, regs, ring, complete, h, coast, masks, tile_gap, touched,
+                  m)
 
 
 @nb.njit(cache=True)
-def _sweep(E, R, wins, regs, lim, tile_gap, di, dj, g, complete, h, coast, masks, outs, touched,
-           stamp, sval):
+def _sweep(E, R, wins, regs, lim, tile_gap, ring, complete, h, coast, masks, outs, touched, stamp,
+           sval):
     """The serial part of :func:`retighten_near_parallel`: visits the windows in order,
     raises the cells whose raise others may read, lists the others' searches."""
     ny, nx = E.shape
@@ -398,8 +482,9 @@ def _sweep(E, R, wins, regs, lim, tile_gap, di, dj, g, complete, h, coast, masks
                         m += 1
                         continue
                     tg = best
-                    best = _ring_search(E, R, i, j, t, lb, di, dj, g, complete, h, coast,
-                                        masks[k], ri0, rj0, ri1 - ri0 + 1, rj1 - rj0 + 1)
+                    best = _ring_search(E, R, i, j, t, lb, ring, complete, h, coast, masks[k],
+                                        ri0, rj0, ri1 - ri0 + 1, rj1 - rj0 + 1, _NO_LOC, masks[k],
+                                        False, _sea_box(i, j, h, coast))
                     if best < tg:
                         best = tg
                 if best > t:

@@ -406,26 +406,38 @@ def _part_dist(E, R, i, j, ii, jj, h, cap, floor, coast):
     the one holding X and the one measured, are reduced to the bounding box of their
     part in O (intruders stay in O).
     """
-    cid = coast[0]
-    cbox = coast[1]
+    cx0, cy0, cx1, cy1 = _sea_box(i, j, h, coast)
     aw = _strip(E, R, ii, jj - 1, h)
     ae = _strip(E, R, ii, jj + 1, h)
     as_ = _strip(E, R, ii - 1, jj, h)
     an = _strip(E, R, ii + 1, jj, h)
-    cx0 = j * h
-    cy0 = i * h
-    cx1 = cx0 + h
-    cy1 = cy0 + h
-    c = cid[i, j]
-    if c > 0:
-        cx0 = cbox[c - 1, 0]
-        cy0 = cbox[c - 1, 1]
-        cx1 = cbox[c - 1, 2]
-        cy1 = cbox[c - 1, 3]
-    c = cid[ii, jj]
+    c = coast[0][ii, jj]
     if c > 0:
         return _coastal_part_dist(E, R, ii, jj, h, coast, c - 1, aw, ae, as_, an,
                                   cx0, cy0, cx1, cy1, cap)
+    d0 = _box_dist(ii, jj, h, aw, ae, as_, an, cx0, cy0, cx1, cy1)
+    if d0 >= cap:
+        return d0  # no nearer than the best already found: refining cannot matter
+    return _corner_dist(ii, jj, h, aw, ae, as_, an, _strip(E, R, ii - 1, jj - 1, h),
+                        _strip(E, R, ii - 1, jj + 1, h), _strip(E, R, ii + 1, jj - 1, h),
+                        _strip(E, R, ii + 1, jj + 1, h), cx0, cy0, cx1, cy1, d0, floor)
+
+
+@nb.njit(cache=True, inline="always")
+def _sea_box(i, j, h, coast):
+    """The box ``(x0, y0, x1, y1)`` that holds square (i, j)'s part in O (the square
+    itself, or a coastal cell's bounding box)."""
+    c = coast[0][i, j]
+    if c > 0:
+        cbox = coast[1]
+        return cbox[c - 1, 0], cbox[c - 1, 1], cbox[c - 1, 2], cbox[c - 1, 3]
+    return j * h, i * h, j * h + h, i * h + h
+
+
+@nb.njit(cache=True, inline="always")
+def _box_dist(ii, jj, h, aw, ae, as_, an, cx0, cy0, cx1, cy1):
+    """Distance from the box ``[cx0, cx1] x [cy0, cy1]`` to the box that the four edge
+    strips leave of square (ii, jj) (``inf``: they cover it)."""
     bx0 = jj * h + aw
     bx1 = (jj + 1) * h - ae
     by0 = ii * h + as_
@@ -434,15 +446,19 @@ def _part_dist(E, R, i, j, ii, jj, h, cap, floor, coast):
         return np.inf
     dx = max(bx0 - cx1, cx0 - bx1, 0.0)
     dy = max(by0 - cy1, cy0 - by1, 0.0)
-    d0 = math.sqrt(dx * dx + dy * dy)
-    if d0 >= cap:
-        return d0  # no nearer than the best already found: refining cannot matter
-    rsw = _strip(E, R, ii - 1, jj - 1, h)
-    rse = _strip(E, R, ii - 1, jj + 1, h)
-    rnw = _strip(E, R, ii + 1, jj - 1, h)
-    rne = _strip(E, R, ii + 1, jj + 1, h)
+    return math.sqrt(dx * dx + dy * dy)
+
+
+@nb.njit(cache=True, inline="always")
+def _corner_dist(ii, jj, h, aw, ae, as_, an, rsw, rse, rnw, rne, cx0, cy0, cx1, cy1, d0, floor):
+    """:func:`_box_dist` (``d0``) refined by the corner neighbours' quarter disks (radii
+    ``rsw, rse, rnw, rne``) on ``SUB x SUB`` sub-boxes of the strips' box."""
     if rsw == 0.0 and rse == 0.0 and rnw == 0.0 and rne == 0.0:
         return d0
+    bx0 = jj * h + aw
+    bx1 = (jj + 1) * h - ae
+    by0 = ii * h + as_
+    by1 = (ii + 1) * h - an
     rsw *= rsw
     rse *= rse
     rnw *= rnw
@@ -454,19 +470,31 @@ def _part_dist(E, R, i, j, ii, jj, h, cap, floor, coast):
     sx = (bx1 - bx0) / SUB
     sy = (by1 - by0) / SUB
     floor2 = floor * floor if floor > 0.0 else 0.0
+    # visit the sub-boxes nearest first where the measured square lies wholly to one
+    # side (in x, in y): then the first free sub-box ends its row and a row whose gap
+    # alone reaches the best ends the search; the minimum is the one over all
+    # SUB x SUB sub-boxes, in fewer tests
+    xdir = 1 if cx1 <= bx0 else (-1 if cx0 >= bx1 else 0)
+    ydir = 1 if cy1 <= by0 else (-1 if cy0 >= by1 else 0)
     best = np.inf
-    for a in range(SUB):
+    for ka in range(SUB):
+        a = SUB - 1 - ka if ydir < 0 else ka
         y0 = by0 + a * sy
         y1 = y0 + sy
         ey = max(y0 - cy1, cy0 - y1, 0.0)
+        if ydir != 0 and ey * ey >= best:
+            break
         fs = (y1 - ys) * (y1 - ys)
         fn = (yn - y0) * (yn - y0)
-        for b in range(SUB):
+        for kb in range(SUB):
+            b = SUB - 1 - kb if xdir < 0 else kb
             x0 = bx0 + b * sx
             x1 = x0 + sx
             ex = max(x0 - cx1, cx0 - x1, 0.0)
             dd = ex * ex + ey * ey
             if dd >= best:
+                if xdir != 0:
+                    break
                 continue
             # a sub-box wholly within a corner neighbour's quarter disk holds no X
             fw = (x1 - xw) * (x1 - xw)
@@ -476,6 +504,8 @@ def _part_dist(E, R, i, j, ii, jj, h, cap, floor, coast):
             best = dd
             if dd <= floor2:
                 return math.sqrt(dd)
+            if xdir != 0:
+                break
     return math.sqrt(best)
 
 
@@ -778,11 +808,17 @@ def retighten_near(E, R, px, py, reach, x0, y0, h, tile_gap, tables, slack, touc
 
 
 @nb.njit(cache=True, parallel=True)
-def retighten(E, R, r, tiles_i, tiles_j, tile_gap, tables, h, coast):
+def retighten(E, R, r, tiles_i, tiles_j, tile_gap, block_gap, tables, h, coast):
     """Raise the cells this step would bring into X (``0 < T <= r``) to their distance
     to X (see :func:`_search`; ``bmin`` must be current on the tiles around these),
     and at least the gap between their tile and the
     nearest tile holding such a cell (``tile_gap``, metres).
+
+    ``block_gap``: the squared gap (blocks) from each block to the nearest block that
+    may hold X (:func:`block_gaps`); a cell whose block is at least the search radius
+    from every such block takes what the search would find (the radius) without
+    searching: the secure zone far behind a front, where nearly every search of a
+    long mission would otherwise end empty.
 
     Far from X (a bound of ``FAR`` cells or more) a cell takes the bound of the cell
     before it in the row minus ``h`` (every point of a cell is within ``h`` of its
@@ -791,6 +827,9 @@ def retighten(E, R, r, tiles_i, tiles_j, tile_gap, tables, h, coast):
     """
     ny, nx = E.shape
     far = FAR * h
+    reach = tables.complete * h
+    # squared gap (blocks) from which no block within the search radius may hold X
+    far_blocks = int(math.ceil(tables.complete / BLOCK)) ** 2
     cid = coast[0]
     for t in nb.prange(tiles_i.shape[0]):
         ti = tiles_i[t]
@@ -806,6 +845,8 @@ def retighten(E, R, r, tiles_i, tiles_j, tile_gap, tables, h, coast):
                 T = e - R
                 if prev_j == j - 1 and prev_b - h >= far and prev_b - h > T:
                     best = max(prev_b - h, tg)
+                elif tg <= T and block_gap[i // BLOCK, j // BLOCK] >= far_blocks:
+                    best = reach  # what the search finds when no block within it may hold X
                 else:
                     best = _search(E, R, i, j, T, tg, tables, h, coast)
                 if best > T:
