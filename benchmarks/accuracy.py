@@ -22,10 +22,10 @@ import sys
 import time
 from pathlib import Path
 
-sys.path.insert(0, str(Path(__file__).resolve().parents[1] / "tests" / "observer"))
+sys.path.insert(0, str(Path(__file__).resolve().parents[1] / "tests"))
 
-import harness  # noqa: E402
-import scenarios as sc  # noqa: E402
+from oracles import harness  # noqa: E402
+from oracles import scenarios as sc  # noqa: E402
 
 
 def main(argv: list[str] | None = None) -> int:

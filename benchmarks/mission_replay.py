@@ -53,11 +53,13 @@ from eager_variants import cell_search  # noqa: E402
 
 # what each timed name belongs to in the docs' table
 GROUPS = {
-    "retighten_near": "eager pass around robots (retighten_near)",
+    "retighten_near": "eager pass around robots (retighten_near, _parallel)",
+    "retighten_near_parallel": "eager pass around robots (retighten_near, _parallel)",
+    "block_gaps": "lazy pass (retighten, block_gaps)",
     "seen_raise": "disk raise (seen_raise)",
     "los_raise": "line-of-sight raise (los_raise)",
     "apply_sources": "open-boundary sources",
-    "retighten": "lazy pass (retighten)",
+    "retighten": "lazy pass (retighten, block_gaps)",
     "outer_cut": "outer bound: cut (outer_cut)",
     "outer_sources": "outer bound: cut (outer_sources)",
     "_relax": "outer bound: relaxation (_relax incl. outer_relax)",
@@ -153,7 +155,8 @@ class Timers:
 def profile(wr, settings, times, positions) -> tuple[dict[str, float], float, int]:
     """Per-group seconds over one forward pass (+ its packing), the pass's seconds, steps."""
     tm = Timers()
-    tm.wrap(EG, "retighten_near")
+    for name in ("retighten_near", "retighten_near_parallel", "block_gaps"):
+        tm.wrap(EG, name)
     for name in ("retighten_near", "seen_raise", "apply_sources", "retighten", "outer_cut",
                  "outer_sources", "tile_stats_inner", "tile_stats_outer", "rebase"):
         tm.wrap(K, name)
@@ -209,23 +212,23 @@ def main(argv=None) -> None:
     ap.add_argument("--occlusion", action=argparse.BooleanOptionalAction, default=False,
                     help="line-of-sight footprints (default: plain disks)")
     ap.add_argument("--no-profile", dest="profile", action="store_false")
-    ap.add_argument("--eager-parallel", action="store_true",
+    ap.add_argument("--eager-parallel", action=argparse.BooleanOptionalAction, default=None,
                     help="ObserverSettings.eager_parallel (the independent eager searches "
-                         "in parallel)")
+                         "in parallel; default: the settings' default)")
     ap.add_argument("--before", action="store_true",
                     help="also time (and profile) the cell-by-cell eager search of before "
                          "issue 13 (benchmarks/eager_variants.py), interleaved")
     a = ap.parse_args(argv)
     cv2.setNumThreads(1)
     wr, settings, times, positions = load_case(a.tracks, a.scenario, a.cell_m, a.occlusion)
-    if a.eager_parallel:
-        settings = dataclasses.replace(settings, eager_parallel=True)
+    if a.eager_parallel is not None:
+        settings = dataclasses.replace(settings, eager_parallel=a.eager_parallel)
     if a.steps:
         times, positions = times[: a.steps], positions[: a.steps]
     g = wr.grid
     print(f"grid {g.ny} x {g.nx} ({g.ny * g.nx / 1e6:.2f} M cells, h = {g.h:g} m), "
           f"{len(times)} samples, {len(positions[0])} robots, occlusion {a.occlusion}, "
-          f"eager_parallel {a.eager_parallel}, "
+          f"eager_parallel {settings.eager_parallel}, "
           f"numba threads {os.environ.get('NUMBA_NUM_THREADS', 'default')}, "
           f"load {os.getloadavg()[0]:.1f}")
     guaranteed(wr, settings, times[:3], positions[:3])  # compile / warm the caches

@@ -108,3 +108,18 @@ def test_backward_pass_alone_lies_in_the_backward_oracle(smoothed):
         anticausal = wr.outer & ~unpack(res.backward.possible[k], grid.nx)
         raster = _cells(grid, anticausal).intersection(world)
         assert raster.intersection(Y[k]).area <= 1e-3 * world.difference(Y[k]).area + 1e-9
+
+
+@pytest.mark.parametrize("seed", range(6))
+def test_sea_area_of_a_packed_plane(seed):
+    """``SeaArea.of_packed``: the sea fractions of the set cells, summed without unpacking
+    (whole cells counted, coastal cells one by one), as the unpacked mask sums them."""
+    from securezone.observer.pipeline import SeaArea
+
+    rng = np.random.default_rng(seed)
+    ny, nx = (int(v) for v in rng.integers(1, 90, 2))
+    frac = np.where(rng.random((ny, nx)) < 0.7, 1.0, rng.random((ny, nx)))
+    frac[rng.random((ny, nx)) < 0.1] = 0.0
+    mask = rng.random((ny, nx)) < rng.uniform(0.05, 0.95)
+    got = SeaArea(frac).of_packed(np.packbits(mask, axis=-1))
+    assert got == pytest.approx(frac[mask].sum(), rel=1e-12, abs=1e-9)

@@ -99,9 +99,12 @@ class ObserverSettings:
         (line of sight) instead of its whole disk; ``None``: the paper's plain disks.
     eager_parallel
         Run the eager re-tightening's independent searches in parallel
-        (:func:`securezone.observer.eager.retighten_near_parallel`): about twice as fast
-        on two free cores, as guaranteed, but not the same bounds to the bit (a few
-        cells a step end a few hundredths of a cell lower, more end higher).
+        (:func:`securezone.observer.eager.retighten_near_parallel`; the default): as
+        guaranteed as the serial pass, and 1.5x faster on two idle cores on the Bay of
+        Biscay at 250 m (both passes 116 s against 174 s), but not the same bounds to the
+        bit (a few cells a step end a few hundredths of a cell lower, more end higher;
+        on the 1 km mission the forward pass is the same and the backward one secures
+        65 km² more over its 719 samples). ``False``: the serial pass.
     union_geometry
         With line of sight: a partly hidden cell of X that no robot sees whole is also
         tried against the union of the robots' visible sets in vector geometry
@@ -120,7 +123,7 @@ class ObserverSettings:
     open_boundary_margin: float = 0.0
     search_cells: int = 64
     occlusion: object | None = None
-    eager_parallel: bool = False
+    eager_parallel: bool = True
     union_geometry: bool = False
 
     def __post_init__(self):

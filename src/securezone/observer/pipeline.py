@@ -160,6 +160,37 @@ class PassRecorder:
                           elapsed_s=elapsed_s)
 
 
+#: set bits of each byte value
+_POPCOUNT = np.array([bin(v).count("1") for v in range(256)], np.uint8)
+
+
+class SeaArea:
+    """The sea in the cells a packed plane sets (``np.packbits`` along rows), in cells:
+    the sum of their fractions in O, without unpacking the plane: whole cells by a count
+    of bits, the cells the coast crosses one by one.
+
+    Parameters
+    ----------
+    fraction
+        ``(ny, nx)`` fraction of each cell in O (:attr:`WorldRaster.fraction`).
+    """
+
+    def __init__(self, fraction: np.ndarray):
+        whole = fraction >= 1.0
+        self.whole = np.packbits(whole, axis=-1)
+        part = (fraction > 0.0) & ~whole
+        self.rows, cols = np.nonzero(part)
+        self.bytes = cols >> 3
+        self.shifts = (7 - (cols & 7)).astype(np.uint8)
+        self.weights = fraction[part].astype(np.float64)
+
+    def of_packed(self, packed: np.ndarray) -> float:
+        """Sum of the fractions of the cells set in ``packed``."""
+        n = int(_POPCOUNT[packed & self.whole].sum(dtype=np.int64))
+        bits = (packed[self.rows, self.bytes] >> self.shifts) & 1
+        return n + float(self.weights[bits.astype(bool)].sum())
+
+
 def unpack(packed: np.ndarray, nx: int) -> np.ndarray:
     """Inverse of ``np.packbits(mask, axis=-1)`` for masks of width ``nx``."""
     return np.unpackbits(packed, axis=-1, count=nx).astype(bool)
@@ -209,6 +240,7 @@ def run_smoother(
     frac = world.fraction
     cell_area = world.grid.cell_area
     smoothed = np.zeros(K)
+    sea = SeaArea(frac)
 
     def _bwd_progress(k, t, f):
         if progress:
@@ -225,9 +257,9 @@ def run_smoother(
         progress=_bwd_progress,
         errors=errors,
     )
+    total = frac.sum(dtype=np.float64)
     for k in range(K):
-        both = unpack(fwd.possible[k] & bwd.possible[k], nx)
-        smoothed[k] = (frac.sum(dtype=np.float64) - frac[both].sum(dtype=np.float64)) * cell_area
+        smoothed[k] = (total - sea.of_packed(fwd.possible[k] & bwd.possible[k])) * cell_area
     last_possible = unpack(fwd.possible[-1] & bwd.possible[-1], nx)
     return SmootherResult(
         forward=fwd,
