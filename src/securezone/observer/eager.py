@@ -209,7 +209,7 @@ def _ring_search(E, R, i, j, T, lb, ring, complete, h, coast, mask, ri0, rj0, H,
     return best
 
 
-@nb.njit(cache=True, inline="always")
+@nb.njit(cache=True)
 def _loc_strip(loc, R, a, b, h):
     """:func:`securezone.observer.kernels._strip` of region cell (a, b) from ``loc``."""
     e = loc[a, b]
@@ -221,7 +221,7 @@ def _loc_strip(loc, R, a, b, h):
     return min(t, h)
 
 
-@nb.njit(cache=True, inline="always")
+@nb.njit(cache=True)
 def _region_part_dist(loc, R, a, b, ii, jj, h, cap, floor, cx0, cy0, cx1, cy1):
     """:func:`securezone.observer.kernels._part_dist` for a possible cell (ii, jj) that is
     not coastal and whose eight neighbours lie in the region (region cell (a, b)), from

@@ -423,7 +423,7 @@ def _part_dist(E, R, i, j, ii, jj, h, cap, floor, coast):
                         _strip(E, R, ii + 1, jj + 1, h), cx0, cy0, cx1, cy1, d0, floor)
 
 
-@nb.njit(cache=True, inline="always")
+@nb.njit(cache=True)
 def _sea_box(i, j, h, coast):
     """The box ``(x0, y0, x1, y1)`` that holds square (i, j)'s part in O (the square
     itself, or a coastal cell's bounding box)."""
@@ -434,7 +434,7 @@ def _sea_box(i, j, h, coast):
     return j * h, i * h, j * h + h, i * h + h
 
 
-@nb.njit(cache=True, inline="always")
+@nb.njit(cache=True)
 def _box_dist(ii, jj, h, aw, ae, as_, an, cx0, cy0, cx1, cy1):
     """Distance from the box ``[cx0, cx1] x [cy0, cy1]`` to the box that the four edge
     strips leave of square (ii, jj) (``inf``: they cover it)."""
@@ -449,7 +449,7 @@ def _box_dist(ii, jj, h, aw, ae, as_, an, cx0, cy0, cx1, cy1):
     return math.sqrt(dx * dx + dy * dy)
 
 
-@nb.njit(cache=True, inline="always")
+@nb.njit(cache=True)
 def _corner_dist(ii, jj, h, aw, ae, as_, an, rsw, rse, rnw, rne, cx0, cy0, cx1, cy1, d0, floor):
     """:func:`_box_dist` (``d0``) refined by the corner neighbours' quarter disks (radii
     ``rsw, rse, rnw, rne``) on ``SUB x SUB`` sub-boxes of the strips' box."""
