@@ -50,6 +50,7 @@ from .kernels import (
     _corner_dist,
     _part_dist,
     _sea_box,
+    _strip_of,
     _window,
     down32,
     eager_candidate,
@@ -210,33 +211,21 @@ def _ring_search(E, R, i, j, T, lb, ring, complete, h, coast, mask, ri0, rj0, H,
 
 
 @nb.njit(cache=True)
-def _loc_strip(loc, R, a, b, h):
-    """:func:`securezone.observer.kernels._strip` of region cell (a, b) from ``loc``."""
-    e = loc[a, b]
-    if e == INF32:
-        return 0.0
-    t = e - R
-    if t <= 0.0:
-        return 0.0
-    return min(t, h)
-
-
-@nb.njit(cache=True)
 def _region_part_dist(loc, R, a, b, ii, jj, h, cap, floor, cx0, cy0, cx1, cy1):
     """:func:`securezone.observer.kernels._part_dist` for a possible cell (ii, jj) that is
     not coastal and whose eight neighbours lie in the region (region cell (a, b)), from
     the searched cell's sea box ``[cx0, cx1] x [cy0, cy1]``: the same arithmetic on the
     same bounds, read from the region's copy ``loc``."""
-    aw = _loc_strip(loc, R, a, b - 1, h)
-    ae = _loc_strip(loc, R, a, b + 1, h)
-    as_ = _loc_strip(loc, R, a - 1, b, h)
-    an = _loc_strip(loc, R, a + 1, b, h)
+    aw = _strip_of(loc[a, b - 1], R, h)
+    ae = _strip_of(loc[a, b + 1], R, h)
+    as_ = _strip_of(loc[a - 1, b], R, h)
+    an = _strip_of(loc[a + 1, b], R, h)
     d0 = _box_dist(ii, jj, h, aw, ae, as_, an, cx0, cy0, cx1, cy1)
     if d0 >= cap:
         return d0
-    return _corner_dist(ii, jj, h, aw, ae, as_, an, _loc_strip(loc, R, a - 1, b - 1, h),
-                        _loc_strip(loc, R, a - 1, b + 1, h), _loc_strip(loc, R, a + 1, b - 1, h),
-                        _loc_strip(loc, R, a + 1, b + 1, h), cx0, cy0, cx1, cy1, d0, floor)
+    return _corner_dist(ii, jj, h, aw, ae, as_, an, _strip_of(loc[a - 1, b - 1], R, h),
+                        _strip_of(loc[a - 1, b + 1], R, h), _strip_of(loc[a + 1, b - 1], R, h),
+                        _strip_of(loc[a + 1, b + 1], R, h), cx0, cy0, cx1, cy1, d0, floor)
 
 
 @nb.njit(cache=True)
@@ -321,11 +310,9 @@ def retighten_near(E, R, px, py, reach, x0, y0, h, tile_gap, ring, complete, sla
                 if best <= T:
                     tg = best
                     lb = _lower_gap(i, j, ri0, ri1, rj0, rj1, out, ny, nx)
-                    c = cid[i, j]
-                    sea = ((cbox[c - 1, 0], cbox[c - 1, 1], cbox[c - 1, 2], cbox[c - 1, 3])
-                           if c > 0 else (j * h, i * h, j * h + h, i * h + h))
                     best = _ring_search(E, R, i, j, T, lb, ring, complete, h, coast, mask, ri0,
-                                        rj0, ri1 - ri0 + 1, rj1 - rj0 + 1, loc, lcoast, True, sea)
+                                        rj0, ri1 - ri0 + 1, rj1 - rj0 + 1, loc, lcoast, True,
+                                        _sea_box(i, j, h, cid, cbox))
                     if best < tg:
                         best = tg
                 if best > T:
@@ -392,7 +379,7 @@ def _raise_listed(E, R, cells, lbs, T, wk, regs, ring, complete, h, coast, masks
         rj0 = regs[k, 2]
         best = _ring_search(E, R, i, j, T[c], lbs[c], ring, complete, h, coast, masks[k], ri0,
                             rj0, regs[k, 1] - ri0 + 1, regs[k, 3] - rj0 + 1, _NO_LOC, masks[k],
-                            False, _sea_box(i, j, h, coast))
+                            False, _sea_box(i, j, h, coast[0], coast[1]))
         tg = tile_gap[i // TILE, j // TILE]
         if best < tg:
             best = tg
@@ -484,7 +471,7 @@ def _sweep(E, R, wins, regs, lim, tile_gap, ring, complete, h, coast, masks, out
                     tg = best
                     best = _ring_search(E, R, i, j, t, lb, ring, complete, h, coast, masks[k],
                                         ri0, rj0, ri1 - ri0 + 1, rj1 - rj0 + 1, _NO_LOC, masks[k],
-                                        False, _sea_box(i, j, h, coast))
+                                        False, _sea_box(i, j, h, coast[0], coast[1]))
                     if best < tg:
                         best = tg
                 if best > t:

@@ -381,7 +381,13 @@ def _strip(E, R, ii, jj, h):
     ny, nx = E.shape
     if ii < 0 or jj < 0 or ii >= ny or jj >= nx:
         return 0.0
-    e = E[ii, jj]
+    return _strip_of(E[ii, jj], R, h)
+
+
+@nb.njit(cache=True, inline="always")
+def _strip_of(e, R, h):
+    """The strip of a cell whose field value is ``e``: its bound ``e - R`` clamped to
+    ``[0, h]``, 0 for a cell outside O (``INF32``)."""
     if e == INF32:
         return 0.0
     t = e - R
@@ -406,7 +412,7 @@ def _part_dist(E, R, i, j, ii, jj, h, cap, floor, coast):
     the one holding X and the one measured, are reduced to the bounding box of their
     part in O (intruders stay in O).
     """
-    cx0, cy0, cx1, cy1 = _sea_box(i, j, h, coast)
+    cx0, cy0, cx1, cy1 = _sea_box(i, j, h, coast[0], coast[1])
     aw = _strip(E, R, ii, jj - 1, h)
     ae = _strip(E, R, ii, jj + 1, h)
     as_ = _strip(E, R, ii - 1, jj, h)
@@ -424,12 +430,12 @@ def _part_dist(E, R, i, j, ii, jj, h, cap, floor, coast):
 
 
 @nb.njit(cache=True)
-def _sea_box(i, j, h, coast):
+def _sea_box(i, j, h, cid, cbox):
     """The box ``(x0, y0, x1, y1)`` that holds square (i, j)'s part in O (the square
-    itself, or a coastal cell's bounding box)."""
-    c = coast[0][i, j]
+    itself, or a coastal cell's bounding box; ``cid, cbox``: the first two coast
+    tables, :class:`securezone.world.grid.CoastCells`)."""
+    c = cid[i, j]
     if c > 0:
-        cbox = coast[1]
         return cbox[c - 1, 0], cbox[c - 1, 1], cbox[c - 1, 2], cbox[c - 1, 3]
     return j * h, i * h, j * h + h, i * h + h
 
