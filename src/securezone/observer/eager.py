@@ -176,8 +176,8 @@ def _ring_search(E, R, i, j, T, lb, ring, complete, h, coast, mask, ri0, rj0, H,
     strips) are read from ``loc``, the region's copy of ``E`` (kept current by the
     caller), and whether it is coastal from ``lcoast``: :func:`_region_part_dist`, the
     same distance as :func:`~securezone.observer.kernels._part_dist` without reading the
-    whole grid's arrays at random (a third of the search's time on the Bay of Biscay at
-    250 m). ``sea``: the sea box of cell (i, j)
+    whole grid's arrays at random (a third less time a search in isolation on the Bay of
+    Biscay at 250 m; within the noise on a whole pass). ``sea``: the sea box of cell (i, j)
     (:func:`~securezone.observer.kernels._sea_box`)."""
     di, dj, g = ring
     ny, nx = E.shape

@@ -476,31 +476,19 @@ def _corner_dist(ii, jj, h, aw, ae, as_, an, rsw, rse, rnw, rne, cx0, cy0, cx1, 
     sx = (bx1 - bx0) / SUB
     sy = (by1 - by0) / SUB
     floor2 = floor * floor if floor > 0.0 else 0.0
-    # visit the sub-boxes nearest first where the measured square lies wholly to one
-    # side (in x, in y): then the first free sub-box ends its row and a row whose gap
-    # alone reaches the best ends the search; the minimum is the one over all
-    # SUB x SUB sub-boxes, in fewer tests
-    xdir = 1 if cx1 <= bx0 else (-1 if cx0 >= bx1 else 0)
-    ydir = 1 if cy1 <= by0 else (-1 if cy0 >= by1 else 0)
     best = np.inf
-    for ka in range(SUB):
-        a = SUB - 1 - ka if ydir < 0 else ka
+    for a in range(SUB):
         y0 = by0 + a * sy
         y1 = y0 + sy
         ey = max(y0 - cy1, cy0 - y1, 0.0)
-        if ydir != 0 and ey * ey >= best:
-            break
         fs = (y1 - ys) * (y1 - ys)
         fn = (yn - y0) * (yn - y0)
-        for kb in range(SUB):
-            b = SUB - 1 - kb if xdir < 0 else kb
+        for b in range(SUB):
             x0 = bx0 + b * sx
             x1 = x0 + sx
             ex = max(x0 - cx1, cx0 - x1, 0.0)
             dd = ex * ex + ey * ey
             if dd >= best:
-                if xdir != 0:
-                    break
                 continue
             # a sub-box wholly within a corner neighbour's quarter disk holds no X
             fw = (x1 - xw) * (x1 - xw)
@@ -510,8 +498,6 @@ def _corner_dist(ii, jj, h, aw, ae, as_, an, rsw, rse, rnw, rne, cx0, cy0, cx1, 
             best = dd
             if dd <= floor2:
                 return math.sqrt(dd)
-            if xdir != 0:
-                break
     return math.sqrt(best)
 
 
@@ -821,9 +807,9 @@ def retighten(E, R, r, tiles_i, tiles_j, tile_gap, block_gap, tables, h, coast):
     nearest tile holding such a cell (``tile_gap``, metres).
 
     ``block_gap``: the squared gap (blocks) from each block to the nearest block that
-    may hold X (:func:`block_gaps`); a cell whose block is at least the search radius
-    from every such block takes what the search would find (the radius) without
-    searching: the secure zone far behind a front, where nearly every search of a
+    may hold X (:func:`securezone.observer.eager.block_gaps`); a cell whose block is
+    at least the search radius from every such block takes what the search would find
+    (the radius) without searching: the secure zone far behind a front, where nearly every search of a
     long mission would otherwise end empty.
 
     Far from X (a bound of ``FAR`` cells or more) a cell takes the bound of the cell
