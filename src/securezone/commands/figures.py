@@ -65,7 +65,7 @@ def _fig4(path: Path) -> None:
 
     from ..io import atomic_path
     from ..viz import mission as vm
-    from ..viz.maps import add_scale_bar
+    from ..viz.maps import ClassLayer, add_scale_bar
     from ..world.grid import Grid, rasterize
     from ..world.sea import builtin_world
 
@@ -74,8 +74,7 @@ def _fig4(path: Path) -> None:
     wr = rasterize(g, w.geometry)
     cls = np.where(wr.outer, 1, np.where(vm._ocean_mask(w, wr), 5, 0)).astype(np.uint8)
     fig, ax = plt.subplots(figsize=(6.2, 5.8))
-    ax.imshow(cls, origin="lower", extent=g.extent, cmap=vm._CMAP, vmin=0, vmax=5,
-              interpolation="nearest")
+    layer = ClassLayer(ax, cls, g.extent, cmap=vm._CMAP, vmax=5)
     for ring in [w.geometry.exterior, *w.geometry.interiors]:
         x, y = ring.xy
         ax.plot(x, y, color="k", lw=0.3)
@@ -92,6 +91,7 @@ def _fig4(path: Path) -> None:
     ax.set_title("Figure 4: the world O, the Bay of Biscay east of Cape Ortegal - Penmarc'h\n"
                  "(GSHHS high; the virtual intruder is somewhere in the blue set)", fontsize=8.5)
     fig.tight_layout()
+    layer.fit(100)
     with atomic_path(path) as tmp:
         fig.savefig(tmp, dpi=100, format="png")
     plt.close(fig)
@@ -126,8 +126,9 @@ def _fig5(path: Path) -> None:
         if t in shots:
             shots[t] = (obs.secure_inner(), obs.secure_outer())
     fig, axes = plt.subplots(1, 4, figsize=(13.0, 2.9))
+    layers = []
     for ax, (t, (inner, outer)), label in zip(axes, shots.items(), "abcd", strict=True):
-        draw_classes(ax, wr, classify(wr, inner, outer))
+        layers.append(draw_classes(ax, wr, classify(wr, inner, outer)))
         for p in pos(t):
             ax.add_patch(Circle(p, d, fill=False, ec="k", lw=0.5, ls="--"))
         ax.plot(*pos(t).T, "o", ms=5, mfc=ROBOT, mec="k", mew=0.5)
@@ -146,6 +147,8 @@ def _fig5(path: Path) -> None:
     fig.suptitle(f"Figure 5: two robots (d = {d:g} m) moving right at {v:g} m/s; no intruder can be "
                  "in the magenta zone", fontsize=9)
     fig.tight_layout(rect=(0, 0.07, 1, 1))
+    for layer in layers:
+        layer.fit(100)
     with atomic_path(path) as tmp:
         fig.savefig(tmp, dpi=100, format="png")
     plt.close(fig)

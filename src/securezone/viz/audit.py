@@ -30,7 +30,7 @@ def save_audit_png(path: Path, res, prob, sets, *, shown: int = 80, seed: int = 
     K = len(prob.times)
     fig = plt.figure(figsize=(12, 6.2))
     ax = fig.add_axes([0.065, 0.08, 0.54, 0.84])
-    draw_classes(ax, prob.raster, classify(prob.raster, sets.secure(K - 1)))
+    layer = draw_classes(ax, prob.raster, classify(prob.raster, sets.secure(K - 1)))
     names = list(res.policies)
     rng = np.random.default_rng(seed)
     if res.history is not None:
@@ -86,6 +86,7 @@ def save_audit_png(path: Path, res, prob, sets, *, shown: int = 80, seed: int = 
     wf = res.witness_fraction
     ax3.set_title(f"witness fraction {100 * wf['outside_band']:.1f}% outside the "
                   f"{wf['band_cells']}-cell band ({100 * wf['all']:.1f}% of X)", fontsize=8)
+    layer.fit(100)
     with atomic_path(path) as tmp:
         fig.savefig(tmp, dpi=100, format="png")
     plt.close(fig)

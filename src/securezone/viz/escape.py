@@ -31,7 +31,7 @@ def draw_escape_map(path: Path, emap, *, paths: int = 12, world=None) -> None:
     fig = Figure(figsize=(fig_w, max(3.5, fig_w * g.ny / max(g.nx, 1))))
     FigureCanvasAgg(fig)
     ax = fig.subplots()
-    draw_classes(ax, prob.raster, classes)
+    layer = draw_classes(ax, prob.raster, classes)
     # the longest witness paths (most of the others wait where they are)
     wl = [w for w in cl.witnesses if w is not None]
     lengths = [float(np.hypot(*np.diff(w.points, axis=0).T).sum()) if len(w.points) > 1 else 0.0
@@ -72,5 +72,6 @@ def draw_escape_map(path: Path, emap, *, paths: int = 12, world=None) -> None:
                  f"{100 * summary['witness_fraction_outside_band']:.1f}% of X outside the 2-cell band "
                  f"({100 * summary['witness_fraction_all']:.1f}% of all)", fontsize=9)
     fig.tight_layout()
+    layer.fit(110)
     with atomic_path(path) as tmp:
         fig.savefig(tmp, dpi=110, format="png")

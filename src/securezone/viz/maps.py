@@ -49,18 +49,84 @@ def classify(
     return c
 
 
-def draw_classes(ax, world: WorldRaster, classes: np.ndarray, *, extent=None) -> None:
-    """Draw the class raster of :func:`classify` (possibly sampled) over the world's extent."""
+#: the order in which a block of cells drawn as one pixel shows its classes: the least
+#: secure first (X, band, anticausal only, land, open ocean, then causal secure), so a
+#: picture never shows more secure sea than the raster holds
+_DRAW_RANK = np.array([3, 6, 5, 1, 4, 2], np.uint8)  # rank of class code 0..5
+_RANK_CODE = np.zeros(7, np.uint8)
+_RANK_CODE[_DRAW_RANK] = np.arange(6, dtype=np.uint8)
+
+
+def least_secure_blocks(classes: np.ndarray, factor: int) -> np.ndarray:
+    """Reduce a class raster by ``factor`` in each direction, each block showing the least
+    secure class of its cells (:data:`_DRAW_RANK`); the last blocks of a row or column
+    take the cells that are left (the raster is padded with nothing).
+
+    A picture drawn smaller than its cells resamples them, and nearest-neighbour
+    resampling keeps one cell of each pixel: a secure pixel could hide X. Drawn from
+    these blocks, each at least a pixel, the picture errs on the safe side only.
+    """
+    if factor <= 1:
+        return classes
+    rank = _DRAW_RANK[classes]
+    ny, nx = rank.shape
+    pad = ((0, -ny % factor), (0, -nx % factor))
+    if pad[0][1] or pad[1][1]:
+        rank = np.pad(rank, pad)  # rank 0: a padded cell never wins its block
+    by, bx = rank.shape[0] // factor, rank.shape[1] // factor
+    return _RANK_CODE[rank.reshape(by, factor, bx, factor).max(axis=(1, 3))]
+
+
+class ClassLayer:
+    """A class raster (:func:`classify`) drawn on ``ax`` with at least a pixel a block.
+
+    Call :meth:`fit` once the figure's layout is final, with the resolution it will be
+    drawn at: the raster is then drawn by :func:`least_secure_blocks` of the smallest
+    factor that makes a block at least a pixel (the cells themselves when they already
+    are). :meth:`update` draws new classes with the same factor (animation frames).
+    """
+
+    def __init__(self, ax, classes: np.ndarray, extent, *, cmap, vmax: int, zorder: float = 1):
+        self.ax, self.extent, self.factor = ax, tuple(float(v) for v in extent), 1
+        self.image = ax.imshow(classes, origin="lower", extent=self.extent, cmap=cmap, vmin=0,
+                               vmax=vmax, interpolation="nearest", zorder=zorder)
+        self.shape = classes.shape
+        self._classes = classes
+
+    def fit(self, dpi: float) -> int:
+        """Choose the block factor for drawing at ``dpi``; returns it."""
+        ax = self.ax
+        ax.apply_aspect()
+        box = ax.get_window_extent()
+        scale = dpi / ax.figure.dpi
+        (xa, xb), (ya, yb) = ax.get_xlim(), ax.get_ylim()
+        x0, x1, y0, y1 = self.extent
+        ny, nx = self.shape
+        # one cell in pixels, along x and along y
+        cell_px = min(box.width * scale * (x1 - x0) / nx / abs(xb - xa),
+                      box.height * scale * (y1 - y0) / ny / abs(yb - ya))
+        self.factor = max(1, int(np.ceil(1.0 / cell_px - 1e-9))) if cell_px > 0 else 1
+        self.update(self._classes)
+        return self.factor
+
+    def update(self, classes: np.ndarray) -> None:
+        """Draw ``classes`` (same shape) with the factor of the last :meth:`fit`."""
+        self._classes = classes
+        f = self.factor
+        shown = least_secure_blocks(classes, f)
+        x0, x1, y0, y1 = self.extent
+        ny, nx = self.shape
+        # padded blocks reach past the grid; the axes' limits clip them
+        self.image.set_data(shown)
+        self.image.set_extent((x0, x0 + shown.shape[1] * f * (x1 - x0) / nx,
+                               y0, y0 + shown.shape[0] * f * (y1 - y0) / ny))
+
+
+def draw_classes(ax, world: WorldRaster, classes: np.ndarray, *, extent=None) -> ClassLayer:
+    """Draw the class raster of :func:`classify` over the world's extent; call
+    :meth:`ClassLayer.fit` on the result before saving."""
     cmap = ListedColormap([LAND, X_BLUE, BAND, SECURE, ANTICAUSAL])
-    ax.imshow(
-        classes,
-        origin="lower",
-        extent=extent or world.grid.extent,
-        cmap=cmap,
-        vmin=0,
-        vmax=4,
-        interpolation="nearest",
-    )
+    return ClassLayer(ax, classes, extent or world.grid.extent, cmap=cmap, vmax=4)
 
 
 def add_scale_bar(ax, length_m: float | None = None) -> None:
@@ -96,22 +162,11 @@ def save_secure_zone_png(
     ``graticule`` is an optional callable ``graticule(ax)`` drawing lon/lat lines.
     """
     g = world.grid
-    # a picture needs no more than ~2000 pixels a side: sample larger grids first
-    stride = max(1, int(np.ceil(max(g.nx, g.ny) / 2000)))
-    if stride > 1:
-        sl = (slice(None, None, stride), slice(None, None, stride))
-        world = WorldRaster(
-            grid=g, inner=world.inner[sl], outer=world.outer[sl],
-            boundary_fraction=world.boundary_fraction[sl],
-        )
-        inner = inner[sl]
-        outer = outer[sl] if outer is not None else None
-        anticausal = anticausal[sl] if anticausal is not None else None
     classes = classify(world, inner, outer, anticausal)
     w, h = g.nx, g.ny
     fig_w = 7.5
     fig, ax = plt.subplots(figsize=(fig_w, max(3.0, fig_w * h / max(w, 1))))
-    draw_classes(ax, world, classes)
+    layer = draw_classes(ax, world, classes)
     if tracks:
         for tr in tracks:
             if len(tr) > 1:
@@ -144,6 +199,7 @@ def save_secure_zone_png(
     if title:
         ax.set_title(title, fontsize=10)
     fig.tight_layout()
+    layer.fit(dpi)
     with atomic_path(path) as tmp:
         fig.savefig(tmp, dpi=dpi, format="png")
     plt.close(fig)

@@ -22,7 +22,16 @@ from matplotlib.patches import Patch  # noqa: E402
 from ..io import atomic_path  # noqa: E402
 from ..world.grid import WorldRaster  # noqa: E402
 from ..world.sea import World  # noqa: E402
-from .maps import ANTICAUSAL, BAND, LAND, ROBOT, SECURE, X_BLUE, add_scale_bar  # noqa: E402
+from .maps import (  # noqa: E402
+    ANTICAUSAL,
+    BAND,
+    LAND,
+    ROBOT,
+    SECURE,
+    X_BLUE,
+    ClassLayer,
+    add_scale_bar,
+)
 
 __all__ = [
     "OCEAN",
@@ -200,10 +209,10 @@ def save_mission_map(path: str | Path, world: World, wr: WorldRaster, panels: Se
     w_in = 5.2
     fig, axes = plt.subplots(1, len(panels), figsize=(w_in * len(panels), w_in * aspect + 0.9),
                              squeeze=False)
+    layers = []
     for ax, p in zip(axes[0], panels, strict=True):
         cls = class_raster(wr, p.secure, p.outer, p.anticausal, ocean)
-        ax.imshow(cls, origin="lower", extent=g.extent, cmap=_CMAP, vmin=0, vmax=5,
-                  interpolation="nearest", zorder=1)
+        layers.append(ClassLayer(ax, cls, g.extent, cmap=_CMAP, vmax=5))
         _mouth(ax, world, open_boundary)
         if p.curve is not None:
             ax.plot(p.curve[:, 0], p.curve[:, 1], color="k", lw=0.5, alpha=0.7, zorder=5)
@@ -223,6 +232,8 @@ def save_mission_map(path: str | Path, world: World, wr: WorldRaster, panels: Se
     if title:
         fig.suptitle(title, fontsize=9.5)
     fig.tight_layout()
+    for layer in layers:
+        layer.fit(dpi)
     with atomic_path(path) as tmp:
         fig.savefig(tmp, dpi=dpi, format="png")
     plt.close(fig)
@@ -267,8 +278,8 @@ def _render_frames(world: World, wr: WorldRaster, times: Array, positions: Array
     fig, ax = plt.subplots(figsize=(size, size * aspect + 0.45 + 0.22 * size), dpi=dpi)
     try:
         causal, anti = masks(int(idx[0]))
-        im = ax.imshow(class_raster(wr, causal, None, anti, ocean), origin="lower", extent=g.extent,
-                       cmap=_CMAP, vmin=0, vmax=5, interpolation="nearest", zorder=1)
+        layer = ClassLayer(ax, class_raster(wr, causal, None, anti, ocean), g.extent, cmap=_CMAP,
+                           vmax=5)
         _mouth(ax, world, open_boundary)
         (line,) = ax.plot([], [], color="k", lw=0.5, alpha=0.7, zorder=5)
         # robots large enough to see at the frame size (a few hundred pixels for a sea)
@@ -283,11 +294,12 @@ def _render_frames(world: World, wr: WorldRaster, times: Array, positions: Array
                 fontsize=max(4.5, 1.1 * size), below=True)
         ttl = ax.set_title("", fontsize=7.5)
         fig.tight_layout()
+        layer.fit(dpi)  # frames of a fine grid: a block of cells a pixel, not every cell
         frames = []
         for k in idx:
             k = int(k)
             causal, anti = masks(k)
-            im.set_data(class_raster(wr, causal, None, anti, ocean))
+            layer.update(class_raster(wr, causal, None, anti, ocean))
             c = curve(float(times[k])) if curve is not None else None
             if c is not None:
                 line.set_data(c[:, 0], c[:, 1])
