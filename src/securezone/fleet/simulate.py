@@ -201,8 +201,14 @@ def step_tracking(
         ``(n, 4)`` states at ``t + dt``.
     """
     dyn = dynamics or Unicycle()
-    ref_fn = _as_reference_fn(reference, t)
     p = dyn.params
+    sub = substeps or substeps_for(dt)
+    if type(dyn) is Unicycle and isinstance(reference, Reference):
+        # the strategies' case: each robot's loop on its own, compiled (same arithmetic)
+        from .compiled import tracking_rk4
+
+        return tracking_rk4(x, t, dt, reference, p, gains or TrackingGains(), sub)
+    ref_fn = _as_reference_fn(reference, t)
 
     def fun(s: float, xs: Array) -> Array:
         r = ref_fn(s)
@@ -210,7 +216,7 @@ def step_tracking(
         u = feedback_linearization(xs, r.w, r.dw, r.ddw, gains, trig)
         return dyn.f(s, xs, u, p, trig=trig)
 
-    return rk4_step(fun, t, x, dt, substeps or substeps_for(dt), lambda xs: dyn.project(xs, p))
+    return rk4_step(fun, t, x, dt, sub, lambda xs: dyn.project(xs, p))
 
 
 def simulate_tracking(

@@ -74,7 +74,9 @@ def least_secure_blocks(classes: np.ndarray, factor: int) -> np.ndarray:
     if pad[0][1] or pad[1][1]:
         rank = np.pad(rank, pad)  # rank 0: a padded cell never wins its block
     by, bx = rank.shape[0] // factor, rank.shape[1] // factor
-    return _RANK_CODE[rank.reshape(by, factor, bx, factor).max(axis=(1, 3))]
+    # rows first (whole rows at a time), then columns of the f-times smaller array
+    rows = rank.reshape(by, factor, rank.shape[1]).max(axis=1)
+    return _RANK_CODE[rows.reshape(by, bx, factor).max(axis=2)]
 
 
 class ClassLayer:
