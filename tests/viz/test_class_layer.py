@@ -107,3 +107,33 @@ def test_fit_makes_a_block_at_least_a_pixel():
         assert isinstance(layer, ClassLayer)
     finally:
         plt.close(fig)
+
+
+def test_blitted_frames_are_the_fully_drawn_frames():
+    from securezone.viz.mission import _render_frames
+    from securezone.world.grid import Grid, rasterize
+    from securezone.world.sea import builtin_world
+
+    w = builtin_world("biscay")
+    g = Grid.covering(w.bounds, 4000.0)
+    wr = rasterize(g, w.geometry)
+    rng = np.random.default_rng(0)
+    K = 4
+    times = np.arange(K) * 3600.0
+    positions = rng.uniform([g.x0, g.y0], [g.x0 + g.nx * g.h, g.y0 + g.ny * g.h], (K, 7, 2))
+
+    def masks(k):
+        secure = wr.inner & (np.arange(g.nx)[None, :] < (k + 1) * g.nx // (K + 1))
+        return secure, (wr.inner & ~secure & (np.arange(g.ny)[:, None] < g.ny // 2))
+
+    def curve(t):
+        return np.array([[g.x0, g.y0], [g.x0 + t, g.y0 + t]])
+
+    kw = dict(curve=curve, open_boundary=False, title="t")
+    fast = _render_frames(w, wr, times, positions, masks, np.arange(K), blit=True, **kw)
+    full = _render_frames(w, wr, times, positions, masks, np.arange(K), blit=False, **kw)
+    for a, b in zip(fast, full, strict=True):
+        assert a.shape == b.shape
+        # antialiased edges may round differently where an artist is drawn alone
+        diff = np.abs(a.astype(int) - b.astype(int)).max(axis=2)
+        assert (diff > 8).mean() < 1e-3

@@ -271,7 +271,13 @@ def save_area_plot(path: str | Path, times: Array, causal_km2, outer_km2, smooth
 def _render_frames(world: World, wr: WorldRaster, times: Array, positions: Array,
                    masks: Callable[[int], tuple[Array, Array | None]], idx: Array, *,
                    curve: Callable[[float], Array | None] | None, open_boundary: bool, title: str,
-                   size: float = 5.0, dpi: int = 88) -> list[Array]:
+                   size: float = 5.0, dpi: int = 88, blit: bool = True) -> list[Array]:
+    """Frames of the mission as RGB arrays.
+
+    With ``blit``, what no frame changes (tick labels, the legend under the map: most of
+    a frame's text) is drawn once and each frame redraws only the axes' own artists over
+    it, in their z-order: the same picture (``tests/viz/test_class_layer.py``).
+    """
     g = wr.grid
     ocean = _ocean_mask(world, wr)
     aspect = g.ny / g.nx
@@ -295,6 +301,14 @@ def _render_frames(world: World, wr: WorldRaster, times: Array, positions: Array
         ttl = ax.set_title("", fontsize=7.5)
         fig.tight_layout()
         layer.fit(dpi)  # frames of a fine grid: a block of cells a pixel, not every cell
+        moving = []
+        if blit:
+            fixed = {ax.xaxis, ax.yaxis, ax.patch, ax.get_legend()}
+            moving = sorted((a for a in ax.get_children() if a not in fixed), key=lambda a: a.get_zorder())
+            for a in moving:
+                a.set_animated(True)
+            fig.canvas.draw()
+            background = fig.canvas.copy_from_bbox(fig.bbox)
         frames = []
         for k in idx:
             k = int(k)
@@ -310,7 +324,12 @@ def _render_frames(world: World, wr: WorldRaster, times: Array, positions: Array
             if anti is not None:
                 txt += f" (+{100 * fa:.1f}% anticausal)"
             ttl.set_text(txt)
-            fig.canvas.draw()
+            if blit:
+                fig.canvas.restore_region(background)
+                for a in moving:
+                    ax.draw_artist(a)
+            else:
+                fig.canvas.draw()
             frames.append(np.asarray(fig.canvas.buffer_rgba())[:, :, :3].copy())
         return frames
     finally:
