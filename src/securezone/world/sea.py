@@ -24,6 +24,7 @@ import functools
 import importlib.resources
 import json
 import math
+import threading
 from dataclasses import dataclass, field
 from pathlib import Path
 
@@ -44,6 +45,23 @@ LONLAT_DECIMALS = 7
 #: Degrees by which lon/lat outputs are kept inside the sea, to absorb the rounding
 #: to :data:`LONLAT_DECIMALS` (at most 0.71e-7 degree per vertex) with room to spare.
 ROUND_MARGIN_DEG = 3e-7
+
+
+_TRANSFORMERS = threading.local()
+
+
+def _transformer(src, dst) -> Transformer:
+    """``Transformer.from_crs(src, dst, always_xy=True)``, made once per thread: building
+    one costs tens of milliseconds, and the exports project every written frame (a
+    transformer is not to be shared between threads)."""
+    cache = getattr(_TRANSFORMERS, "cache", None)
+    if cache is None:
+        cache = _TRANSFORMERS.cache = {}
+    key = (str(src), str(dst))
+    t = cache.get(key)
+    if t is None:
+        t = cache[key] = Transformer.from_crs(src, dst, always_xy=True)
+    return t
 
 
 def _chord_error(coords_from: np.ndarray, coords_to: np.ndarray, fwd) -> float:
@@ -96,13 +114,13 @@ class Frame:
     def to_metric(self, lon, lat):
         if self.crs is None:
             return np.asarray(lon, float), np.asarray(lat, float)
-        t = Transformer.from_crs("EPSG:4326", self.crs, always_xy=True)
+        t = _transformer("EPSG:4326", self.crs)
         return t.transform(np.asarray(lon, float), np.asarray(lat, float))
 
     def to_input(self, x, y):
         if self.crs is None:
             return np.asarray(x, float), np.asarray(y, float)
-        t = Transformer.from_crs(self.crs, "EPSG:4326", always_xy=True)
+        t = _transformer(self.crs, "EPSG:4326")
         return t.transform(np.asarray(x, float), np.asarray(y, float))
 
     def geometry_to_metric(self, geom: BaseGeometry) -> BaseGeometry:
@@ -114,7 +132,7 @@ class Frame:
         chord error (metres): how far the projected edges may lie from the true ones."""
         if self.crs is None:
             return geom, 0.0
-        t = Transformer.from_crs("EPSG:4326", self.crs, always_xy=True)
+        t = _transformer("EPSG:4326", self.crs)
         dense = shapely.segmentize(geom, DENSIFY_DEG)
         out = shapely.transform(dense, lambda c: np.column_stack(t.transform(c[:, 0], c[:, 1])))
         err = _chord_error(_segments(dense), _segments(out), t.transform)
@@ -132,8 +150,8 @@ class Frame:
         """:meth:`geometry_to_input` and the chord error, in metres of the metric frame."""
         if self.crs is None:
             return geom, 0.0
-        t = Transformer.from_crs(self.crs, "EPSG:4326", always_xy=True)
-        back = Transformer.from_crs("EPSG:4326", self.crs, always_xy=True)
+        t = _transformer(self.crs, "EPSG:4326")
+        back = _transformer("EPSG:4326", self.crs)
         dense = shapely.segmentize(geom, DENSIFY_M)
         out = shapely.transform(dense, lambda c: np.column_stack(t.transform(c[:, 0], c[:, 1])))
         # the lon/lat chord, mapped to metres, against the metric edge it stands for
@@ -230,11 +248,16 @@ class World:
         if inner.is_empty:
             return shapely.MultiPolygon()
         lonlat = self.frame.geometry_to_input(inner)
-        sea = self.source if self.source is not None else self.frame.geometry_to_input(self.geometry)
-        sea_in = shapely.buffer(sea, -ROUND_MARGIN_DEG, quad_segs=8)
-        out = shapely.intersection(lonlat, sea_in)
+        out = shapely.intersection(lonlat, self._export_sea)
         out = shapely.set_precision(out, grid)
         return polygonal_part(out)
+
+    @functools.cached_property
+    def _export_sea(self) -> BaseGeometry:
+        """The lon/lat sea shrunk by :data:`ROUND_MARGIN_DEG`, that :meth:`export` clips
+        to (computed once: every exported frame is clipped to it)."""
+        sea = self.source if self.source is not None else self.frame.geometry_to_input(self.geometry)
+        return shapely.buffer(sea, -ROUND_MARGIN_DEG, quad_segs=8)
 
     @functools.cached_property
     def sea_inside(self) -> BaseGeometry:
