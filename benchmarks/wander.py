@@ -8,7 +8,9 @@ pass as now, and with the cell-by-cell search it had before issue 13,
 (dilate + AND + disks, OpenCV on 1 thread) on the same tracks; times per step and the
 ratios, medians of ``--repeat`` runs.
 
-Run: ``python benchmarks/wander.py [--sizes 4096 8192] [--steps 150] [--repeat 1]``.
+Run: ``python benchmarks/wander.py [--sizes 4096 8192] [--steps 150] [--repeat 1] [--command]``
+(``--command``: also the whole ``securezone observe`` on the same tracks against the bare
+loop, each with its own rasterization).
 """
 
 from __future__ import annotations
@@ -75,6 +77,33 @@ def time_opencv(wr, grid, positions, rng_m) -> float:
     return (time.perf_counter() - t0) / (len(positions) - 1)
 
 
+def time_command(n: int, positions, rng_m, tmp: Path) -> tuple[float, float]:
+    """The whole ``securezone observe`` on these tracks (rasterize, both bounds, GeoJSON,
+    PNG, run record; no GIS layers, which the paper's loop has no counterpart of), and
+    the bare OpenCV loop over the same tracks with its own rasterization: seconds each."""
+    from securezone.commands.observe import observe_tracks
+    from securezone.io import write_tracks
+
+    nr = positions[0].shape[0]
+    tp = tmp / f"wander_{n}_{nr}_{rng_m:g}.csv"
+    steps = len(positions)
+    xy = np.concatenate(positions)
+    write_tracks(tp, np.repeat(np.arange(steps) * DT, nr), np.tile(np.arange(nr), steps),
+                 xy[:, 0], xy[:, 1], geographic=False)
+    world = shapely.box(0, 0, n * H, n * H)
+    t0 = time.perf_counter()
+    grid = Grid.covering(world.bounds, H, pad=0)
+    wr = rasterize(grid, world)
+    baseline_loop(wr.outer.astype(np.uint8), positions, np.arange(steps) * DT, rng_m, VBAR, H,
+                  grid.x0, grid.y0)
+    t_base = time.perf_counter() - t0
+    del wr
+    t0 = time.perf_counter()
+    observe_tracks(tp, range_m=rng_m, intruder_speed=VBAR, out=tmp / f"out_{n}_{nr}_{rng_m:g}",
+                   bbox=f"0,0,{n * H:g},{n * H:g}", cell=H, progress=False, png=True, gis=False)
+    return time.perf_counter() - t0, t_base
+
+
 def main(argv=None) -> int:
     ap = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
     ap.add_argument("--sizes", type=int, nargs="+", default=[4096])
@@ -84,6 +113,8 @@ def main(argv=None) -> int:
     ap.add_argument("--repeat", type=int, default=1)
     ap.add_argument("--no-before", dest="before", action="store_false",
                     help="skip the cell-by-cell eager search")
+    ap.add_argument("--command", action="store_true",
+                    help="also time the whole observe command against the bare OpenCV loop")
     a = ap.parse_args(argv)
     cv2.setNumThreads(1)
     print(f"numba threads {os.environ.get('NUMBA_NUM_THREADS', 'default')}, "
@@ -109,6 +140,20 @@ def main(argv=None) -> int:
                 print(f"| {n}² | {rc} | {nr} | {1e3 * g:.1f} | {1e3 * b:.1f} | {1e3 * c:.1f} | "
                       f"{g / c:.2f} | {b / c:.2f} |", flush=True)
         del wr
+    if a.command:
+        import tempfile
+
+        print("\nThe whole command (s): `securezone observe` against the bare OpenCV loop "
+              "(each with its rasterization), one run each\n\n"
+              "| grid | range (cells) | robots | observe | OpenCV loop | ratio |\n|---|---|---|---|---|---|")
+        with tempfile.TemporaryDirectory() as tmp:
+            for n in a.sizes:
+                for rc in a.ranges:
+                    for nr in a.robots:
+                        pos = wander(n, nr, a.steps, seed=rc * 1000 + nr)
+                        tcmd, tb = time_command(n, pos, rc * H, Path(tmp))
+                        print(f"| {n}² | {rc} | {nr} | {tcmd:.1f} | {tb:.1f} | {tcmd / tb:.2f} |",
+                              flush=True)
     print(f"load at the end {os.getloadavg()[0]:.1f}")
     return 0
 
