@@ -112,6 +112,43 @@ def test_block_gaps_against_brute_force(seed):
 
 
 @pytest.mark.parametrize("seed", range(20))
+def test_block_gaps_near_tiles_are_exact_below_the_cap(seed):
+    """``eager.block_gaps_near``: on the blocks of the tiles asked for, the exact squared
+    gap wherever it is below ``cap**2``, and at least ``cap**2`` wherever the exact one
+    is (what ``retighten`` compares); the whole transform when the windows would cover
+    more than the grid."""
+    from securezone.observer.eager import _BIG, _block_gaps_of_tiles, block_gaps, block_gaps_near
+
+    rng = np.random.default_rng(200 + seed)
+    per = K.TILE // K.BLOCK
+    nbi, nbj = (int(v) for v in rng.integers(per, 6 * per, 2))
+    R = 10.0
+    bmin = rng.uniform(R + 0.1, 50.0, (nbi, nbj)).astype(np.float32)
+    bmin[rng.random((nbi, nbj)) < rng.choice([0.0, 0.001, 0.01, 0.05])] = R - 1.0
+    bmin[rng.random((nbi, nbj)) < 0.1] = np.inf
+    full = block_gaps(bmin, R)
+    nti, ntj = -(-nbi // per), -(-nbj // per)
+    cap = int(rng.integers(1, 2 * per))
+    pick = rng.random((nti, ntj)) < rng.choice([0.05, 0.2, 1.0])
+    ti, tj = (a.astype(np.int64) for a in np.nonzero(pick))
+    got = block_gaps_near(bmin, R, ti, tj, cap)
+    # and the windows' transform itself, whichever the function chose on this grid
+    windows = np.full(bmin.shape, _BIG, np.int32)
+    _block_gaps_of_tiles(bmin, R, ti, tj, per, cap, windows)
+    for each in (got, windows):
+        _check_near(full, each, ti, tj, per, cap)
+
+
+def _check_near(full, got, ti, tj, per, cap):
+    for a, b in zip(ti, tj, strict=True):
+        f = full[a * per:(a + 1) * per, b * per:(b + 1) * per]
+        g = got[a * per:(a + 1) * per, b * per:(b + 1) * per]
+        below = f < cap * cap
+        assert np.array_equal(g[below], f[below])
+        assert (g[~below] >= cap * cap).all()
+
+
+@pytest.mark.parametrize("seed", range(20))
 def test_the_lazy_pass_skips_only_searches_that_find_nothing(seed):
     """With a search radius of 8 cells, the cells whose block is that far from every block
     that may hold X take the radius without a search: the same field, to the bit, as
@@ -143,4 +180,14 @@ def test_the_lazy_pass_skips_only_searches_that_find_nothing(seed):
     gaps = block_gaps(bmin, R)
     K.retighten(skipped, R, r, ti, tj, np.zeros((nt, nt)), gaps, tables, h, coast)
     assert np.array_equal(searched, skipped)
+    # the transform near the tiles only, capped at the radius: the same field again
+    from securezone.observer.eager import block_gaps_near
+
+    near_only = E.copy()
+    cap = int(np.ceil(bcomplete / K.BLOCK))
+    K.retighten(near_only, R, r, ti[::2], tj[::2], np.zeros((nt, nt)),
+                block_gaps_near(bmin, R, ti[::2], tj[::2], cap), tables, h, coast)
+    alone = E.copy()
+    K.retighten(alone, R, r, ti[::2], tj[::2], np.zeros((nt, nt)), gaps, tables, h, coast)
+    assert np.array_equal(near_only, alone)
     assert (gaps >= (bcomplete / K.BLOCK) ** 2).mean() > 0.3

@@ -772,6 +772,9 @@ def step(
     if risky.any():
         tg = st.tile_gap if st.tile_gap is not None else _tile_gap(model, st.tile_inner_min, st.inner_reach)
         ti, tj = _tiles(risky)
+        tables = model.search_tables(st.block_min)
+        # retighten reads a block's gap only against the search radius (in blocks)
+        cap = int(math.ceil(tables.complete / K.BLOCK))
         K.retighten(
             st.inner_field,
             st.inner_reach,
@@ -779,8 +782,8 @@ def step(
             ti,
             tj,
             tg,
-            EG.block_gaps(st.block_min, st.inner_reach),
-            model.search_tables(st.block_min),
+            EG.block_gaps_near(st.block_min, st.inner_reach, ti, tj, cap),
+            tables,
             g.h,
             model.coast,
         )

@@ -44,6 +44,7 @@ import numba as nb
 import numpy as np
 
 from .kernels import (
+    BLOCK,
     INF32,
     TILE,
     _box_dist,
@@ -161,6 +162,58 @@ def block_gaps(bmin: np.ndarray, R: float) -> np.ndarray:
     _gap_transform(bmin, R, 0, nbi - 1, 0, nbj - 1, 0, nbi - 1, np.empty((nbi, nbj), np.uint8),
                    np.empty((nbi, nbj), np.uint8), out, np.empty(nbj, np.int64),
                    np.empty(nbj, np.int64), np.empty(nbj + 1))
+    return out
+
+
+@nb.njit(cache=True, parallel=True)
+def _block_gaps_of_tiles(bmin, R, tiles_i, tiles_j, per, margin, out):
+    """:func:`_gap_transform` over each tile's blocks and ``margin`` blocks around them,
+    into the tile's blocks of ``out`` (in parallel: each tile writes its own blocks)."""
+    nbi, nbj = bmin.shape
+    side = per + 2 * margin
+    for t in nb.prange(tiles_i.shape[0]):
+        bi0 = tiles_i[t] * per
+        bj0 = tiles_j[t] * per
+        bi1 = min(bi0 + per, nbi) - 1
+        bj1 = min(bj0 + per, nbj) - 1
+        if bi0 > bi1 or bj0 > bj1:
+            continue
+        ri0, ri1 = max(bi0 - margin, 0), min(bi1 + margin, nbi - 1)
+        rj0, rj1 = max(bj0 - margin, 0), min(bj1 + margin, nbj - 1)
+        mask = np.empty((side, side), np.uint8)
+        col = np.empty((side, side), np.uint8)
+        o = np.empty((side, side), np.int32)
+        v = np.empty(side, np.int64)
+        fv = np.empty(side, np.int64)
+        z = np.empty(side + 1, np.float64)
+        _gap_transform(bmin, R, ri0, ri1, rj0, rj1, bi0, bi1, mask, col, o, v, fv, z)
+        for a in range(bi0, bi1 + 1):
+            for b in range(bj0, bj1 + 1):
+                out[a, b] = o[a - ri0, b - rj0]
+
+
+def block_gaps_near(bmin: np.ndarray, R: float, tiles_i: np.ndarray, tiles_j: np.ndarray,
+                    cap: int) -> np.ndarray:
+    """:func:`block_gaps` where a comparison with ``cap**2`` is all that is read: on the
+    blocks of the tiles ``(tiles_i, tiles_j)`` (``kernels.TILE`` cells), each value is
+    the exact squared gap when that is below ``cap**2`` and at least ``cap**2``
+    otherwise; other blocks are not computed (left at ``_BIG``).
+
+    The gap from a block to a block of X is ``max(|di| - 1, 0)^2 + max(|dj| - 1, 0)^2``,
+    so a gap below ``cap**2`` is to a block at most ``cap`` blocks away in each
+    direction: the transform over each tile's blocks and ``cap`` blocks around gives it
+    exactly, and never less than the true gap. The front of X is a small part of a
+    large grid (0.3-1% of the tiles of an 8192^2 scene of wandering robots), and the
+    whole transform cost 35 ms a step there; when the tiles' windows would cover more
+    blocks than the grid has, the whole transform is cheaper and is what this returns.
+    """
+    per = TILE // BLOCK
+    side = per + 2 * int(cap)
+    if len(tiles_i) * side * side >= bmin.size:
+        return block_gaps(bmin, R)
+    out = np.full(bmin.shape, _BIG, np.int32)
+    _block_gaps_of_tiles(bmin, R, np.asarray(tiles_i, np.int64), np.asarray(tiles_j, np.int64),
+                         per, int(cap), out)
     return out
 
 
