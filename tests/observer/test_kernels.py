@@ -124,11 +124,11 @@ def test_block_gaps_near_tiles_are_exact_below_the_cap(seed):
     nbi, nbj = (int(v) for v in rng.integers(per, 6 * per, 2))
     R = 10.0
     bmin = rng.uniform(R + 0.1, 50.0, (nbi, nbj)).astype(np.float32)
-    bmin[rng.random((nbi, nbj)) < rng.choice([0.0, 0.001, 0.01, 0.05])] = R - 1.0
+    bmin[rng.random((nbi, nbj)) < rng.choice([0.0, 0.002, 0.005, 0.02])] = R - 1.0
     bmin[rng.random((nbi, nbj)) < 0.1] = np.inf
     full = block_gaps(bmin, R)
     nti, ntj = -(-nbi // per), -(-nbj // per)
-    cap = int(rng.integers(1, 2 * per))
+    cap = int(rng.integers(2, per + 5))  # gaps of a few to tens of blocks straddle it
     pick = rng.random((nti, ntj)) < rng.choice([0.05, 0.2, 1.0])
     ti, tj = (a.astype(np.int64) for a in np.nonzero(pick))
     got = block_gaps_near(bmin, R, ti, tj, cap)
@@ -137,6 +137,30 @@ def test_block_gaps_near_tiles_are_exact_below_the_cap(seed):
     _block_gaps_of_tiles(bmin, R, ti, tj, per, cap, windows)
     for each in (got, windows):
         _check_near(full, each, ti, tj, per, cap)
+
+
+@pytest.mark.parametrize("cap", [1, 3, 16])
+def test_block_gaps_near_see_a_lone_block_of_x_at_the_cap(cap):
+    """A lone block of X exactly ``cap`` blocks beyond a tile's blocks, in each of the four
+    directions and at a corner: its gap to the tile's edge blocks is below ``cap**2``, so
+    the windows must reach it (a window one block short in any direction misses it)."""
+    from securezone.observer.eager import _block_gaps_of_tiles, block_gaps
+
+    per = K.TILE // K.BLOCK
+    n = 2 * per + cap + 2
+    R = 10.0
+    tile = (np.array([1]), np.array([1]))
+    i0, i1 = per, 2 * per - 1  # the tile's blocks, rows and columns alike
+    mid = (i0 + i1) // 2
+    for ai, aj in [(mid, i0 - cap), (mid, i1 + cap), (i0 - cap, mid), (i1 + cap, mid),
+                   (i0 - cap, i0 - 1), (i1 + 1, i1 + cap)]:
+        bmin = np.full((n, n), 50.0, np.float32)
+        bmin[ai, aj] = R - 1.0
+        full = block_gaps(bmin, R)
+        out = np.full(bmin.shape, 2**30, np.int32)
+        _block_gaps_of_tiles(bmin, R, *tile, per, cap, out)
+        _check_near(full, out, *tile, per, cap)
+        assert (full[i0:i1 + 1, i0:i1 + 1] < cap * cap).any()
 
 
 def _check_near(full, got, ti, tj, per, cap):
