@@ -165,6 +165,15 @@ def block_gaps(bmin: np.ndarray, R: float) -> np.ndarray:
     return out
 
 
+@nb.njit(cache=True)
+def _transform_scratch(side):
+    """Scratch of :func:`_gap_transform` for regions of up to ``side`` x ``side`` cells:
+    ``mask``, ``col``, ``out``, ``v``, ``fv``, ``z``."""
+    return (np.empty((side, side), np.uint8), np.empty((side, side), np.uint8),
+            np.empty((side, side), np.int32), np.empty(side, np.int64), np.empty(side, np.int64),
+            np.empty(side + 1, np.float64))
+
+
 @nb.njit(cache=True, parallel=True)
 def _block_gaps_of_tiles(bmin, R, tiles_i, tiles_j, per, margin, out):
     """:func:`_gap_transform` over each tile's blocks and ``margin`` blocks around them,
@@ -180,12 +189,7 @@ def _block_gaps_of_tiles(bmin, R, tiles_i, tiles_j, per, margin, out):
             continue
         ri0, ri1 = max(bi0 - margin, 0), min(bi1 + margin, nbi - 1)
         rj0, rj1 = max(bj0 - margin, 0), min(bj1 + margin, nbj - 1)
-        mask = np.empty((side, side), np.uint8)
-        col = np.empty((side, side), np.uint8)
-        o = np.empty((side, side), np.int32)
-        v = np.empty(side, np.int64)
-        fv = np.empty(side, np.int64)
-        z = np.empty(side + 1, np.float64)
+        mask, col, o, v, fv, z = _transform_scratch(side)
         _gap_transform(bmin, R, ri0, ri1, rj0, rj1, bi0, bi1, mask, col, o, v, fv, z)
         for a in range(bi0, bi1 + 1):
             for b in range(bj0, bj1 + 1):
@@ -329,14 +333,9 @@ def retighten_near(E, R, px, py, reach, x0, y0, h, tile_gap, ring, complete, sla
     ny, nx = E.shape
     lim = complete * h - slack
     side = 2 * (int(reach / h) + 2 + margin) + 1
-    mask = np.empty((side, side), np.uint8)
-    col = np.empty((side, side), np.uint8)
-    out = np.empty((side, side), np.int32)
+    mask, col, out, v, fv, z = _transform_scratch(side)
     loc = np.empty((side, side), np.float32)
     lcoast = np.empty((side, side), np.uint8)
-    v = np.empty(side, np.int64)
-    fv = np.empty(side, np.int64)
-    z = np.empty(side + 1, np.float64)
     ri0 = ri1 = rj0 = rj1 = 0
     cid = coast[0]  # (taken out of the tuple once: not per search)
     cbox = coast[1]
