@@ -208,7 +208,7 @@ def test_the_lazy_pass_skips_only_searches_that_find_nothing(seed):
     from securezone.observer.eager import block_gaps_near
 
     near_only = E.copy()
-    cap = int(np.ceil(bcomplete / K.BLOCK))
+    cap = K.radius_blocks(bcomplete)
     K.retighten(near_only, R, r, ti[::2], tj[::2], np.zeros((nt, nt)),
                 block_gaps_near(bmin, R, ti[::2], tj[::2], cap), tables, h, coast)
     alone = E.copy()

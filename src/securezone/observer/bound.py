@@ -774,7 +774,7 @@ def step(
         ti, tj = _tiles(risky)
         tables = model.search_tables(st.block_min)
         # retighten reads a block's gap only against the search radius (in blocks)
-        cap = int(math.ceil(tables.complete / K.BLOCK))
+        cap = K.radius_blocks(tables.complete)
         K.retighten(
             st.inner_field,
             st.inner_reach,

@@ -799,6 +799,17 @@ def retighten_near(E, R, px, py, reach, x0, y0, h, tile_gap, tables, slack, touc
                     touched[i // TILE, j // TILE] = True
 
 
+def radius_blocks(complete: float) -> int:
+    """Blocks (of ``BLOCK`` cells) that a re-tightening search radius of ``complete`` cells
+    spans. :func:`retighten` skips a search where a block's squared gap is at least this
+    squared, and ``eager.block_gaps_near`` is exact below it: one definition for both (a
+    threshold above the gaps' cap would skip searches that find X)."""
+    return int(math.ceil(complete / BLOCK))
+
+
+_radius_blocks = nb.njit(cache=True)(radius_blocks)
+
+
 @nb.njit(cache=True, parallel=True)
 def retighten(E, R, r, tiles_i, tiles_j, tile_gap, block_gap, tables, h, coast):
     """Raise the cells this step would bring into X (``0 < T <= r``) to their distance
@@ -821,7 +832,7 @@ def retighten(E, R, r, tiles_i, tiles_j, tile_gap, block_gap, tables, h, coast):
     far = FAR * h
     reach = tables.complete * h
     # squared gap (blocks) from which no block within the search radius may hold X
-    far_blocks = int(math.ceil(tables.complete / BLOCK)) ** 2
+    far_blocks = _radius_blocks(tables.complete) ** 2
     cid = coast[0]
     for t in nb.prange(tiles_i.shape[0]):
         ti = tiles_i[t]
