@@ -799,15 +799,13 @@ def retighten_near(E, R, px, py, reach, x0, y0, h, tile_gap, tables, slack, touc
                     touched[i // TILE, j // TILE] = True
 
 
+@nb.njit(cache=True)
 def radius_blocks(complete: float) -> int:
     """Blocks (of ``BLOCK`` cells) that a re-tightening search radius of ``complete`` cells
     spans. :func:`retighten` skips a search where a block's squared gap is at least this
     squared, and ``eager.block_gaps_near`` is exact below it: one definition for both (a
     threshold above the gaps' cap would skip searches that find X)."""
     return int(math.ceil(complete / BLOCK))
-
-
-_radius_blocks = nb.njit(cache=True)(radius_blocks)
 
 
 @nb.njit(cache=True, parallel=True)
@@ -818,10 +816,11 @@ def retighten(E, R, r, tiles_i, tiles_j, tile_gap, block_gap, tables, h, coast):
     nearest tile holding such a cell (``tile_gap``, metres).
 
     ``block_gap``: the squared gap (blocks) from each block to the nearest block that
-    may hold X (:func:`securezone.observer.eager.block_gaps`); a cell whose block is
-    at least the search radius from every such block takes what the search would find
-    (the radius) without searching: the secure zone far behind a front, where nearly every search of a
-    long mission would otherwise end empty.
+    may hold X (:func:`securezone.observer.eager.block_gaps`, or
+    :func:`~securezone.observer.eager.block_gaps_near` capped at :func:`radius_blocks`);
+    a cell whose block is at least the search radius from every such block takes what
+    the search would find (the radius) without searching: the secure zone far behind a
+    front, where nearly every search of a long mission would otherwise end empty.
 
     Far from X (a bound of ``FAR`` cells or more) a cell takes the bound of the cell
     before it in the row minus ``h`` (every point of a cell is within ``h`` of its
@@ -832,7 +831,7 @@ def retighten(E, R, r, tiles_i, tiles_j, tile_gap, block_gap, tables, h, coast):
     far = FAR * h
     reach = tables.complete * h
     # squared gap (blocks) from which no block within the search radius may hold X
-    far_blocks = _radius_blocks(tables.complete) ** 2
+    far_blocks = radius_blocks(tables.complete) ** 2
     cid = coast[0]
     for t in nb.prange(tiles_i.shape[0]):
         ti = tiles_i[t]
