@@ -193,11 +193,34 @@ def coarse(tmp_path_factory):
 
 @pytest.fixture(scope="module")
 def cluster():
-    from distributed import Client, LocalCluster
+    from distributed import Client
 
-    with LocalCluster(n_workers=2, threads_per_worker=1, processes=True, dashboard_address=None) as lc:
+    from securezone.mission.sweep import local_cluster
+
+    with local_cluster(2) as lc:  # the sweep's own local cluster
         with Client(lc) as client:
             yield client
+
+
+def _worker_numba():
+    import numba
+
+    @numba.njit(parallel=True, cache=False)  # compiled on the worker, as on cold caches
+    def total(a):
+        s = 0.0
+        for i in numba.prange(a.shape[0]):
+            s += a[i]
+        return s
+
+    return total(np.ones(1000)), numba.config.NUMBA_NUM_THREADS, numba.get_num_threads()
+
+
+def test_local_workers_compile_on_one_numba_thread(cluster):
+    """The sweep's workers read ``NUMBA_NUM_THREADS=1`` before numba starts: a kernel
+    compiled on a worker runs on one thread (set after the worker started, the variable
+    came too late, and compiling on cold caches failed every case)."""
+    for _ in range(2):
+        assert cluster.submit(_worker_numba, pure=False).result() == (1000.0, 1, 1)
 
 
 def _same_as_serial(out: Path, cases, serial) -> None:

@@ -9,6 +9,8 @@ from __future__ import annotations
 import numpy as np
 import pytest
 import shapely
+from hypothesis import given, settings
+from hypothesis import strategies as st
 
 from securezone.observer import ObserverSettings
 from securezone.observer.pipeline import run_pass, run_smoother, unpack
@@ -67,6 +69,44 @@ def test_planes_read_back_bit_for_bit(nx):
     np.testing.assert_array_equal(planes[1], ref[1])
 
 
+@settings(max_examples=60, deadline=None)
+@given(ny=st.integers(1, 150), nx=st.integers(1, 200), seed=st.integers(0, 2**31 - 1))
+def test_tiled_planes_read_back_bit_for_bit(ny, nx, seed):
+    """Tiles of every class (no bit, every bit, stored) at every edge size: the grid's
+    last tile row and column cut anywhere, the row's last byte padded by np.packbits."""
+    rng = np.random.default_rng(seed)
+    m = rng.random((ny, nx)) < 0.5
+    for _ in range(rng.integers(0, 4)):  # whole blocks set or cleared, across tile borders
+        i0, j0 = rng.integers(0, ny), rng.integers(0, nx)
+        m[i0:i0 + rng.integers(1, 130), j0:j0 + rng.integers(1, 130)] = rng.random() < 0.5
+    if rng.random() < 0.2:
+        m[:] = rng.random() < 0.5
+    planes = PackedPlanes(1, ny, nx)
+    planes.store_mask(0, m)
+    np.testing.assert_array_equal(planes[0], np.packbits(m, axis=1))
+    np.testing.assert_array_equal(planes.mask(0), m)
+
+
+def test_tiled_planes_keep_only_the_mixed_tiles():
+    """A plane of whole 64 x 64 tiles set or clear (a front along tile borders) stores one
+    class byte a tile, however large: what zlib is given does not grow with the cells."""
+    from securezone.observer import planes as P
+
+    m = np.zeros((640, 1280), bool)
+    m[:, 640:] = True  # 10 x 20 tiles: 10 x 10 FULL, 10 x 10 EMPTY
+    m[70, 5] = True  # one STORED tile
+    planes = PackedPlanes(1, 640, 1280)
+    planes.store_mask(0, m)
+    chunk = bytes(planes._chunks[0])
+    assert chunk[0] == P.TILED
+    import zlib
+
+    raw = zlib.decompress(chunk[1:])
+    assert len(raw) == 8 + 10 * 20 + P.TILE_ROWS * P.TILE_BYTES  # the shape, the classes, one tile
+    assert sorted(set(raw[8:208])) == [P.EMPTY, P.FULL, P.STORED]
+    np.testing.assert_array_equal(planes.mask(0), m)
+
+
 def test_planes_refuse_misuse():
     planes = PackedPlanes(3, 4, 10)
     planes.store_mask(0, np.ones((4, 10), bool))
@@ -82,6 +122,19 @@ def test_planes_refuse_misuse():
         planes.to_buffers()
     with pytest.raises(ValueError, match="offsets"):
         PackedPlanes.from_buffers(np.zeros(5, np.uint8), np.array([0, 3]), 4, 10)
+    # a tiled plane read on a grid of another size is refused, not misread
+    one = PackedPlanes(1, 4, 10)
+    one.store_mask(0, np.ones((4, 10), bool))
+    data, offsets = one.to_buffers()
+    for ny, nx in ((4, 17), (70, 10), (3, 10)):
+        with pytest.raises(ValueError, match="does not fit"):
+            PackedPlanes.from_buffers(data, offsets, ny, nx)[0]
+    import zlib
+
+    bad = data.copy()
+    bad[-1] ^= 1  # damaged: zlib's check fails
+    with pytest.raises(zlib.error):
+        PackedPlanes.from_buffers(bad, offsets, 4, 10)[0]
 
 
 def test_blocky_planes_compress():
@@ -140,3 +193,33 @@ def test_smoother_areas_from_the_masks():
         assert sm.smoothed_area[k] == ref
     last = wr.outer & (sm.forward.kept[K - 1][0] | sm.backward.kept[K - 1][0])
     np.testing.assert_array_equal(sm.smoothed_last, last)
+
+
+def test_packed_tiles_settled_by_their_statistics():
+    """``bound.possible_packed`` copies the tiles its statistics settle (none secure: the
+    sea's bits; all secure: zeros) and tests the others cell by cell: against
+    ``np.packbits(O & ~inner)`` of the masks at every sample of a sweep in which tiles of
+    all three kinds occur, on a coast with an island and a width no multiple of 8."""
+    from securezone.observer.bound import Observer, possible_packed, secure_masks
+
+    geom = shapely.Polygon([(0, 0), (26_300, 0), (26_300, 12_000), (0, 14_500)],
+                           holes=[shapely.Point(17_000, 6_000).buffer(900).exterior.coords])
+    wr = rasterize(Grid.covering(geom.bounds, 100.0), geom)
+    assert wr.grid.nx % 8 != 0
+    obs = Observer(wr, ObserverSettings(detection_range=1_000.0, intruder_speed=0.5))
+    ys = np.arange(300.0, 14_500.0, 1_200.0)
+    kinds = set()
+    for k in range(60):
+        x = 200.0 + 450.0 * k
+        pts = np.column_stack([np.full(len(ys), x), ys])
+        st_ = obs.update(60.0 * k, pts)
+        packed = possible_packed(obs.model, st_)
+        ref = np.packbits(wr.outer & ~secure_masks(obs.model, st_)[0], axis=1)
+        np.testing.assert_array_equal(packed, ref)
+        live = obs.model.n_outer > 0
+        none = live & (st_.tile_inner_max <= st_.inner_reach)
+        every = live & ~none & (st_.tile_inner_min > st_.inner_reach)
+        kinds |= {"none"} if none.any() else set()
+        kinds |= {"every"} if every.any() else set()
+        kinds |= {"mixed"} if (live & ~none & ~every).any() else set()
+    assert kinds == {"none", "every", "mixed"}

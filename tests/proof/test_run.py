@@ -76,6 +76,27 @@ def _rewrite_as_format_1(folder, forward_masks, backward_masks) -> None:
     (folder / "run.json").write_text(json.dumps(meta))
 
 
+def _rewrite_as_format_2(folder, forward_masks, backward_masks) -> None:
+    """Rewrite ``folder``'s record as the third round of issue 13 stored it: each packed
+    plane one zlib stream of the whole plane, end to end, and format ``securezone-run/2``."""
+    import json
+    import zlib
+
+    z = dict(np.load(folder / "run.npz"))
+    for key in [k for k in z if k.startswith("possible")]:
+        del z[key]
+    for name, masks in (("possible", forward_masks), ("possible_backward", backward_masks)):
+        if masks is None:
+            continue
+        chunks = [zlib.compress(np.packbits(m, axis=1).tobytes(), 1) for m in masks]
+        z[f"{name}_planes"] = np.frombuffer(b"".join(chunks), np.uint8)
+        z[f"{name}_offsets"] = np.concatenate([[0], np.cumsum([len(c) for c in chunks])]).astype(np.int64)
+    np.savez_compressed(folder / "run.npz", **z)
+    meta = json.loads((folder / "run.json").read_text())
+    meta["format"] = "securezone-run/2"
+    (folder / "run.json").write_text(json.dumps(meta))
+
+
 @pytest.fixture(scope="module")
 def old_and_new(tmp_path_factory):
     """The same smoothed run stored the new way and the old way (from the pass's masks)."""
@@ -97,39 +118,44 @@ def old_and_new(tmp_path_factory):
     old = base / "old"
     shutil.copytree(new, old)
     _rewrite_as_format_1(old, fwd, bwd)
-    return old, new, fwd, bwd
+    mid = base / "mid"
+    shutil.copytree(new, mid)
+    _rewrite_as_format_2(mid, fwd, bwd)
+    return old, new, fwd, bwd, mid
 
 
 def test_old_and_new_run_folders_read_alike(old_and_new):
     from securezone.observer.planes import PackedPlanes
+    from securezone.proof.run import FORMAT
 
-    old, new, fwd, bwd = old_and_new
-    a, b = Run.load(old), Run.load(new)
-    assert a.meta["format"] == "securezone-run/1" and b.meta["format"] == "securezone-run/2"
+    old, new, fwd, bwd, mid = old_and_new
+    a, b, m = Run.load(old), Run.load(new), Run.load(mid)
+    assert a.meta["format"] == "securezone-run/1" and b.meta["format"] == FORMAT == "securezone-run/3"
+    assert m.meta["format"] == "securezone-run/2"
     assert isinstance(a.possible, np.ndarray) and isinstance(b.possible, PackedPlanes)
-    sa, sb = PossibleSets(a), PossibleSets(b)
-    assert sa.smoothed and sb.smoothed
-    for k in range(len(a.times)):
-        for smoothed in (False, True):
-            ref = fwd[k] & bwd[k] if smoothed else fwd[k]
-            np.testing.assert_array_equal(sa.mask(k, smoothed=smoothed), ref)
-            np.testing.assert_array_equal(sb.mask(k, smoothed=smoothed), ref)
-            np.testing.assert_array_equal(a.possible_mask(k, smoothed=smoothed), ref)
-            np.testing.assert_array_equal(b.possible_mask(k, smoothed=smoothed), ref)
-    # an old run saved again is stored the new way, with the same planes
-    a.save(old.parent / "resaved")
-    c = Run.load(old.parent / "resaved")
-    assert c.meta["format"] == "securezone-run/2" and isinstance(c.possible_backward, PackedPlanes)
-    for k in range(len(a.times)):
-        np.testing.assert_array_equal(c.possible[k], a.possible[k])
-        np.testing.assert_array_equal(c.possible_backward[k], a.possible_backward[k])
+    for run in (a, b, m):
+        sets = PossibleSets(run)
+        assert sets.smoothed
+        for k in range(len(a.times)):
+            for smoothed in (False, True):
+                ref = fwd[k] & bwd[k] if smoothed else fwd[k]
+                np.testing.assert_array_equal(sets.mask(k, smoothed=smoothed), ref)
+                np.testing.assert_array_equal(run.possible_mask(k, smoothed=smoothed), ref)
+    # older runs saved again are stored the new way, with the same planes
+    for run, name in ((a, "resaved1"), (m, "resaved2")):
+        run.save(old.parent / name)
+        c = Run.load(old.parent / name)
+        assert c.meta["format"] == FORMAT and isinstance(c.possible_backward, PackedPlanes)
+        for k in range(len(a.times)):
+            np.testing.assert_array_equal(c.possible[k], np.packbits(fwd[k], axis=1))
+            np.testing.assert_array_equal(c.possible_backward[k], np.packbits(bwd[k], axis=1))
 
 
 def test_escape_and_audit_read_old_and_new_runs_alike(old_and_new):
     from securezone.proof.audit import audit
     from securezone.proof.escape import escape_map
 
-    old, new, _, _ = old_and_new
+    old, new, _, _, _ = old_and_new
     a, b = Run.load(old), Run.load(new)
     k = len(a.times) // 2
     ea, eb = escape_map(a, k, samples=30, seed=1), escape_map(b, k, samples=30, seed=1)

@@ -797,10 +797,30 @@ def run_sweep(
     return res
 
 
+def local_cluster(workers: int):
+    """A local Dask cluster of ``workers`` processes, one thread each, numba's parallel
+    kernels included: the cores are shared between the cases, not oversubscribed by each.
+
+    The environment (:data:`WORKER_ENV`) is set before each worker process starts
+    (``distributed.nanny.pre-spawn-environ``): set later, numba has already read
+    ``NUMBA_NUM_THREADS`` and the first kernel compiled on the worker fails ("Cannot set
+    NUMBA_NUM_THREADS to a different value once the threads have been launched"), which
+    failed every case of a sweep run on cold numba caches.
+    """
+    import dask
+    from distributed import LocalCluster
+
+    spawn = dict(dask.config.get("distributed.nanny.pre-spawn-environ", {}) or {}, **WORKER_ENV)
+    with dask.config.set({"distributed.nanny.pre-spawn-environ": spawn}):
+        return LocalCluster(n_workers=max(1, workers), threads_per_worker=1, processes=True,
+                            dashboard_address=":0" if _has_bokeh() else None,
+                            env=dict(WORKER_ENV), silence_logs=logging.ERROR)
+
+
 def _run_on_dask(todo: list[Case], done, bar, say, *, workers: int, scheduler: str | None, client: Any,
                  mission_dir) -> str | None:
     try:
-        from distributed import Client, LocalCluster, as_completed
+        from distributed import Client, as_completed
     except ImportError:  # pragma: no cover - the extra is missing
         raise InputError("securezone sweep runs on Dask: pip install 'securezone[sweep]' (or use "
                          "--workers 0 to run the cases one by one here)") from None
@@ -814,11 +834,7 @@ def _run_on_dask(todo: list[Case], done, bar, say, *, workers: int, scheduler: s
                     raise InputError(f"--scheduler {scheduler}: no Dask scheduler answers there "
                                      f"({e})") from None
             else:
-                # one thread per process, numba's parallel kernels included: the cores are
-                # shared between the cases, not oversubscribed by each
-                own_cluster = LocalCluster(n_workers=max(1, workers), threads_per_worker=1, processes=True,
-                                           dashboard_address=":0" if _has_bokeh() else None,
-                                           env=dict(WORKER_ENV), silence_logs=logging.ERROR)
+                own_cluster = local_cluster(workers)
                 client = own_client = Client(own_cluster)
         _check_workers(client)
         link = _dashboard(client)

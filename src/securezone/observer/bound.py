@@ -186,6 +186,7 @@ class ObserverModel:
     block_offset_gap: np.ndarray
     boff_complete: float
     coast_cells: CoastCells
+    outer_bits: np.ndarray  # np.packbits(world.outer, axis=1): the possible set of an unsecured tile
 
     @property
     def grid(self) -> Grid:
@@ -250,6 +251,7 @@ class ObserverModel:
             ),
             coastal_tiles=coastal_tiles,
             coast_cells=world.coast if world.coast is not None else CoastCells.empty(grid.shape),
+            outer_bits=np.packbits(world.outer, axis=1),
             off_di=di,
             off_dj=dj,
             off_g=gg,
@@ -857,8 +859,8 @@ def possible_packed(model: ObserverModel, state: ObserverState) -> np.ndarray:
     (what the passes store for every sample)."""
     g = model.grid
     out = np.empty((g.ny, (g.nx + 7) // 8), np.uint8)
-    K.possible_bits(state.inner_field, state.inner_reach, model.world.outer, state.tile_inner_max,
-                    model.n_outer, out)
+    K.possible_bits(state.inner_field, state.inner_reach, model.world.outer, model.outer_bits,
+                    state.tile_inner_min, state.tile_inner_max, model.n_outer, out)
     return out
 
 

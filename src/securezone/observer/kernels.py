@@ -1081,30 +1081,48 @@ def masks(E, G, Kp, left, R, Ro, thr, extra, outer_mask, inner_out, outer_out, h
 
 
 @nb.njit(cache=True, parallel=True)
-def possible_bits(E, R, outer_mask, tmax, n_outer, out):
+def possible_bits(E, R, outer_mask, outer_bits, tmin, tmax, n_outer, out):
     """The possible set ``O minus`` the inner output of :func:`masks`, packed as
     ``np.packbits(..., axis=1)`` does (8 cells a byte, the first cell in the high bit).
 
     The same test cell by cell as :func:`masks` (a cell of O is guaranteed secure when
     ``E > R``, and none is in a tile whose statistics settle it), written straight into
     ``out`` ``(ny, ceil(nx / 8))`` without the full-grid bool masks: ``TILE`` is a multiple
-    of 8, so a byte lies in one tile. Tile rows in parallel (disjoint rows of ``out``).
+    of 8, so a byte lies in one tile. A tile that its statistics settle is copied whole:
+    none secure (``tmax <= R``): its bytes of ``outer_bits`` (``np.packbits(outer_mask,
+    axis=1)``); all secure (``tmin > R``, ``tmin`` never above the tile's least ``E``): zeros.
+    Only the tiles the front crosses are tested cell by cell. Tile rows in parallel
+    (disjoint rows of ``out``).
     """
     ny, nx = E.shape
-    nti = tmax.shape[0]
+    nti, ntj = tmax.shape
     nbytes = out.shape[1]
+    tb = TILE // 8
     for ti in nb.prange(nti):
-        for i in range(ti * TILE, min(ti * TILE + TILE, ny)):
-            for byte in range(nbytes):
-                j0 = byte * 8
-                tj = j0 // TILE
-                none_in = n_outer[ti, tj] == 0 or tmax[ti, tj] <= R
-                v = 0
-                for b in range(8):
-                    j = j0 + b
-                    if j < nx and outer_mask[i, j] and (none_in or not E[i, j] > R):
-                        v |= 128 >> b
-                out[i, byte] = v
+        i0 = ti * TILE
+        i1 = min(i0 + TILE, ny)
+        for tj in range(ntj):
+            b0 = tj * tb
+            b1 = min(b0 + tb, nbytes)
+            if n_outer[ti, tj] == 0 or tmax[ti, tj] <= R:  # no cell secure
+                for i in range(i0, i1):
+                    for byte in range(b0, b1):
+                        out[i, byte] = outer_bits[i, byte]
+                continue
+            if tmin[ti, tj] > R:  # every cell secure (INF32 > R too)
+                for i in range(i0, i1):
+                    for byte in range(b0, b1):
+                        out[i, byte] = 0
+                continue
+            for i in range(i0, i1):
+                for byte in range(b0, b1):
+                    j0 = byte * 8
+                    v = 0
+                    for b in range(8):
+                        j = j0 + b
+                        if j < nx and outer_mask[i, j] and not E[i, j] > R:
+                            v |= 128 >> b
+                    out[i, byte] = v
 
 
 # --- set-up -----------------------------------------------------------------------

@@ -40,9 +40,10 @@ from ..observer.visibility import world_settings
 from ..world.grid import Grid, WorldRaster, rasterize
 from ..world.sea import Frame, World
 
-FORMAT = "securezone-run/2"
-#: formats :meth:`Run.load` reads (``/1``: uncompressed packed possible sets)
-READABLE_FORMATS = ("securezone-run/1", FORMAT)
+FORMAT = "securezone-run/3"
+#: formats :meth:`Run.load` reads (``/1``: uncompressed packed possible sets; ``/2``: each
+#: plane one zlib stream, before its tiles were classified)
+READABLE_FORMATS = ("securezone-run/1", "securezone-run/2", FORMAT)
 
 #: the two stored sets: attribute of :class:`Run` -> key prefix in ``run.npz``
 _SETS = ("possible", "possible_backward")
