@@ -7,15 +7,18 @@ A run folder holds ``run.json`` (settings, grid, frame, file names) and ``run.np
 - ``possible_planes`` (uint8) and ``possible_offsets`` (K + 1,) int64: the forward
   possible set (cells that may hold an undetected intruder, the complement of the
   guaranteed secure zone within O), one bit per cell, ``np.packbits`` along rows, each
-  sample's plane zlib-compressed on its own and stored end to end
+  sample's plane stored on its own (its 64 x 64-cell tiles classed empty, full or
+  stored, zlib over the classes and the stored tiles; planes of format ``/2`` runs, one
+  zlib stream each, are kept as they are) and end to end
   (:class:`~securezone.observer.planes.PackedPlanes`);
 - ``possible_backward_planes`` and ``possible_backward_offsets``, when the smoother ran;
 - ``world_wkb``: the world polygon (metric frame) as WKB.
 
-Runs of format ``securezone-run/1`` (before issue 13) stored the same planes
+Runs of format ``securezone-run/2`` stored each plane as one zlib stream; runs of format
+``securezone-run/1`` (before issue 13) stored the same planes
 uncompressed, as ``possible`` and ``possible_backward`` (K, ny, ceil(nx/8)) uint8 arrays;
-:meth:`Run.load` reads both formats, and ``run.possible[k]`` is the same packed plane
-either way.
+:meth:`Run.load` reads all three formats, and ``run.possible[k]`` is the same packed
+plane either way.
 
 Escape and audit read this record. A run too large to store its possible sets is run
 again through the observer (:class:`PossibleSets`): the proof tools sit downstream of
