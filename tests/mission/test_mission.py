@@ -359,3 +359,21 @@ def test_default_biscay_mission(tmp_path):
     assert s["secure_area_km2"][-1] >= 0.8 * s["world_area_km2"]
     assert elapsed < 300
     assert (tmp_path / "map.png").exists() and (tmp_path / "tracks.csv").exists()
+
+
+def test_biscay_fine_closes_its_chain_on_fine_cells_only(tmp_path, capsys):
+    """biscay-fine's 54 robots close the barrier on 250 m cells (the plan is accepted and
+    the first hour runs); on 1 km cells the arithmetic asks for 76 and stops, one line,
+    exit 2, nothing written."""
+    short = ["--set", "duration_s=1 h", "--no-occlusion", "--no-progress"]
+    out = tmp_path / "fine"
+    assert main(["run", "biscay-fine", *short, "--out", str(out)]) == 0
+    summary = json.loads((out / "summary.json").read_text())
+    assert summary["robots"] == 54 and summary["cell_m"] == 250
+    capsys.readouterr()
+    coarse = tmp_path / "coarse"
+    code = main(["run", "biscay-fine", *short, "--set", "cell_m=1000", "--set", "waist_cells=5",
+                 "--out", str(coarse)])
+    err = capsys.readouterr().err
+    assert code == 2 and "use at least 76 robots" in err and len(err.strip().splitlines()) == 1
+    assert not coarse.exists() or not any(coarse.iterdir())

@@ -472,9 +472,10 @@ class WorldRaster:
         f += self.boundary_fraction
         return f
 
-    @property
+    @cached_property
     def area(self) -> float:
-        """Area of O in m² (exact up to floating point)."""
+        """Area of O in m² (exact up to floating point; summed once: a pass, the summary
+        and the recorder ask for it, and at 8192² cells each sum took 0.2 s)."""
         n = np.count_nonzero(self.inner)
         return float((n + self.boundary_fraction.sum(dtype=np.float64)) * self.grid.cell_area)
 
