@@ -852,13 +852,16 @@ def secure_masks(model: ObserverModel, state: ObserverState) -> tuple[np.ndarray
     return inner, outer
 
 
-def possible_packed(model: ObserverModel, state: ObserverState) -> np.ndarray:
+def possible_packed(model: ObserverModel, state: ObserverState, out: np.ndarray | None = None) -> np.ndarray:
     """The possible set (cells of O not guaranteed secure, eq. 3's complement of the inner
     approximation), packed along rows: ``np.packbits(model.world.outer & ~inner, axis=1)``
     for ``inner = secure_masks(model, state)[0]``, bit for bit, in one pass over the grid
-    (what the passes store for every sample)."""
+    (what the passes store for every sample). ``out``: a ``(ny, ceil(nx / 8))`` uint8
+    array to write into (a pass reuses one: a fresh 8 MB a step at 8192² cells is paid in
+    page faults)."""
     g = model.grid
-    out = np.empty((g.ny, (g.nx + 7) // 8), np.uint8)
+    if out is None:
+        out = np.empty((g.ny, (g.nx + 7) // 8), np.uint8)
     K.possible_bits(state.inner_field, state.inner_reach, model.world.outer, model.outer_bits,
                     state.tile_inner_min, state.tile_inner_max, model.n_outer, out)
     return out

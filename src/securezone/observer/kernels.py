@@ -1101,28 +1101,40 @@ def possible_bits(E, R, outer_mask, outer_bits, tmin, tmax, n_outer, out):
     for ti in nb.prange(nti):
         i0 = ti * TILE
         i1 = min(i0 + TILE, ny)
+        kind = np.empty(ntj + 1, np.uint8)  # 0: no cell secure, 1: all secure, 2: cell by cell
         for tj in range(ntj):
-            b0 = tj * tb
-            b1 = min(b0 + tb, nbytes)
-            if n_outer[ti, tj] == 0 or tmax[ti, tj] <= R:  # no cell secure
-                for i in range(i0, i1):
+            if n_outer[ti, tj] == 0 or tmax[ti, tj] <= R:
+                kind[tj] = 0
+            elif tmin[ti, tj] > R:  # INF32 > R too
+                kind[tj] = 1
+            else:
+                kind[tj] = 2
+        kind[ntj] = 3  # sentinel: ends the last run
+        for i in range(i0, i1):
+            tj = 0
+            while tj < ntj:  # runs of tiles of one kind: long contiguous copies
+                k = kind[tj]
+                t1 = tj + 1
+                while kind[t1] == k:
+                    t1 += 1
+                b0 = tj * tb
+                b1 = min(t1 * tb, nbytes)
+                if k == 0:
                     for byte in range(b0, b1):
                         out[i, byte] = outer_bits[i, byte]
-                continue
-            if tmin[ti, tj] > R:  # every cell secure (INF32 > R too)
-                for i in range(i0, i1):
+                elif k == 1:
                     for byte in range(b0, b1):
                         out[i, byte] = 0
-                continue
-            for i in range(i0, i1):
-                for byte in range(b0, b1):
-                    j0 = byte * 8
-                    v = 0
-                    for b in range(8):
-                        j = j0 + b
-                        if j < nx and outer_mask[i, j] and not E[i, j] > R:
-                            v |= 128 >> b
-                    out[i, byte] = v
+                else:
+                    for byte in range(b0, b1):
+                        j0 = byte * 8
+                        v = 0
+                        for b in range(8):
+                            j = j0 + b
+                            if j < nx and outer_mask[i, j] and not E[i, j] > R:
+                                v |= 128 >> b
+                        out[i, byte] = v
+                tj = t1
 
 
 # --- set-up -----------------------------------------------------------------------

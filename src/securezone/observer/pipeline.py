@@ -137,6 +137,7 @@ class PassRecorder:
         self.kept: dict[int, tuple[np.ndarray, np.ndarray]] = {}
         ny, nx = model.grid.shape
         self.possible = PackedPlanes(K, ny, nx) if store_possible else None
+        self._packed = None  # the packed plane of the last sample, reused
         self.progress = progress
         self._world_area = max(model.world.area, 1e-300)
 
@@ -146,7 +147,8 @@ class PassRecorder:
         self.area_in[idx] = state.tile_area_inner.sum() * cell
         self.area_out[idx] = state.tile_area_outer.sum() * cell
         if self.possible is not None:  # packed straight from the bounds (bound.possible_packed)
-            self.possible[idx] = possible_packed(self.model, state)
+            self._packed = possible_packed(self.model, state, self._packed)
+            self.possible[idx] = self._packed
         if idx in self.keep:
             self.kept[idx] = secure_masks(self.model, state)
         if self.progress is not None:

@@ -539,9 +539,12 @@ def rasterize(grid: Grid, geom: BaseGeometry, tile: int = 64) -> WorldRaster:
         )
     else:
         coast = CoastCells.empty(grid.shape)
-    return WorldRaster(
-        grid=grid, inner=inner, outer=outer, boundary_fraction=fraction, coast=coast
-    )
+    wr = WorldRaster(grid=grid, inner=inner, outer=outer, boundary_fraction=fraction, coast=coast)
+    # the area from the crossed cells' fractions: summing the whole fraction grid would
+    # map each of its untouched pages (0.3 s at 8192² cells); cached_property's own slot
+    part = fraction[np.concatenate(all_i), np.concatenate(all_j)].sum(dtype=np.float64) if all_i else 0.0
+    wr.__dict__["area"] = float((np.count_nonzero(inner) + part) * grid.cell_area)
+    return wr
 
 
 # --- from cells back to vector geometry ----------------------------------------------
