@@ -203,24 +203,39 @@ def cluster():
 
 
 def _worker_numba():
+    """A parallel kernel run, then a new one compiled, as a case on a worker does (cached
+    kernels first, then whatever the cache lacks); the numba threads it ran on."""
     import numba
 
-    @numba.njit(parallel=True, cache=False)  # compiled on the worker, as on cold caches
-    def total(a):
-        s = 0.0
-        for i in numba.prange(a.shape[0]):
-            s += a[i]
-        return s
+    from securezone.mission import sweep
 
-    return total(np.ones(1000)), numba.config.NUMBA_NUM_THREADS, numba.get_num_threads()
+    def make():
+        @numba.njit(parallel=True, cache=False)
+        def total(a):
+            s = 0.0
+            for i in numba.prange(a.shape[0]):
+                s += a[i]
+            return s
+
+        return total
+
+    sweep.use_case_threads()  # as run_case_on_worker does
+    first = make()(np.ones(1000))
+    second = make()(np.ones(1000))  # compiled after the threads were launched
+    numba.config.reload_config()  # what each compile does: raises if the environment moved
+    return first + second, numba.get_num_threads()
 
 
-def test_local_workers_compile_on_one_numba_thread(cluster):
-    """The sweep's workers read ``NUMBA_NUM_THREADS=1`` before numba starts: a kernel
-    compiled on a worker runs on one thread (set after the worker started, the variable
-    came too late, and compiling on cold caches failed every case)."""
+def test_local_workers_compile_after_their_threads_started(cluster):
+    """On the sweep's own workers a kernel compiled after the threads have run (cold
+    caches) compiles, and the case runs on one numba thread; the process that started the
+    cluster keeps its environment. (``NUMBA_NUM_THREADS`` set in the worker's environment
+    after numba had started its threads made such a compile fail, every case of a sweep
+    on cold caches.)"""
+    before = dict(os.environ)
     for _ in range(2):
-        assert cluster.submit(_worker_numba, pure=False).result() == (1000.0, 1, 1)
+        assert cluster.submit(_worker_numba, pure=False).result() == (2000.0, 1)
+    assert dict(os.environ) == before
 
 
 def _same_as_serial(out: Path, cases, serial) -> None:

@@ -64,6 +64,7 @@ __all__ = [
     "plan_cases",
     "case_id",
     "run_case",
+    "run_case_on_worker",
     "case_figures",
     "run_sweep",
     "smallest_meeting",
@@ -79,9 +80,16 @@ FIGURES = (
 )
 
 
-#: Environment of the local cluster's worker processes: one thread each, numba's
-#: ``parallel=True`` observer kernels included (set the same on a remote cluster).
-WORKER_ENV = {"NUMBA_NUM_THREADS": "1", "OMP_NUM_THREADS": "1", "OMP_WAIT_POLICY": "PASSIVE"}
+#: Environment of the local cluster's worker processes (one thread each). Not
+#: ``NUMBA_NUM_THREADS``: a spawned worker imports numba (through the parent's main
+#: module) before the nanny sets its environment, so numba's threads start at the core
+#: count, and once they run a different ``NUMBA_NUM_THREADS`` makes every later compile
+#: fail ("Cannot set NUMBA_NUM_THREADS to a different value once the threads have been
+#: launched"): each case on a worker sets its own thread count instead (:func:`run_case_on_worker`).
+WORKER_ENV = {"OMP_NUM_THREADS": "1", "OMP_WAIT_POLICY": "PASSIVE"}
+
+#: numba threads of a case on a Dask worker: the cores are shared between the cases
+CASE_THREADS = 1
 
 
 # ---------------------------------------------------------------- axes
@@ -445,6 +453,21 @@ def _culprit(study: Study, values: dict, base: dict, base_dir) -> str:
 
 
 # ---------------------------------------------------------------- one case
+def run_case_on_worker(scenario: Scenario, out: str | Path | None = None) -> dict[str, Any]:
+    """:func:`run_case` with numba's parallel kernels on :data:`CASE_THREADS` threads
+    (``numba.set_num_threads``, per calling thread: the worker's task thread keeps it), so
+    that the cases of a worker process do not oversubscribe the cores."""
+    use_case_threads()
+    return run_case(scenario, out)
+
+
+def use_case_threads() -> None:
+    """Run numba's parallel kernels of this thread on :data:`CASE_THREADS` threads."""
+    import numba
+
+    numba.set_num_threads(min(CASE_THREADS, numba.config.NUMBA_NUM_THREADS))
+
+
 def run_case(scenario: Scenario, out: str | Path | None = None) -> dict[str, Any]:
     """Run one mission, a pure function of its scenario: it never raises for a failing
     mission (the error is returned), and writes files only when ``out`` is given.
@@ -798,23 +821,13 @@ def run_sweep(
 
 
 def local_cluster(workers: int):
-    """A local Dask cluster of ``workers`` processes, one thread each, numba's parallel
-    kernels included: the cores are shared between the cases, not oversubscribed by each.
-
-    The environment (:data:`WORKER_ENV`) is set before each worker process starts
-    (``distributed.nanny.pre-spawn-environ``): set later, numba has already read
-    ``NUMBA_NUM_THREADS`` and the first kernel compiled on the worker fails ("Cannot set
-    NUMBA_NUM_THREADS to a different value once the threads have been launched"), which
-    failed every case of a sweep run on cold numba caches.
-    """
-    import dask
+    """A local Dask cluster of ``workers`` processes, one thread each (:data:`WORKER_ENV`;
+    numba's threads are set by each case, :func:`run_case_on_worker`)."""
     from distributed import LocalCluster
 
-    spawn = dict(dask.config.get("distributed.nanny.pre-spawn-environ", {}) or {}, **WORKER_ENV)
-    with dask.config.set({"distributed.nanny.pre-spawn-environ": spawn}):
-        return LocalCluster(n_workers=max(1, workers), threads_per_worker=1, processes=True,
-                            dashboard_address=":0" if _has_bokeh() else None,
-                            env=dict(WORKER_ENV), silence_logs=logging.ERROR)
+    return LocalCluster(n_workers=max(1, workers), threads_per_worker=1, processes=True,
+                        dashboard_address=":0" if _has_bokeh() else None,
+                        env=dict(WORKER_ENV), silence_logs=logging.ERROR)
 
 
 def _run_on_dask(todo: list[Case], done, bar, say, *, workers: int, scheduler: str | None, client: Any,
@@ -840,8 +853,8 @@ def _run_on_dask(todo: list[Case], done, bar, say, *, workers: int, scheduler: s
         link = _dashboard(client)
         if link:
             say(f"dashboard: {link}")
-        futures = {client.submit(run_case, c.scenario, mission_dir(c), key=f"securezone-case-{c.id}",
-                                 pure=False): c.id for c in todo}
+        futures = {client.submit(run_case_on_worker, c.scenario, mission_dir(c),
+                                 key=f"securezone-case-{c.id}", pure=False): c.id for c in todo}
         for fut in as_completed(list(futures)):
             cid = futures[fut]
             try:
