@@ -280,3 +280,40 @@ def test_world_bbox_sea_oracle_and_outputs(tmp_path, capsys):
     assert file_geom.area > 0
     assert shapely.difference(file_geom, proved).area <= 1e-6
     assert shapely.difference(file_geom, sea).area <= 1e-6
+
+
+@pytest.fixture(scope="module")
+def biscay_world():
+    from securezone.world.sea import builtin_world
+
+    return builtin_world("biscay")
+
+
+@pytest.mark.parametrize("seed", range(6))
+def test_export_reads_back_inside_the_zone_and_the_sea(biscay_world, seed):
+    """``World.export`` on a real coast (the built-in Biscay: GSHHS high, every angle) with
+    staircase zones clipped to the sea, as the outputs write them: read back per RFC 7946
+    (edges straight in lon/lat, so densified in lon/lat, then projected with pyproj on its
+    own), every exported polygon lies strictly inside the metric zone it came from, and
+    inside the lon/lat sea."""
+    from securezone.io.gis import zone_geometry
+
+    world = biscay_world
+    rng = np.random.default_rng(seed)
+    grid = Grid.covering(world.bounds, rng.choice([1000.0, 2500.0]))
+    yy, xx = np.mgrid[0:grid.ny, 0:grid.nx]
+    mask = np.zeros(grid.shape, bool)
+    for _ in range(12):  # blobs across the coast, with holes
+        cy, cx, r = rng.uniform(0, grid.ny), rng.uniform(0, grid.nx), rng.uniform(5, 60)
+        mask |= (yy - cy) ** 2 + (xx - cx) ** 2 < r * r
+    mask &= rng.random(grid.shape) > 0.03
+    zone = zone_geometry(grid, mask, world)
+    assert not zone.is_empty
+    out = world.export(zone)
+    assert not out.is_empty and out.area > 0
+    to_m = Transformer.from_crs("EPSG:4326", world.frame.crs, always_xy=True)
+    back = shapely.transform(shapely.segmentize(out, 1e-3),
+                             lambda c: np.column_stack(to_m.transform(c[:, 0], c[:, 1])))
+    assert zone.contains(back)
+    assert shapely.distance(back.boundary, zone.boundary) > 0  # no shared point either
+    assert world.source.contains(out)

@@ -243,8 +243,13 @@ class World:
         # metres that a rounding of the lon/lat coordinates may move a point, with room
         round_m = 3.0 * grid * 111_320.0 * self.frame.scale_max
         _, err = self.frame.geometry_to_input_bounded(secure)
-        shrink = (2.0 * err + round_m + 1e-3) / math.cos(math.pi / 32)
-        inner = shapely.buffer(secure, -shrink, quad_segs=8)
+        shrink = 2.0 * err + round_m + 1e-3
+        # mitre joins: the erosion lies inside the exact one (at a reflex vertex the mitre
+        # corner, or its bevel at mitre_limit x shrink, is at least shrink from the vertex)
+        # and adds no arcs, where round joins needed a chord allowance and put 8 vertices
+        # on each reflex corner of a staircase zone or a coast (4x the vertices to clip,
+        # snap and project)
+        inner = shapely.buffer(secure, -shrink, join_style="mitre", mitre_limit=2.0)
         if inner.is_empty:
             return shapely.MultiPolygon()
         lonlat = self.frame.geometry_to_input(inner)
