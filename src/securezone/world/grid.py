@@ -529,20 +529,16 @@ def rasterize(grid: Grid, geom: BaseGeometry, tile: int = 64) -> WorldRaster:
             all_j.append(cj)
             all_pieces.append(parts)
             all_cells.append(boxes)
+    part = 0.0  # the crossed cells' fractions, summed
     if all_i:
-        coast = _coast_cells(
-            grid,
-            np.concatenate(all_i),
-            np.concatenate(all_j),
-            np.concatenate(all_pieces),
-            np.concatenate(all_cells),
-        )
+        ci, cj = np.concatenate(all_i), np.concatenate(all_j)
+        coast = _coast_cells(grid, ci, cj, np.concatenate(all_pieces), np.concatenate(all_cells))
+        part = fraction[ci, cj].sum(dtype=np.float64)
     else:
         coast = CoastCells.empty(grid.shape)
     wr = WorldRaster(grid=grid, inner=inner, outer=outer, boundary_fraction=fraction, coast=coast)
-    # the area from the crossed cells' fractions: summing the whole fraction grid would
-    # map each of its untouched pages (0.3 s at 8192² cells); cached_property's own slot
-    part = fraction[np.concatenate(all_i), np.concatenate(all_j)].sum(dtype=np.float64) if all_i else 0.0
+    # the area from the crossed cells only: summing the whole fraction grid would map each
+    # of its untouched pages (0.3 s at 8192² cells); stored in cached_property's own slot
     wr.__dict__["area"] = float((np.count_nonzero(inner) + part) * grid.cell_area)
     return wr
 
