@@ -58,43 +58,43 @@ def test_load_refuses_what_is_not_a_run(tmp_path):
 
 
 # --- run folders stored before issue 13 (format /1: uncompressed packed sets) ----------
-def _rewrite_as_format_1(folder, forward_masks, backward_masks) -> None:
-    """Rewrite ``folder``'s record the way the code before issue 13 stored it: the packed
-    masks (``np.packbits`` of the given bool masks) as ``possible`` / ``possible_backward``
-    (K, ny, ceil(nx/8)) arrays, and format ``securezone-run/1``."""
+def _rewrite(folder, fmt: str, sets: dict[str, np.ndarray]) -> None:
+    """Replace ``folder``'s stored possible sets by ``sets`` (``run.npz`` arrays) and its
+    format by ``fmt``, as an older version of the code wrote them."""
     import json
 
     z = dict(np.load(folder / "run.npz"))
     for key in [k for k in z if k.startswith("possible")]:
         del z[key]
-    z["possible"] = np.stack([np.packbits(m, axis=1) for m in forward_masks])
-    if backward_masks is not None:
-        z["possible_backward"] = np.stack([np.packbits(m, axis=1) for m in backward_masks])
-    np.savez_compressed(folder / "run.npz", **z)
+    np.savez_compressed(folder / "run.npz", **z, **sets)
     meta = json.loads((folder / "run.json").read_text())
-    meta["format"] = "securezone-run/1"
+    meta["format"] = fmt
     (folder / "run.json").write_text(json.dumps(meta))
+
+
+def _rewrite_as_format_1(folder, forward_masks, backward_masks) -> None:
+    """Rewrite ``folder``'s record the way the code before issue 13 stored it: the packed
+    masks (``np.packbits`` of the given bool masks) as ``possible`` / ``possible_backward``
+    (K, ny, ceil(nx/8)) arrays, and format ``securezone-run/1``."""
+    sets = {"possible": np.stack([np.packbits(m, axis=1) for m in forward_masks])}
+    if backward_masks is not None:
+        sets["possible_backward"] = np.stack([np.packbits(m, axis=1) for m in backward_masks])
+    _rewrite(folder, "securezone-run/1", sets)
 
 
 def _rewrite_as_format_2(folder, forward_masks, backward_masks) -> None:
     """Rewrite ``folder``'s record as the third round of issue 13 stored it: each packed
     plane one zlib stream of the whole plane, end to end, and format ``securezone-run/2``."""
-    import json
     import zlib
 
-    z = dict(np.load(folder / "run.npz"))
-    for key in [k for k in z if k.startswith("possible")]:
-        del z[key]
+    sets = {}
     for name, masks in (("possible", forward_masks), ("possible_backward", backward_masks)):
         if masks is None:
             continue
         chunks = [zlib.compress(np.packbits(m, axis=1).tobytes(), 1) for m in masks]
-        z[f"{name}_planes"] = np.frombuffer(b"".join(chunks), np.uint8)
-        z[f"{name}_offsets"] = np.concatenate([[0], np.cumsum([len(c) for c in chunks])]).astype(np.int64)
-    np.savez_compressed(folder / "run.npz", **z)
-    meta = json.loads((folder / "run.json").read_text())
-    meta["format"] = "securezone-run/2"
-    (folder / "run.json").write_text(json.dumps(meta))
+        sets[f"{name}_planes"] = np.frombuffer(b"".join(chunks), np.uint8)
+        sets[f"{name}_offsets"] = np.concatenate([[0], np.cumsum([len(c) for c in chunks])]).astype(np.int64)
+    _rewrite(folder, "securezone-run/2", sets)
 
 
 @pytest.fixture(scope="module")
