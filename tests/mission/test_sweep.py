@@ -226,15 +226,21 @@ def _worker_numba():
     return first + second, numba.get_num_threads()
 
 
-def test_local_workers_compile_after_their_threads_started(cluster):
+def test_local_workers_compile_after_their_threads_started(cluster, monkeypatch):
     """On the sweep's own workers a kernel compiled after the threads have run (cold
     caches) compiles, and the case runs on one numba thread; the process that started the
     cluster keeps its environment. (``NUMBA_NUM_THREADS`` set in the worker's environment
     after numba had started its threads made such a compile fail, every case of a sweep
     on cold caches.)"""
-    before = dict(os.environ)
+    from securezone.mission.sweep import local_cluster
+
     for _ in range(2):
         assert cluster.submit(_worker_numba, pure=False).result() == (2000.0, 1)
+    # (the fixture's cluster started before this test: a variable it leaked would be there)
+    monkeypatch.delenv("NUMBA_NUM_THREADS", raising=False)
+    before = dict(os.environ)
+    with local_cluster(1):
+        pass
     assert dict(os.environ) == before
 
 
