@@ -123,3 +123,115 @@ def test_sea_area_of_a_packed_plane(seed):
     mask = rng.random((ny, nx)) < rng.uniform(0.05, 0.95)
     got = SeaArea(frac).of_packed(np.packbits(mask, axis=-1))
     assert got == pytest.approx(frac[mask].sum(), rel=1e-12, abs=1e-9)
+
+
+def _same_pass(a, b):
+    assert np.array_equal(a.secure_area, b.secure_area)
+    assert np.array_equal(a.secure_area_outer, b.secure_area_outer)
+    assert len(a.possible) == len(b.possible)
+    for k in range(len(a.possible)):
+        assert np.array_equal(a.possible[k], b.possible[k]), k
+    assert np.array_equal(a.inner, b.inner) and np.array_equal(a.outer, b.outer)
+    assert sorted(a.kept) == sorted(b.kept)
+    for k in a.kept:
+        assert all(np.array_equal(x, y) for x, y in zip(a.kept[k], b.kept[k], strict=True))
+
+
+def test_backward_pass_in_its_own_process_is_the_same(smoothed):
+    """``concurrent=True``: the backward pass runs in a spawned process while the forward
+    pass runs here; both passes, their kept masks and the smoothed areas are the same to
+    the bit, and the child's progress reaches the caller, every backward sample once."""
+    world, times, positions, d, vbar = _case()
+    _, grid, wr, res, X, Y = smoothed
+    seen = []
+    got = run_smoother(wr, ObserverSettings(detection_range=d, intruder_speed=vbar), times,
+                       positions, keep=[3, 20], concurrent=True,
+                       progress=lambda stage, k, t, f: seen.append((stage, k)))
+    ref = run_smoother(wr, ObserverSettings(detection_range=d, intruder_speed=vbar), times,
+                       positions, keep=[3, 20], concurrent=False)
+    _same_pass(got.forward, ref.forward)
+    _same_pass(got.backward, ref.backward)
+    assert np.array_equal(got.smoothed_area, ref.smoothed_area)
+    assert np.array_equal(got.smoothed_last, ref.smoothed_last)
+    K = len(times)
+    assert sorted(k for s, k in seen if s == "backward") == list(range(K))
+    assert sorted(k for s, k in seen if s == "forward") == list(range(K))
+
+
+def test_an_error_in_the_backward_process_reaches_the_caller():
+    """The child's exception is raised here, its type and message kept, the child's
+    traceback in a note; the child is gone afterwards."""
+    from securezone.errors import InputError
+    from securezone.observer.pipeline import BackwardProcess, run_pass
+
+    world, times, positions, d, vbar = _case()
+    wr = rasterize(Grid.covering(world.bounds, 2.0), world)
+    bad = list(positions)
+    bad[-1] = np.full((5, 2), np.nan)  # the first sample the backward pass reads
+    s = ObserverSettings(detection_range=d, intruder_speed=vbar)
+    job = BackwardProcess(wr, s, times, bad)
+    try:
+        with pytest.raises(InputError) as caught:
+            job.result()
+    finally:
+        job.close()
+    with pytest.raises(InputError) as direct:
+        run_pass(wr, s, times, bad, reverse=True)
+    assert str(caught.value) == str(direct.value)
+    assert any("backward pass's process" in n for n in caught.value.__notes__)
+    assert job._proc.poll() is not None
+
+
+def test_concurrent_passes_choice(monkeypatch):
+    """Auto: only for passes large enough to pay for a process, with two cores, and not
+    in a daemonic process (a Dask worker's, whose sweep already fills the cores)."""
+    import multiprocessing as mp
+
+    from securezone.observer import pipeline as P
+
+    world, *_ = _case()
+    wr = rasterize(Grid.covering(world.bounds, 0.5), world)
+    cells = wr.grid.ny * wr.grid.nx
+    monkeypatch.setattr(P, "_cores", lambda: 2)
+    assert not P.concurrent_passes(wr, 10)
+    assert P.concurrent_passes(wr, int(P.CONCURRENT_MIN_WORK / cells) + 1)
+    assert P.concurrent_passes(wr, 10, True) and not P.concurrent_passes(wr, 10**9, False)
+    monkeypatch.setattr(P, "_cores", lambda: 1)
+    assert not P.concurrent_passes(wr, 10**9)
+    monkeypatch.setattr(P, "_cores", lambda: 2)
+    monkeypatch.setattr(mp.current_process(), "_config", {**mp.current_process()._config,
+                                                          "daemon": True})
+    assert not P.concurrent_passes(wr, 10**9)
+    assert P.concurrent_passes(wr, 10, True)
+
+
+def test_an_unguarded_script_runs_once(tmp_path):
+    """A user's script without a ``__main__`` guard, calling the smoother with the backward
+    pass in its own process: the script runs once (the child does not import it again),
+    and the result is the in-process one."""
+    import subprocess
+    import sys
+
+    script = tmp_path / "mission.py"
+    count = tmp_path / "count.txt"
+    script.write_text(f"""
+import numpy as np, shapely
+from securezone.observer import ObserverSettings
+from securezone.observer.pipeline import run_smoother
+from securezone.world.grid import Grid, rasterize
+with open({str(count)!r}, "a") as f:
+    f.write("ran\\n")
+world = shapely.box(0, 0, 60, 40)
+wr = rasterize(Grid.covering(world.bounds, 2.0), world)
+times = np.arange(11, dtype=float)
+pos = [np.array([[2.0 + 3 * t, 20.0]]) for t in times]
+s = ObserverSettings(detection_range=6.0, intruder_speed=0.4)
+a = run_smoother(wr, s, times, pos, concurrent=True).smoothed_area
+b = run_smoother(wr, s, times, pos, concurrent=False).smoothed_area
+print("same" if np.array_equal(a, b) else "differ")
+""")
+    out = subprocess.run([sys.executable, str(script)], capture_output=True, text=True,
+                         timeout=300, cwd=tmp_path)
+    assert out.returncode == 0, out.stderr[-2000:]
+    assert out.stdout.split() == ["same"]
+    assert count.read_text().split() == ["ran"]

@@ -155,6 +155,7 @@ def run_mission(
     *,
     progress: bool | None = None,
     outputs: bool = True,
+    concurrent_passes: bool | None = None,
 ) -> MissionResult:
     """Simulate the fleet, run the observer and the smoother, and write the outputs.
 
@@ -169,6 +170,10 @@ def run_mission(
         terminal).
     outputs
         Write the files (``False``: only compute, for tests and benchmarks).
+    concurrent_passes
+        Run the smoother's backward pass in a process of its own beside the forward pass
+        (:func:`securezone.observer.pipeline.run_smoother`; the same result); ``None``:
+        when the passes are large enough and the machine has two cores.
 
     Returns
     -------
@@ -334,7 +339,7 @@ def run_mission(
         if sc.smoother:
             res = run_smoother(wr, settings, times, pos_list, keep=keep,
                                progress=lambda stage, k, t, f: cb(stage)(k, t, f), errors=err_list,
-                               forward=online_fwd)
+                               forward=online_fwd, concurrent=concurrent_passes)
             fwd, bwd = res.forward, res.backward
             smoothed = res.smoothed_area
         elif online_fwd is not None:

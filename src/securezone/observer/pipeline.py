@@ -12,11 +12,21 @@ the 720 samples of the Bay of Biscay at 250 m); compressed, the blocky possible 
 take a small fraction of that (docs/observer.md, "Memory of the smoother"). The
 smoother combines the two passes sample by sample, so no uncompressed stack is ever
 held.
+
+The two passes do not read each other until they are combined, so on a machine with
+two cores or more the backward pass runs in a process of its own while the forward pass
+runs in the caller's (:class:`BackwardProcess`): each pass leaves a core mostly idle
+(its serial kernels and its Python), and the two together take about the longer pass's
+time (docs/observer.md, "The two passes side by side").
 """
 
 from __future__ import annotations
 
+import multiprocessing as mp
+import os
+import sys
 import time as _time
+import traceback
 from collections.abc import Callable, Sequence
 from dataclasses import dataclass, field
 
@@ -198,6 +208,168 @@ def unpack(packed: np.ndarray, nx: int) -> np.ndarray:
     return np.unpackbits(packed, axis=-1, count=nx).astype(bool)
 
 
+#: the least ``cells x samples`` of a pass for which :func:`run_smoother` runs the backward
+#: pass in its own process when asked to choose (starting the process, importing the
+#: package and loading the compiled kernels there, costs a few seconds)
+CONCURRENT_MIN_WORK = 1e8
+
+
+def _cores() -> int:
+    try:
+        return len(os.sched_getaffinity(0))
+    except AttributeError:  # (not on every platform)
+        return os.cpu_count() or 1
+
+
+def concurrent_passes(world: WorldRaster, samples: int, concurrent: bool | None = None) -> bool:
+    """Whether :func:`run_smoother` runs the backward pass in a process of its own.
+
+    ``concurrent``: ``True`` or ``False`` decides; ``None``: when this machine has two
+    cores or more, the pass holds at least :data:`CONCURRENT_MIN_WORK` cells x samples,
+    and this process is not daemonic (a Dask worker's: a sweep's cases already fill
+    the cores).
+    """
+    if concurrent is not None:
+        return bool(concurrent)
+    return (not mp.current_process().daemon and _cores() >= 2
+            and world.grid.ny * world.grid.nx * samples >= CONCURRENT_MIN_WORK)
+
+
+#: the child's program (its classes pickled under this module's name, not ``__main__``'s)
+_CHILD = "from securezone.observer.pipeline import _backward_main; _backward_main()"
+
+
+def _backward_main() -> None:
+    """The child of :class:`BackwardProcess` (``python -c _CHILD FD_IN FD_OUT``): reads
+    the pass's inputs, runs the backward pass, sends each sample's progress and then the
+    result (or the error) back."""
+    from multiprocessing.connection import Connection
+
+    fd_in, fd_out = int(sys.argv[1]), int(sys.argv[2])
+    out = Connection(fd_out, readable=False)
+    try:
+        with Connection(fd_in, writable=False) as inp:
+            args, threads = inp.recv()
+        import numba
+
+        numba.set_num_threads(max(1, min(threads, numba.config.NUMBA_NUM_THREADS)))
+        # (a caller gone: the next send fails and this process ends)
+        res = run_pass(**args, reverse=True, store_possible=True,
+                       progress=lambda k, t, f: out.send(("progress", k, t, f)))
+        out.send(("result", res))
+    except BrokenPipeError:
+        pass
+    except BaseException as e:  # noqa: BLE001 - everything goes back to the caller
+        tb = traceback.format_exc()
+        try:
+            out.send(("error", e, tb))
+        except BrokenPipeError:
+            pass
+        except Exception:  # (an error that does not pickle)
+            out.send(("error", RuntimeError(f"{type(e).__name__}: {e}"), tb))
+    finally:
+        out.close()
+
+
+class BackwardProcess:
+    """The smoother's backward pass (:func:`run_pass` with ``reverse=True`` and the
+    possible sets stored) in a process of its own, started by the constructor.
+
+    The child is a fresh interpreter running this module (not a fork: numba's threads
+    may already run here; not ``multiprocessing``'s spawn, which imports the caller's
+    main script again, and a script without a ``__main__`` guard would run twice). It
+    runs the same code on the same inputs, so the pass is the same to the bit. Its
+    progress reaches ``progress`` whenever :meth:`poll` or :meth:`result` runs.
+
+    Parameters
+    ----------
+    world, settings, times, positions, keep, errors
+        As in :func:`run_pass`.
+    progress
+        Called as ``progress(k, t, secured_fraction)`` for each backward sample.
+    """
+
+    def __init__(self, world: WorldRaster, settings: ObserverSettings, times: Sequence[float],
+                 positions: Sequence[np.ndarray], *, keep: Sequence[int] = (),
+                 errors: Sequence[np.ndarray | None] | None = None,
+                 progress: Callable[[int, float, float], None] | None = None):
+        import subprocess
+        import threading
+        from multiprocessing.connection import Connection
+
+        import numba
+
+        import securezone
+
+        self.progress = progress
+        self._result: PassResult | None = None
+        args = dict(world=world, settings=settings, times=np.asarray(times, float),
+                    positions=list(positions), keep=list(keep),
+                    errors=None if errors is None else list(errors))
+        from_parent, to_child = os.pipe()
+        from_child, to_parent = os.pipe()
+        env = dict(os.environ)
+        # the package where this process found it (a source tree on sys.path, a worktree)
+        root = os.path.dirname(os.path.dirname(os.path.abspath(securezone.__file__)))
+        env["PYTHONPATH"] = os.pathsep.join(p for p in (root, env.get("PYTHONPATH")) if p)
+        try:
+            self._proc = subprocess.Popen(
+                [sys.executable, "-c", _CHILD, str(from_parent), str(to_parent)],
+                pass_fds=(from_parent, to_parent), env=env, stdin=subprocess.DEVNULL)
+        finally:
+            os.close(from_parent)
+            os.close(to_parent)
+        self._conn = Connection(from_child, writable=False)
+        send = Connection(to_child, readable=False)
+
+        def _send():  # (in a thread: the child reads its inputs once it has imported)
+            try:
+                with send:
+                    send.send((args, numba.get_num_threads()))
+            except OSError:
+                pass  # the child ended first: result() says why
+
+        self._sender = threading.Thread(target=_send, daemon=True)
+        self._sender.start()
+
+    def _handle(self, msg) -> None:
+        kind = msg[0]
+        if kind == "progress":
+            if self.progress is not None:
+                self.progress(*msg[1:])
+        elif kind == "result":
+            self._result = msg[1]
+        else:
+            err, tb = msg[1], msg[2]
+            err.add_note("in the backward pass's process:\n" + tb)
+            raise err
+
+    def poll(self) -> None:
+        """Pass on the progress the child has sent so far (never waits)."""
+        while self._result is None and self._conn.poll():
+            self._handle(self._conn.recv())
+
+    def result(self) -> PassResult:
+        """Wait for the backward pass and return it."""
+        while self._result is None:
+            try:
+                msg = self._conn.recv()
+            except EOFError:
+                code = self._proc.wait()
+                raise RuntimeError("the backward pass's process ended without a result (exit "
+                                   f"code {code}; out of memory?)") from None
+            self._handle(msg)
+        return self._result
+
+    def close(self) -> None:
+        """End the child (if it still runs) and free the pipe."""
+        if self._proc.poll() is None:
+            self._proc.terminate()
+        self._proc.wait()
+        self._sender.join(timeout=5)
+        self._conn.close()
+
+
 @dataclass
 class SmootherResult:
     """Forward, backward and smoothed secure areas (m²) per sample."""
@@ -218,6 +390,7 @@ def run_smoother(
     progress: Callable[[str, int, float, float], None] | None = None,
     errors: Sequence[np.ndarray | None] | None = None,
     forward: PassResult | None = None,
+    concurrent: bool | None = None,
 ) -> SmootherResult:
     """Forward-backward smoother of section 4.2.
 
@@ -226,39 +399,43 @@ def run_smoother(
     the backward pass proves that any intruder there will be detected later.
     ``forward``: the forward pass when it was already run (it must store the possible
     sets), e.g. recorded online by :class:`PassRecorder`.
+    ``concurrent``: run the backward pass in a process of its own while the forward pass
+    runs here (:class:`BackwardProcess`; the same result); ``None``: as
+    :func:`concurrent_passes` chooses (only when the forward pass is run here).
     """
-    fwd = forward if forward is not None else run_pass(
-        world,
-        settings,
-        times,
-        positions,
-        keep=keep,
-        store_possible=True,
-        progress=(lambda k, t, f: progress("forward", k, t, f)) if progress else None,
-        errors=errors,
-    )
+
+    def _bwd_progress(k, t, f):
+        if progress:
+            progress("backward", k, t, f)
+
+    job = None
+    if forward is None and concurrent_passes(world, len(times), concurrent):
+        job = BackwardProcess(world, settings, times, positions, keep=keep, errors=errors,
+                              progress=_bwd_progress)
+    try:
+        def _fwd_progress(k, t, f):
+            if progress:
+                progress("forward", k, t, f)
+            if job is not None:
+                job.poll()
+
+        fwd = forward if forward is not None else run_pass(
+            world, settings, times, positions, keep=keep, store_possible=True,
+            progress=_fwd_progress if (progress or job) else None, errors=errors)
+        if job is not None:
+            bwd = job.result()
+        else:
+            bwd = run_pass(world, settings, times, positions, reverse=True, keep=keep,
+                           store_possible=True, progress=_bwd_progress, errors=errors)
+    finally:
+        if job is not None:
+            job.close()
     K = len(times)
     nx = world.grid.nx
     frac = world.fraction
     cell_area = world.grid.cell_area
     smoothed = np.zeros(K)
     sea = SeaArea(frac)
-
-    def _bwd_progress(k, t, f):
-        if progress:
-            progress("backward", k, t, f)
-
-    bwd = run_pass(
-        world,
-        settings,
-        times,
-        positions,
-        reverse=True,
-        keep=keep,
-        store_possible=True,
-        progress=_bwd_progress,
-        errors=errors,
-    )
     total = frac.sum(dtype=np.float64)
     for k in range(K):
         smoothed[k] = (total - sea.of_packed(fwd.possible[k] & bwd.possible[k])) * cell_area
