@@ -3,6 +3,8 @@
 import numpy as np
 import pytest
 import shapely
+from hypothesis import given, settings
+from hypothesis import strategies as st
 
 from securezone.errors import InputError
 from securezone.world.grid import Grid, boundary_cells, mask_to_geometry, rasterize
@@ -61,6 +63,44 @@ def test_mask_to_geometry_is_the_exact_union_of_cells():
     np.testing.assert_array_equal(shapely.contains_xy(geom, X, Y), mask)
 
 
+@settings(max_examples=60, deadline=None)
+@given(ny=st.integers(1, 25), nx=st.integers(1, 25), p=st.floats(0.0, 1.0),
+       seed=st.integers(0, 2**32 - 1), diagonal=st.booleans())
+def test_traced_outline_is_the_union_of_cells(ny, nx, p, seed, diagonal):
+    """The traced outline (GDAL's polygonize) and GEOS's union of the squares are the
+    same point set, valid, on random masks: sparse and dense, holes, and (``diagonal``)
+    checkerboard patches where cells touch only at corners."""
+    from securezone.world.grid import union_of_cells
+
+    rng = np.random.default_rng(seed)
+    grid = Grid(x0=float(rng.uniform(-1e6, 1e6)), y0=float(rng.uniform(-1e6, 1e6)),
+                h=float(rng.choice([0.3, 1.0, 250.0, 1000.0])), ny=ny, nx=nx)
+    mask = rng.random((ny, nx)) < p
+    if diagonal:
+        ii, jj = np.indices((ny, nx))
+        mask ^= ((ii + jj) % 2 == 0) & (rng.random((ny, nx)) < 0.5)
+    traced = mask_to_geometry(grid, mask)
+    runs = union_of_cells(grid, mask)
+    assert traced.is_valid
+    assert traced.area == pytest.approx(mask.sum() * grid.h**2, rel=1e-9, abs=1e-9)
+    assert shapely.symmetric_difference(traced, runs).area <= 1e-9 * grid.h**2 * max(mask.sum(), 1)
+    xc, yc = grid.centers()
+    X, Y = np.meshgrid(xc, yc)
+    np.testing.assert_array_equal(shapely.contains_xy(traced, X, Y), mask)
+
+
 def test_grid_too_large_for_memory_is_refused_with_a_size():
     with pytest.raises(InputError, match="GiB"):
         Grid.covering((0, 0, 1e9, 1e9), 1.0)
+
+
+def test_an_invalid_traced_outline_falls_back_to_the_union(monkeypatch):
+    """Should GDAL's tracing give an invalid polygon, the squares' union is returned."""
+    import rasterio.features
+
+    bowtie = {"type": "Polygon", "coordinates": [[(0, 0), (2, 2), (2, 0), (0, 2), (0, 0)]]}
+    monkeypatch.setattr(rasterio.features, "shapes", lambda *a, **k: iter([(bowtie, 1)]))
+    grid = Grid(x0=0.0, y0=0.0, h=1.0, ny=2, nx=2)
+    mask = np.array([[True, False], [True, True]])
+    geom = mask_to_geometry(grid, mask)
+    assert geom.is_valid and geom.area == pytest.approx(3.0)
