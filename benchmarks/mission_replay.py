@@ -4,8 +4,10 @@ Reads the ``tracks.csv`` of a ``securezone run --out DIR`` (lon/lat, projected w
 scenario's world frame), rebuilds the scenario's world on a grid of ``--cell-m`` cells,
 and times, in one process and on the same grid:
 
-(a) the guaranteed observer's two passes as the smoother runs them
-    (:func:`securezone.observer.pipeline.run_pass` forward and backward, possible sets stored);
+(a) the guaranteed observer's two passes (:func:`securezone.observer.pipeline.run_pass`
+    forward and backward, possible sets stored), one after the other, and side by side as
+    the smoother runs them on two cores (the backward pass in a process of its own,
+    :class:`securezone.observer.pipeline.BackwardProcess`);
 (b) the paper's bare OpenCV loop (:func:`securezone.observer.baseline.baseline_loop`,
     1 thread) run twice (forward and on reversed time).
 
@@ -107,6 +109,21 @@ def guaranteed(wr, settings, times, positions) -> tuple[float, float, np.ndarray
     b = pipeline.run_pass(wr, settings, times, positions, reverse=True, store_possible=True)
     CPU["guaranteed"] = time.process_time() - c0
     return f.elapsed_s, b.elapsed_s, f.secure_area
+
+
+def side_by_side(wr, settings, times, positions) -> float:
+    """Wall seconds of both passes as ``run_smoother`` runs them on two cores or more: the
+    backward pass in its own process (``pipeline.BackwardProcess``) beside the forward
+    pass here; the process's start-up included."""
+    t0 = time.perf_counter()
+    job = pipeline.BackwardProcess(wr, settings, times, positions)
+    try:
+        pipeline.run_pass(wr, settings, times, positions, store_possible=True,
+                          progress=lambda k, t, f: job.poll())
+        job.result()
+    finally:
+        job.close()
+    return time.perf_counter() - t0
 
 
 def opencv_twice(wr, settings, times, positions) -> float:
@@ -232,7 +249,7 @@ def main(argv=None) -> None:
           f"numba threads {os.environ.get('NUMBA_NUM_THREADS', 'default')}, "
           f"load {os.getloadavg()[0]:.1f}")
     guaranteed(wr, settings, times[:3], positions[:3])  # compile / warm the caches
-    fw, bw, cv, old = [], [], [], []
+    fw, bw, cv, old, sbs = [], [], [], [], []
     cpu_g, cpu_c = [], []
     area = area_old = None
     for _ in range(a.repeat):
@@ -244,6 +261,7 @@ def main(argv=None) -> None:
             with cell_search():
                 f0, b0, area_old = guaranteed(wr, settings, times, positions)
             old.append(f0 + b0)
+        sbs.append(side_by_side(wr, settings, times, positions))
         cv.append(opencv_twice(wr, settings, times, positions))
         cpu_c.append(CPU["opencv"])
     obs = [f + b for f, b in zip(fw, bw, strict=True)]
@@ -262,6 +280,10 @@ def main(argv=None) -> None:
           f"runs {', '.join(f'{v:.2f}' for v in cv)}")
     print(f"ratio guaranteed / OpenCV: {mo / mc:.1f}x  (final forward secure area "
           f"{area[-1] / 1e6:.0f} km2)")
+    ms = statistics.median(sbs)
+    print(f"2 passes side by side (the smoother's way on two cores): {ms:.2f} s, ratio to "
+          f"OpenCV {ms / mc:.1f}x, {mo / ms:.2f}x faster than one after the other; runs "
+          f"{', '.join(f'{v:.2f}' for v in sbs)}")
     gc, ocv = statistics.median(cpu_g), statistics.median(cpu_c)
     print(f"CPU seconds (all threads): guaranteed 2 passes {gc:.2f}, OpenCV twice {ocv:.2f}, "
           f"ratio {gc / ocv:.1f}x")

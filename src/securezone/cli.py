@@ -6,6 +6,7 @@ on stderr and exit status 2, and writes its outputs atomically.
 
 from __future__ import annotations
 
+import os
 import sys
 import warnings
 
@@ -73,6 +74,11 @@ def _one_line_warnings(message, category, filename, lineno, file=None, line=None
 
 def main(argv: list[str] | None = None) -> int:
     """Entry point of the ``securezone`` console script."""
+    # numba's OpenMP threads sleep when idle instead of spinning: a run's two passes share
+    # the cores (observer.pipeline.BackwardProcess), and a spinning thread between two
+    # parallel kernels takes the other pass's core (read when the first kernel starts the
+    # threads, so here, before any; a user's own setting wins)
+    os.environ.setdefault("OMP_WAIT_POLICY", "PASSIVE")
     with warnings.catch_warnings():
         warnings.showwarning = _one_line_warnings
         return _main(argv)

@@ -22,7 +22,6 @@ Array = np.ndarray
 def write_outputs(result, world, wr, grid, strategy, fwd, bwd) -> None:
     from ..io import clear_run_outputs, write_geojson, write_json, write_secure_zone, write_tracks
     from ..proof.run import Run
-    from ..viz import mission as vm
     from ..world.grid import mask_to_geometry
 
     sc = result.scenario
@@ -62,7 +61,40 @@ def write_outputs(result, world, wr, grid, strategy, fwd, bwd) -> None:
         ).save(out, extra={"command": "run", "scenario": sc.name, "open_boundary": sc.open_boundary,
                            "occlusion": bool(result.summary["occlusion"])})
     write_json(out / "scenario.json", json.loads(sc.model_dump_json()))
-    # pictures
+    # GIS layers and report.html (causal secure zone, forward pass), as for observe, in a
+    # thread beside the pictures: GEOS, GDAL and the image resampling release the GIL
+    # for much of their work, and neither part reads what the other writes
+    from concurrent.futures import ThreadPoolExecutor
+
+    from ..io.exports import frames_from_pass, write_zone_outputs
+
+    summ = result.summary
+    params = {k: summ.get(k) for k in ("scenario", "world", "robots", "range_m", "robot_speed_mps",
+                                       "intruder_speed_mps", "cell_m", "dt_s", "open_boundary")}
+
+    def gis() -> list[str]:
+        frames = frames_from_pass(fwd, wr, sorted(fwd.kept), None)
+        return write_zone_outputs(
+            out, world=world, world_raster=wr, frames=frames, fix_t=tt, fix_robot=robot,
+            fix_x=px_rep, fix_y=py_rep, detection_range_m=sc.range_m,
+            summary=summ, params=params, title=_title(sc, summ), positions_at=lambda k: positions[k],
+            crs_wkt=frame.crs.to_wkt() if frame.crs is not None else None,
+        )
+
+    with ThreadPoolExecutor(1, thread_name_prefix="securezone-gis") as pool:
+        layers = pool.submit(gis)
+        _write_pictures(result, world, wr, strategy, fwd)
+        summ["gis_outputs"] = layers.result()
+
+
+def _write_pictures(result, world, wr, strategy, fwd) -> None:
+    """map.png, area.png, the animation and frames.png."""
+    from ..viz import mission as vm
+
+    sc = result.scenario
+    out = result.out
+    times, positions = result.times, result.positions
+    K = positions.shape[0]
     masks = result.masks
     summ = result.summary
     mid = (K - 1) // 2
@@ -85,18 +117,6 @@ def write_outputs(result, world, wr, grid, strategy, fwd, bwd) -> None:
     ks = sorted({int(round(f * (K - 1))) for f in (0.1, 0.35, 0.6, 0.85)})
     vm.save_frame_strip(out / "frames.png", world, wr, times, positions, masks, ks, curve=strategy.curve,
                         open_boundary=sc.open_boundary, title=sc.name)
-    # GIS layers and report.html (causal secure zone, forward pass), as for observe
-    from ..io.exports import frames_from_pass, write_zone_outputs
-
-    frames = frames_from_pass(fwd, wr, sorted(fwd.kept), None)
-    params = {k: summ.get(k) for k in ("scenario", "world", "robots", "range_m", "robot_speed_mps",
-                                       "intruder_speed_mps", "cell_m", "dt_s", "open_boundary")}
-    summ["gis_outputs"] = write_zone_outputs(
-        out, world=world, world_raster=wr, frames=frames, fix_t=tt, fix_robot=robot,
-        fix_x=px_rep, fix_y=py_rep, detection_range_m=sc.range_m,
-        summary=summ, params=params, title=_title(sc, summ), positions_at=lambda k: positions[k],
-        crs_wkt=frame.crs.to_wkt() if frame.crs is not None else None,
-    )
 
 
 def outside_distance(geom, pts: Array, outside: Array) -> Array:

@@ -312,6 +312,8 @@ class BackwardProcess:
         # the package where this process found it (a source tree on sys.path, a worktree)
         root = os.path.dirname(os.path.dirname(os.path.abspath(securezone.__file__)))
         env["PYTHONPATH"] = os.pathsep.join(p for p in (root, env.get("PYTHONPATH")) if p)
+        # idle OpenMP threads sleep: both passes share the cores (see securezone.cli.main)
+        env.setdefault("OMP_WAIT_POLICY", "PASSIVE")
         try:
             self._proc = subprocess.Popen(
                 [sys.executable, "-c", _CHILD, str(from_parent), str(to_parent)],
