@@ -36,8 +36,12 @@ import time
 from collections import defaultdict
 from pathlib import Path
 
-import cv2
-import numpy as np
+# as the command runs: idle OpenMP threads sleep (securezone.cli.main), read when numba's
+# first parallel kernel starts its threads
+os.environ.setdefault("OMP_WAIT_POLICY", "PASSIVE")
+
+import cv2  # noqa: E402
+import numpy as np  # noqa: E402
 
 from securezone.io import read_tracks
 from securezone.mission.runner import observer_settings
