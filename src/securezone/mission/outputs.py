@@ -62,8 +62,9 @@ def write_outputs(result, world, wr, grid, strategy, fwd, bwd) -> None:
                            "occlusion": bool(result.summary["occlusion"])})
     write_json(out / "scenario.json", json.loads(sc.model_dump_json()))
     # GIS layers and report.html (causal secure zone, forward pass), as for observe, in a
-    # thread beside the pictures: GEOS, GDAL and the image resampling release the GIL
-    # for much of their work, and neither part reads what the other writes
+    # thread beside the pictures (neither reads what the other writes): GEOS and GDAL
+    # release the GIL in part (the default run's outputs 2-4 s shorter; with plain disks,
+    # whose layers are mostly Python, no shorter)
     from concurrent.futures import ThreadPoolExecutor
 
     from ..io.exports import frames_from_pass, write_zone_outputs

@@ -588,52 +588,55 @@ def _row_runs(mask: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
     return ri, rs, re_
 
 
+def _cropped(grid: Grid, mask: np.ndarray) -> tuple[Grid, np.ndarray] | None:
+    """The grid and the mask cut to the bounding box of the set cells (``None``: none)."""
+    mask = np.asarray(mask, dtype=bool)
+    rows = np.flatnonzero(mask.any(axis=1))
+    if not len(rows):
+        return None
+    cols = np.flatnonzero(mask.any(axis=0))
+    if rows[0] == 0 and cols[0] == 0 and rows[-1] == mask.shape[0] - 1 and cols[-1] == mask.shape[1] - 1:
+        return grid, mask
+    sub = Grid(x0=grid.x0 + cols[0] * grid.h, y0=grid.y0 + rows[0] * grid.h, h=grid.h,
+               ny=int(rows[-1] - rows[0] + 1), nx=int(cols[-1] - cols[0] + 1))
+    return sub, np.ascontiguousarray(mask[rows[0] : rows[-1] + 1, cols[0] : cols[-1] + 1])
+
+
 def mask_to_geometry(grid: Grid, mask: np.ndarray) -> BaseGeometry:
     """The exact union of the cell squares in ``mask`` as a (Multi)Polygon.
 
     The cells' outlines are traced along the cell edges (GDAL's polygonize through
     ``rasterio.features.shapes``, one polygon a 4-connected region, with its holes):
-    the same point set as the union of the squares, with vertices at the same cell
-    corners (``x0 + j h``), 3x faster than unioning them on the 1 km Bay of Biscay's
-    possible sets. Where the tracing gives an invalid polygon (a ring that touches
-    itself at a corner), the squares' union is what this returns
+    the same point set as the union of the squares, with the same corners (the cells'
+    bounding box's origin plus ``j h``), 3x faster than unioning them on the 1 km Bay
+    of Biscay's possible sets. Where the tracing gives an invalid polygon (a ring that
+    touches itself at a corner), the squares' union is what this returns
     (:func:`union_of_cells`).
     """
-    mask = np.asarray(mask, dtype=bool)
-    rows = np.flatnonzero(mask.any(axis=1))
-    if not len(rows):
+    cut = _cropped(grid, mask)
+    if cut is None:
         return shapely.MultiPolygon()
+    sub, m = cut
     from rasterio.features import shapes
     from rasterio.transform import Affine
 
-    cols = np.flatnonzero(mask.any(axis=0))
-    sub = np.ascontiguousarray(mask[rows[0] : rows[-1] + 1, cols[0] : cols[-1] + 1])
-    # (col, row) -> (x0 + col h, y0 + row h) on the cells' bounding box: rows go up in y,
-    # as the grid's do; the corners are the grid's own (x0 + j h, y0 + i h)
-    tr = Affine(grid.h, 0.0, grid.x0 + cols[0] * grid.h, 0.0, grid.h, grid.y0 + rows[0] * grid.h)
+    # (col, row) -> (x0 + col h, y0 + row h): rows go up in y, as the grid's do
+    tr = Affine(sub.h, 0.0, sub.x0, 0.0, sub.h, sub.y0)
     polys = [shapely.geometry.shape(g)
-             for g, _ in shapes(sub.view(np.uint8), mask=sub, connectivity=4, transform=tr)]
+             for g, _ in shapes(m.view(np.uint8), mask=m, connectivity=4, transform=tr)]
     geom = polys[0] if len(polys) == 1 else shapely.MultiPolygon(polys)
-    if not geom.is_valid:
-        return union_of_cells(grid, mask)
-    return geom
+    return geom if geom.is_valid else _union_of_runs(sub, m)
 
 
 def union_of_cells(grid: Grid, mask: np.ndarray) -> BaseGeometry:
     """:func:`mask_to_geometry` by GEOS: runs of cells along each row are merged with
     identical runs of the rows above, and the rectangles are unioned."""
-    mask = np.asarray(mask, dtype=bool)
-    rows = np.flatnonzero(mask.any(axis=1))
-    if not len(rows):
-        return shapely.MultiPolygon()
-    cols = np.flatnonzero(mask.any(axis=0))
-    if rows[0] > 0 or cols[0] > 0 or rows[-1] < mask.shape[0] - 1 or cols[-1] < mask.shape[1] - 1:
-        # work on the bounding box of the cells only
-        sub = Grid(
-            x0=grid.x0 + cols[0] * grid.h, y0=grid.y0 + rows[0] * grid.h, h=grid.h,
-            ny=int(rows[-1] - rows[0] + 1), nx=int(cols[-1] - cols[0] + 1),
-        )
-        return union_of_cells(sub, mask[rows[0] : rows[-1] + 1, cols[0] : cols[-1] + 1])
+    cut = _cropped(grid, mask)
+    return shapely.MultiPolygon() if cut is None else _union_of_runs(*cut)
+
+
+def _union_of_runs(grid: Grid, mask: np.ndarray) -> BaseGeometry:
+    """:func:`union_of_cells` of a mask whose set cells touch all four sides."""
     ri, rs, re_ = _row_runs(mask)
     # runs (row, start, end) sorted by row then start; merge identical runs vertically
     runs: dict[tuple[int, int], int] = {}
