@@ -138,7 +138,7 @@ def _same_pass(a, b):
 
 
 def test_backward_pass_in_its_own_process_is_the_same(smoothed):
-    """``concurrent=True``: the backward pass runs in a spawned process while the forward
+    """``concurrent=True``: the backward pass runs in a process of its own while the forward
     pass runs here; both passes, their kept masks and the smoothed areas are the same to
     the bit, and the child's progress reaches the caller, every backward sample once."""
     world, times, positions, d, vbar = _case()
