@@ -116,17 +116,11 @@ def guaranteed(wr, settings, times, positions) -> tuple[float, float, np.ndarray
 
 
 def side_by_side(wr, settings, times, positions) -> float:
-    """Wall seconds of both passes as ``run_smoother`` runs them on two cores or more: the
-    backward pass in its own process (``pipeline.BackwardProcess``) beside the forward
-    pass here; the process's start-up included."""
+    """Wall seconds of ``run_smoother`` with the backward pass in its own process beside
+    the forward pass (what it does on two cores or more): the process's start-up and the
+    smoother's sample-by-sample intersection included."""
     t0 = time.perf_counter()
-    job = pipeline.BackwardProcess(wr, settings, times, positions)
-    try:
-        pipeline.run_pass(wr, settings, times, positions, store_possible=True,
-                          progress=lambda k, t, f: job.poll())
-        job.result()
-    finally:
-        job.close()
+    pipeline.run_smoother(wr, settings, times, positions, concurrent=True)
     return time.perf_counter() - t0
 
 
