@@ -317,3 +317,47 @@ def test_export_reads_back_inside_the_zone_and_the_sea(biscay_world, seed):
     assert zone.contains(back)
     assert shapely.distance(back.boundary, zone.boundary) > 0  # no shared point either
     assert world.source.contains(out)
+
+
+def test_export_checks_its_shrink_on_the_projection_it_writes(biscay_world, monkeypatch):
+    """``World.export`` guesses its shrink from the sea's chord error and checks it on
+    the zone's own projected edges: with the guess made too small (a world without
+    margin), it shrinks again, and what it writes still reads back inside the zone."""
+    import dataclasses
+
+    from securezone.io.gis import zone_geometry
+    from securezone.world.sea import Frame
+
+    world = dataclasses.replace(biscay_world, margin_m=0.0)
+    grid = Grid.covering(world.bounds, 2500.0)
+    yy, xx = np.mgrid[0:grid.ny, 0:grid.nx]
+    mask = (yy - grid.ny / 2) ** 2 + (xx - grid.nx / 2) ** 2 < (grid.nx / 3) ** 2
+    zone = zone_geometry(grid, mask, biscay_world)
+    tries = []
+    bounded = Frame.geometry_to_input_bounded
+
+    def spy(self, geom):
+        tries.append(geom.area)
+        return bounded(self, geom)
+
+    monkeypatch.setattr(Frame, "geometry_to_input_bounded", spy)
+    out = world.export(zone)
+    # two projections, each of a shrunk zone (the first guess failed, the second held)
+    assert len(tries) == 2 and tries[1] < tries[0] < zone.area
+    to_m = Transformer.from_crs("EPSG:4326", world.frame.crs, always_xy=True)
+    back = shapely.transform(shapely.segmentize(out, 1e-3),
+                             lambda c: np.column_stack(to_m.transform(c[:, 0], c[:, 1])))
+    assert zone.contains(back)
+    assert shapely.distance(back.boundary, zone.boundary) > 0
+
+
+def test_sea_inside_lies_inside_the_exact_erosion(biscay_world):
+    """The metric sea that outputs are clipped to (mitre erosion by twice the margin)
+    keeps every point at least that far from the coast: never more sea than the true one."""
+    world = biscay_world
+    inside = world.sea_inside
+    assert world.geometry.contains(inside)
+    r = 2.0 * world.margin_m
+    assert shapely.distance(inside.boundary, world.geometry.boundary) >= r * (1 - 1e-6)
+    # and mitre joins add no arcs: no more vertices than the sea itself, give or take
+    assert shapely.get_num_coordinates(inside) <= 1.2 * shapely.get_num_coordinates(world.geometry)

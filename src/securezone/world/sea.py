@@ -242,17 +242,24 @@ class World:
         grid = 10.0 ** (-precision)
         # metres that a rounding of the lon/lat coordinates may move a point, with room
         round_m = 3.0 * grid * 111_320.0 * self.frame.scale_max
-        _, err = self.frame.geometry_to_input_bounded(secure)
-        shrink = 2.0 * err + round_m + 1e-3
-        # mitre joins: the erosion lies inside the exact one (at a reflex vertex the mitre
-        # corner, or its bevel at mitre_limit x shrink, is at least shrink from the vertex)
-        # and adds no arcs, where round joins needed a chord allowance and put 8 vertices
-        # on each reflex corner of a staircase zone or a coast (4x the vertices to clip,
-        # snap and project)
-        inner = shapely.buffer(secure, -shrink, join_style="mitre", mitre_limit=2.0)
-        if inner.is_empty:
-            return shapely.MultiPolygon()
-        lonlat = self.frame.geometry_to_input(inner)
+        # shrink by twice the inverse projection's chord error on the shrunk zone's own
+        # edges, plus the rounding: guessed from the sea's chord error (the same
+        # projection, the same densification), checked on the one projection made, and
+        # redone larger if the zone's edges err more (each try projects once)
+        shrink = self.margin_m + round_m + 1e-3
+        while True:
+            # mitre joins: the erosion lies inside the exact one (at a reflex vertex the
+            # mitre corner, or its bevel at mitre_limit x shrink, is at least shrink from
+            # the vertex) and adds no arcs, where round joins needed a chord allowance
+            # and put 8 vertices on each reflex corner of a staircase zone or a coast
+            inner = shapely.buffer(secure, -shrink, join_style="mitre", mitre_limit=2.0)
+            if inner.is_empty:
+                return shapely.MultiPolygon()
+            lonlat, err = self.frame.geometry_to_input_bounded(inner)
+            need = 2.0 * err + round_m + 1e-3
+            if need <= shrink:
+                break
+            shrink = max(need, 2.0 * shrink)
         out = shapely.intersection(lonlat, self._export_sea)
         out = shapely.set_precision(out, grid)
         return polygonal_part(out)
@@ -262,7 +269,8 @@ class World:
         """The lon/lat sea shrunk by :data:`ROUND_MARGIN_DEG`, that :meth:`export` clips
         to (computed once: every exported frame is clipped to it)."""
         sea = self.source if self.source is not None else self.frame.geometry_to_input(self.geometry)
-        return shapely.buffer(sea, -ROUND_MARGIN_DEG, quad_segs=8)
+        # mitre joins: inside the exact erosion and no arcs (see :meth:`export`)
+        return shapely.buffer(sea, -ROUND_MARGIN_DEG, join_style="mitre", mitre_limit=2.0)
 
     @functools.cached_property
     def sea_inside(self) -> BaseGeometry:
@@ -271,7 +279,9 @@ class World:
         outputs that must not claim land."""
         if self.margin_m <= 0:
             return self.geometry
-        return shapely.buffer(self.geometry, -2.0 * self.margin_m, quad_segs=8)
+        # mitre joins: inside the exact erosion (round joins' chords cut into its arcs)
+        # and no arcs: a third of the vertices for every zone clipped to it
+        return shapely.buffer(self.geometry, -2.0 * self.margin_m, join_style="mitre", mitre_limit=2.0)
 
     @property
     def area(self) -> float:
