@@ -195,3 +195,70 @@ def test_open_boundary_feeds_intruders_back():
     open_inner = runs["open"].secure_inner()[rows]
     assert not open_inner[:, (xc > 0) & (xc < 150)].any()
     assert open_inner[:, (xc > 215) & (xc < 300)].all()
+
+
+def _sweep_calls(kernel_name):
+    """Every call of ``kernels.<kernel_name>`` (arguments copied) during a barrier of
+    robots sweeping a 4 x 4-tile world, where the fronts cross tile borders."""
+    import copy
+
+    from securezone.observer import kernels as K
+
+    world = shapely.box(0, 0, 2560, 2560)
+    grid = Grid.covering(world.bounds, H)
+    model = ObserverModel.build(rasterize(grid, world),
+                                ObserverSettings(detection_range=120, intruder_speed=1.0))
+    calls = []
+    orig = getattr(K, kernel_name)
+
+    def spy(*args):
+        calls.append(copy.deepcopy(args))
+        return orig(*args)
+
+    ys = np.linspace(60, 2500, 14)
+    s = init(model, 0.0, np.column_stack([np.full(14, 60.0), ys]))
+    mp = pytest.MonkeyPatch()
+    mp.setattr(K, kernel_name, spy)
+    try:
+        for k in range(1, 40):
+            # a wavy barrier: the front is not aligned with the tiles
+            x = 60.0 + 55.0 * k + 40.0 * np.sin(ys / 300.0 + k)
+            s = step(model, s, 20.0 * k, np.column_stack([x, ys]), inplace=True)
+    finally:
+        mp.undo()
+    return orig, calls
+
+
+@pytest.mark.parametrize("kernel", ["retighten", "outer_relax"])
+def test_tile_kernels_do_not_depend_on_the_order_of_tiles(kernel):
+    """The lazy re-tightening and the outer relaxation run rows of tiles in parallel one
+    colour at a time (``kernels.tile_colours``): the order in which tiles are listed (as
+    the order threads reach them) changes no bit, here on every call of a sweep, run
+    on one thread with the rows listed forwards and backwards."""
+    import numba
+
+    field, ti_at = 0, 3  # (E or G, ..., tiles_i, tiles_j, ...) in both kernels
+    orig, calls = _sweep_calls(kernel)
+    assert len(calls) > 10
+    n_threads = numba.get_num_threads()
+    numba.set_num_threads(1)
+    moved = 0
+    try:
+        for args in calls:
+            ti, tj = args[ti_at], args[ti_at + 1]
+            a, b = list(args), list(args)
+            a[field], b[field] = args[field].copy(), args[field].copy()
+            rev = np.lexsort((tj, -ti))  # rows backwards, each row in order
+            b[ti_at], b[ti_at + 1] = ti[rev].copy(), tj[rev].copy()
+            for x in (a, b):
+                for q, v in enumerate(x):
+                    if isinstance(v, np.ndarray) and q not in (field, ti_at, ti_at + 1) \
+                            and v.dtype == bool and v.ndim == 2 and kernel == "outer_relax":
+                        x[q] = v.copy()  # changed / edge flags
+            orig(*a)
+            orig(*b)
+            np.testing.assert_array_equal(a[field], b[field])
+            moved += int(np.any(a[field] != args[field]))
+    finally:
+        numba.set_num_threads(n_threads)
+    assert moved > 0  # the kernel raised or relaxed something

@@ -826,36 +826,80 @@ def retighten(E, R, r, tiles_i, tiles_j, tile_gap, block_gap, tables, h, coast):
     before it in the row minus ``h`` (every point of a cell is within ``h`` of its
     neighbour) instead of searching: the wake of a sweep is re-tightened a row-run at a
     time, and the search near X, where a cell's value matters, is unchanged.
+
+    Rows of tiles are searched in parallel, one colour at a time (:func:`tile_colours`):
+    no search reads a bound that another raises meanwhile, so the result does not
+    depend on the threads (with tiles side by side, a raise next to X changed the part
+    of a possible cell that a search in the next tile read, at random).
     """
-    ny, nx = E.shape
     far = FAR * h
     reach = tables.complete * h
     # squared gap (blocks) from which no block within the search radius may hold X
     far_blocks = radius_blocks(tables.complete) ** 2
+    # a search reads offsets up to complete + 1 cells away and their neighbours
+    c = tile_colours(int(math.ceil(tables.complete)) + 2)
+    order, rows = tile_rows(tiles_i)
+    for colour in range(c):
+        for q in nb.prange(rows.shape[0] - 1):
+            if tiles_i[order[rows[q]]] % c == colour:
+                for o in range(rows[q], rows[q + 1]):
+                    t = order[o]
+                    ti = tiles_i[t]
+                    tj = tiles_j[t]
+                    _retighten_tile(E, R, r, ti, tj, tile_gap[ti, tj], block_gap, tables, h, coast,
+                                    far, reach, far_blocks)
+
+
+@nb.njit(cache=True)
+def tile_colours(reach_cells: int) -> int:
+    """Colours of a colouring of the rows of tiles (row ``ti`` has colour ``ti % c``) in
+    which two rows of one colour are more than ``reach_cells`` apart. A kernel that
+    reads that far around the cells it writes runs one colour at a time, each row of
+    tiles in order on one thread (:func:`tile_rows`): nothing it reads is written
+    meanwhile, so its result does not depend on the threads' number or timing."""
+    return 1 + (reach_cells + TILE - 1) // TILE
+
+
+@nb.njit(cache=True)
+def tile_rows(tiles_i):
+    """``order`` (tiles sorted by row, stable) and ``rows``: the tiles of the ``q``-th
+    row of tiles listed are ``order[rows[q]:rows[q + 1]]``."""
+    order = np.argsort(tiles_i, kind="mergesort")
+    n = order.shape[0]
+    rows = np.empty(n + 1, np.int64)
+    m = 0
+    for o in range(n):
+        if o == 0 or tiles_i[order[o]] != tiles_i[order[o - 1]]:
+            rows[m] = o
+            m += 1
+    rows[m] = n
+    return order, rows[:m + 1]
+
+
+@nb.njit(cache=True)
+def _retighten_tile(E, R, r, ti, tj, tg, block_gap, tables, h, coast, far, reach, far_blocks):
+    """:func:`retighten` on the cells of tile (ti, tj)."""
+    ny, nx = E.shape
     cid = coast[0]
-    for t in nb.prange(tiles_i.shape[0]):
-        ti = tiles_i[t]
-        tj = tiles_j[t]
-        tg = tile_gap[ti, tj]
-        for i in range(ti * TILE, min((ti + 1) * TILE, ny)):
-            prev_j = -2
-            prev_b = 0.0
-            for j in range(tj * TILE, min((tj + 1) * TILE, nx)):
-                e = E[i, j]
-                if not (e > R and e <= R + r):
-                    continue
-                T = e - R
-                if prev_j == j - 1 and prev_b - h >= far and prev_b - h > T:
-                    best = max(prev_b - h, tg)
-                elif tg <= T and block_gap[i // BLOCK, j // BLOCK] >= far_blocks:
-                    best = reach  # what the search finds when no block within it may hold X
-                else:
-                    best = _search(E, R, i, j, T, tg, tables, h, coast)
-                if best > T:
-                    E[i, j] = down32(R + best)
-                # a coastal cell's bound is about its sea part only: no shortcut from it
-                prev_j = j if cid[i, j] == 0 else -2
-                prev_b = max(best, T)
+    for i in range(ti * TILE, min((ti + 1) * TILE, ny)):
+        prev_j = -2
+        prev_b = 0.0
+        for j in range(tj * TILE, min((tj + 1) * TILE, nx)):
+            e = E[i, j]
+            if not (e > R and e <= R + r):
+                continue
+            T = e - R
+            if prev_j == j - 1 and prev_b - h >= far and prev_b - h > T:
+                best = max(prev_b - h, tg)
+            elif tg <= T and block_gap[i // BLOCK, j // BLOCK] >= far_blocks:
+                best = reach  # what the search finds when no block within it may hold X
+            else:
+                best = _search(E, R, i, j, T, tg, tables, h, coast)
+            if best > T:
+                E[i, j] = down32(R + best)
+            # a coastal cell's bound is about its sea part only: no shortcut from it
+            prev_j = j if cid[i, j] == 0 else -2
+            prev_b = max(best, T)
 
 
 @nb.njit(cache=True, parallel=True)
@@ -958,53 +1002,67 @@ def outer_relax(G, Kp, R, tiles_i, tiles_j, h, changed, edge):
 
     Valid between any two points (the signed distance is 1-Lipschitz), so chains
     of hops only overestimate, on the safe side. ``edge`` flags tiles changed within
-    two cells of their border, whose neighbours must be relaxed next.
+    two cells of their border, whose neighbours must be relaxed next. Rows of tiles are
+    relaxed in parallel, one colour at a time (:func:`tile_colours`: a cell reads two
+    cells around it), so the result does not depend on the threads.
     """
+    c = tile_colours(2)
+    order, rows = tile_rows(tiles_i)
+    for colour in range(c):
+        for q in nb.prange(rows.shape[0] - 1):
+            if tiles_i[order[rows[q]]] % c == colour:
+                for o in range(rows[q], rows[q + 1]):
+                    t = order[o]
+                    ch, ed = _relax_tile(G, Kp, R, tiles_i[t], tiles_j[t], h)
+                    changed[tiles_i[t], tiles_j[t]] = ch
+                    edge[tiles_i[t], tiles_j[t]] = ed
+
+
+@nb.njit(cache=True)
+def _relax_tile(G, Kp, R, ti, tj, h):
+    """:func:`outer_relax` on tile (ti, tj): whether it changed, and within two cells of
+    its border."""
     ny, nx = G.shape
-    for t in nb.prange(tiles_i.shape[0]):
-        ti = tiles_i[t]
-        tj = tiles_j[t]
-        ch = False
-        ed = False
-        ia = ti * TILE
-        ib = min((ti + 1) * TILE, ny)
-        ja = tj * TILE
-        jb = min((tj + 1) * TILE, nx)
-        for i in range(ia, ib):
-            for j in range(ja, jb):
-                if Kp[i, j] == 0:
+    ch = False
+    ed = False
+    ia = ti * TILE
+    ib = min((ti + 1) * TILE, ny)
+    ja = tj * TILE
+    jb = min((tj + 1) * TILE, nx)
+    for i in range(ia, ib):
+        for j in range(ja, jb):
+            if Kp[i, j] == 0:
+                continue
+            kp = kp_of(Kp[i, j], h)
+            u = _f(G, Kp, i, j, h) - R
+            if u < -kp:
+                continue  # already as deep as the clamp allows
+            best = u
+            for a in range(-2, 3):
+                ii = i + a
+                if ii < 0 or ii >= ny:
                     continue
-                kp = kp_of(Kp[i, j], h)
-                u = _f(G, Kp, i, j, h) - R
-                if u < -kp:
-                    continue  # already as deep as the clamp allows
-                best = u
-                for a in range(-2, 3):
-                    ii = i + a
-                    if ii < 0 or ii >= ny:
+                for b in range(-2, 3):
+                    jj = j + b
+                    if jj < 0 or jj >= nx or (a == 0 and b == 0):
                         continue
-                    for b in range(-2, 3):
-                        jj = j + b
-                        if jj < 0 or jj >= nx or (a == 0 and b == 0):
-                            continue
-                        if G[ii, jj] == INF32 or Kp[ii, jj] == 0:
-                            continue
-                        kq = kp_of(Kp[ii, jj], h)
-                        uq = max(np.float64(G[ii, jj]) - kq - R, -kq) + h * math.sqrt(a * a + b * b)
-                        if uq < best:
-                            best = uq
-                # A positive bound u (a point of X within u) may only be carried to
-                # later steps (decayed by the reach) while the ball of radius u lies
-                # in O, which Kp guarantees; larger ones are not stored.
-                if best < u and (best < 0.0 or best < kp):
-                    v = up32(R + best + kp)
-                    if v < G[i, j]:
-                        G[i, j] = v
-                        ch = True
-                        if i < ia + 2 or i >= ib - 2 or j < ja + 2 or j >= jb - 2:
-                            ed = True
-        changed[ti, tj] = ch
-        edge[ti, tj] = ed
+                    if G[ii, jj] == INF32 or Kp[ii, jj] == 0:
+                        continue
+                    kq = kp_of(Kp[ii, jj], h)
+                    uq = max(np.float64(G[ii, jj]) - kq - R, -kq) + h * math.sqrt(a * a + b * b)
+                    if uq < best:
+                        best = uq
+            # A positive bound u (a point of X within u) may only be carried to
+            # later steps (decayed by the reach) while the ball of radius u lies
+            # in O, which Kp guarantees; larger ones are not stored.
+            if best < u and (best < 0.0 or best < kp):
+                v = up32(R + best + kp)
+                if v < G[i, j]:
+                    G[i, j] = v
+                    ch = True
+                    if i < ia + 2 or i >= ib - 2 or j < ja + 2 or j >= jb - 2:
+                        ed = True
+    return ch, ed
 
 
 @nb.njit(cache=True, parallel=True)
