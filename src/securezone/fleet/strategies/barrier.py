@@ -672,14 +672,15 @@ class BarrierStrategy(Strategy):
         out = []
         line = shapely.LineString([a0, a1])
         sea = world.geometry.buffer(-min(500.0, p.path_cell / 4))
+        corridor = sea.buffer(p.path_cell / 2)  # (once: see sea_path)
         for k, st in enumerate(np.column_stack([sx, sy])):
-            if not world.geometry.buffer(1.0).contains(shapely.Point(st)):
+            if shapely.distance(world.geometry, shapely.Point(st)) > 1.0:
                 raise InputError(
                     f"strategy.sentinels[{k}] ({p.sentinels[k][0]}, {p.sentinels[k][1]}) is not in the sea"
                 )
             a = np.asarray(line.interpolate(line.project(shapely.Point(st))).coords[0])
             a = a + 1e-3 * (st - a)  # just inside
-            path = sea_path(sea, a, st, p.path_cell)
+            path = sea_path(sea, a, st, p.path_cell, corridor=corridor)
             seg = np.linalg.norm(np.diff(path, axis=0), axis=1)
             arrive = plan.t0 + float(seg.sum()) / p.reference_speed
             # the front passes the station when its line is a seal radius short of it
@@ -798,16 +799,19 @@ def _loiter(ctr: Array, ph0: Array, tau: float, r: float, v: float) -> tuple[Arr
     return w, dw, ddw
 
 
-def sea_path(sea: BaseGeometry, a: Array, b: Array, cell: float) -> Array:
+def sea_path(sea: BaseGeometry, a: Array, b: Array, cell: float, *,
+             corridor: BaseGeometry | None = None) -> Array:
     """A short route from ``a`` to ``b`` through ``sea`` (polyline ``(K, 2)``).
 
-    The straight line when it stays in the sea; otherwise the shortest 8-connected path
-    between cells of side ``cell`` whose centres are in the sea (Dijkstra), simplified.
+    The straight line when it stays within ``cell / 2`` of the sea (``corridor``: that
+    grown sea, when the caller routes several robots through one sea: growing the Bay of
+    Biscay took 1.2 s); otherwise the shortest 8-connected path between cells of side
+    ``cell`` whose centres are in the sea (Dijkstra), simplified.
     """
     a = np.asarray(a, float)
     b = np.asarray(b, float)
     direct = shapely.LineString([a, b])
-    if sea.buffer(cell / 2).covers(direct):
+    if (sea.buffer(cell / 2) if corridor is None else corridor).covers(direct):
         return np.array([a, b])
     from scipy.sparse import coo_matrix
     from scipy.sparse.csgraph import dijkstra
