@@ -13,7 +13,7 @@ import numpy as np
 
 from .scenario import Scenario
 
-__all__ = ["far_outside", "outside_distance", "write_outputs"]
+__all__ = ["outside_distance", "write_outputs"]
 
 Array = np.ndarray
 
@@ -128,11 +128,6 @@ def outside_distance(geom, pts: Array, outside: Array) -> Array:
     if outside.any():
         d[outside] = shapely.distance(geom, shapely.points(pts[outside]))
     return d
-
-
-def far_outside(geom, pts: Array, h: float, outside: Array) -> Array:
-    """Whether each point is more than one cell ``h`` outside O."""
-    return outside_distance(geom, pts, outside) > h
 
 
 def _title(sc: Scenario, summ: dict) -> str:

@@ -33,7 +33,7 @@ from ..errors import InputError
 from ..fleet.strategies.barrier import barrier_arithmetic
 from ..progress import Progress
 from ..units import first_time
-from .outputs import far_outside, outside_distance, write_outputs
+from .outputs import outside_distance, write_outputs
 from .scenario import Scenario
 
 __all__ = ["MissionResult", "observer_settings", "run_mission"]
@@ -364,7 +364,9 @@ def run_mission(
     from shapely import contains_xy
 
     onland = ~contains_xy(world.geometry, positions[..., 0].ravel(), positions[..., 1].ravel())
-    far = far_outside(world.geometry, positions.reshape(-1, 2), grid.h, onland)
+    # (measured once: on a real coast each of the two uses took 0.6 s)
+    off_sea = outside_distance(world.geometry, positions.reshape(-1, 2), onland)
+    far = off_sea > grid.h
     frac = area / world_area
     t95 = first_time(times, frac, 0.95)
     k_eff = int(np.searchsorted(times, t95)) if t95 is not None else len(times) - 1
@@ -412,8 +414,7 @@ def run_mission(
         "robots_on_land_fraction": float(far.mean()),
         "robots_on_land_note": "robot positions more than one cell (cell_m) outside O",
         "robots_outside_sea_fraction": float(onland.mean()),
-        "robot_distance_outside_max_m": float(outside_distance(world.geometry, positions.reshape(-1, 2),
-                                                                onland).max(initial=0.0)),
+        "robot_distance_outside_max_m": float(off_sea.max(initial=0.0)),
         "max_tracking_error_m": track_err,
         "tracking_warning": warn,
         "strategy": strategy.info(),
