@@ -15,8 +15,8 @@
 # cell_m=1000,250 --zip waist_cells=5,12 --vary occlusion=false --target 0.95 --within 5d`,
 # docs/sweep.md "Finer cells buy a smaller fleet"): with plain disks 54 robots prove
 # 99.73% of the bay and 95% after 3.99 days at 250 m, as the default's 100 do at 1 km;
-# at 1 km the fewest that do it are 76. The price is time: about 3x the default's run
-# (119-122 s against 39-43 s with plain disks, this 2-core machine).
+# at 1 km the fewest that do it are 76. The price is time: 3-4x the default's run
+# (95-108 s against 29-30 s with plain disks, this 2-core machine, 2026-12-25).
 # With line of sight (the default of `securezone run`) this barrier fails on the rias as
 # the default's does (README).
 name: biscay-fine
