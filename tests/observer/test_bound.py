@@ -10,6 +10,8 @@ import math
 import numpy as np
 import pytest
 import shapely
+from hypothesis import given, settings
+from hypothesis import strategies as st
 
 from securezone.errors import InputError
 from securezone.observer import Observer, ObserverSettings, init, step
@@ -232,7 +234,7 @@ def _sweep_calls(kernel_name):
 @pytest.mark.parametrize("kernel", ["retighten", "outer_relax"])
 def test_tile_kernels_do_not_depend_on_the_order_of_tiles(kernel):
     """The lazy re-tightening and the outer relaxation run rows of tiles in parallel one
-    colour at a time (``kernels.tile_colours``): the order in which tiles are listed (as
+    colour at a time (``kernels.tile_schedule``): the order in which tiles are listed (as
     the order threads reach them) changes no bit, here on every call of a sweep, run
     on one thread with the rows listed forwards and backwards."""
     import numba
@@ -262,3 +264,27 @@ def test_tile_kernels_do_not_depend_on_the_order_of_tiles(kernel):
     finally:
         numba.set_num_threads(n_threads)
     assert moved > 0  # the kernel raised or relaxed something
+
+
+@given(rows=st.lists(st.integers(0, 40), max_size=60), reach=st.integers(0, 200))
+@settings(max_examples=60, deadline=None)
+def test_tile_schedule_runs_rows_of_one_colour_far_apart(rows, reach):
+    """Every listed tile is scheduled once, rows of one colour are more than ``reach``
+    cells apart, and a row's tiles keep their listed order."""
+    from securezone.observer.kernels import TILE, tile_schedule
+
+    ti = np.array(rows, np.int64)
+    order, starts, colours = tile_schedule(ti, reach)
+    assert sorted(order.tolist()) == list(range(len(ti)))
+    assert colours[0] == 0 and colours[-1] == len(starts) - 1
+    for k in range(len(colours) - 1):
+        row_ids = [int(ti[order[starts[q]]]) for q in range(colours[k], colours[k + 1])]
+        assert len(set(row_ids)) == len(row_ids)  # a row is never split between threads
+        for q in range(colours[k], colours[k + 1]):
+            members = order[starts[q]:starts[q + 1]]
+            assert len(set(ti[members].tolist())) == 1  # one row of tiles
+            assert list(members) == sorted(members)  # in the listed order
+        for a in row_ids:
+            for b in row_ids:
+                if a != b:  # the nearest cells of two such rows of tiles
+                    assert (abs(a - b) - 1) * TILE + 1 > reach

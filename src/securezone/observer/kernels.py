@@ -827,7 +827,7 @@ def retighten(E, R, r, tiles_i, tiles_j, tile_gap, block_gap, tables, h, coast):
     neighbour) instead of searching: the wake of a sweep is re-tightened a row-run at a
     time, and the search near X, where a cell's value matters, is unchanged.
 
-    Rows of tiles are searched in parallel, one colour at a time (:func:`tile_colours`):
+    Rows of tiles are searched in parallel, one colour at a time (:func:`tile_schedule`):
     no search reads a bound that another raises meanwhile, so the result does not
     depend on the threads (with tiles side by side, a raise next to X changed the part
     of a possible cell that a search in the next tile read, at random).
@@ -836,44 +836,46 @@ def retighten(E, R, r, tiles_i, tiles_j, tile_gap, block_gap, tables, h, coast):
     reach = tables.complete * h
     # squared gap (blocks) from which no block within the search radius may hold X
     far_blocks = radius_blocks(tables.complete) ** 2
-    # a search reads offsets up to complete + 1 cells away and their neighbours
-    c = tile_colours(int(math.ceil(tables.complete)) + 2)
-    order, rows = tile_rows(tiles_i)
-    for colour in range(c):
-        for q in nb.prange(rows.shape[0] - 1):
-            if tiles_i[order[rows[q]]] % c == colour:
-                for o in range(rows[q], rows[q + 1]):
-                    t = order[o]
-                    ti = tiles_i[t]
-                    tj = tiles_j[t]
-                    _retighten_tile(E, R, r, ti, tj, tile_gap[ti, tj], block_gap, tables, h, coast,
-                                    far, reach, far_blocks)
+    # (a search reads offsets up to complete + 1 cells away, and their neighbours)
+    order, rows, colours = tile_schedule(tiles_i, int(math.ceil(tables.complete)) + 2)
+    for k in range(colours.shape[0] - 1):
+        for q in nb.prange(colours[k], colours[k + 1]):
+            for o in range(rows[q], rows[q + 1]):
+                ti = tiles_i[order[o]]
+                tj = tiles_j[order[o]]
+                _retighten_tile(E, R, r, ti, tj, tile_gap[ti, tj], block_gap, tables, h, coast, far,
+                                reach, far_blocks)
 
 
 @nb.njit(cache=True)
-def tile_colours(reach_cells: int) -> int:
-    """Colours of a colouring of the rows of tiles (row ``ti`` has colour ``ti % c``) in
-    which two rows of one colour are more than ``reach_cells`` apart. A kernel that
-    reads that far around the cells it writes runs one colour at a time, each row of
-    tiles in order on one thread (:func:`tile_rows`): nothing it reads is written
-    meanwhile, so its result does not depend on the threads' number or timing."""
-    return 1 + (reach_cells + TILE - 1) // TILE
+def tile_schedule(tiles_i, reach_cells: int):
+    """The order in which a kernel that reads ``reach_cells`` around the cells it writes
+    runs the tiles listed by row ``tiles_i``, its result the same on any number of threads.
 
-
-@nb.njit(cache=True)
-def tile_rows(tiles_i):
-    """``order`` (tiles sorted by row, stable) and ``rows``: the tiles of the ``q``-th
-    row of tiles listed are ``order[rows[q]:rows[q + 1]]``."""
-    order = np.argsort(tiles_i, kind="mergesort")
-    n = order.shape[0]
+    The rows of tiles are coloured (row ``ti`` has colour ``ti % c``) so that two rows of
+    one colour are more than ``reach_cells`` apart; the kernel runs one colour at a time,
+    its rows in parallel, each row's tiles in the listed order on one thread, so nothing
+    it reads is written meanwhile. Returns ``order`` (the tiles sorted by colour, then
+    row, stably), ``rows`` (row ``q``'s tiles are ``order[rows[q]:rows[q + 1]]``) and
+    ``colours`` (colour ``k``'s rows are ``colours[k]`` to ``colours[k + 1] - 1``).
+    """
+    c = 1 + (reach_cells + TILE - 1) // TILE
+    n = tiles_i.shape[0]
+    top = tiles_i.max() + 1 if n else 1
+    order = np.argsort((tiles_i % c) * top + tiles_i, kind="mergesort")
     rows = np.empty(n + 1, np.int64)
+    colours = np.zeros(c + 1, np.int64)
     m = 0
     for o in range(n):
-        if o == 0 or tiles_i[order[o]] != tiles_i[order[o - 1]]:
+        ti = tiles_i[order[o]]
+        if o == 0 or ti != tiles_i[order[o - 1]]:
             rows[m] = o
             m += 1
+            colours[ti % c + 1] = m  # (rows up to this one hold colours up to its own)
     rows[m] = n
-    return order, rows[:m + 1]
+    for k in range(1, c + 1):  # colours without rows end where the one before does
+        colours[k] = max(colours[k], colours[k - 1])
+    return order, rows[:m + 1], colours
 
 
 @nb.njit(cache=True)
@@ -1003,19 +1005,16 @@ def outer_relax(G, Kp, R, tiles_i, tiles_j, h, changed, edge):
     Valid between any two points (the signed distance is 1-Lipschitz), so chains
     of hops only overestimate, on the safe side. ``edge`` flags tiles changed within
     two cells of their border, whose neighbours must be relaxed next. Rows of tiles are
-    relaxed in parallel, one colour at a time (:func:`tile_colours`: a cell reads two
+    relaxed in parallel, one colour at a time (:func:`tile_schedule`: a cell reads two
     cells around it), so the result does not depend on the threads.
     """
-    c = tile_colours(2)
-    order, rows = tile_rows(tiles_i)
-    for colour in range(c):
-        for q in nb.prange(rows.shape[0] - 1):
-            if tiles_i[order[rows[q]]] % c == colour:
-                for o in range(rows[q], rows[q + 1]):
-                    t = order[o]
-                    ch, ed = _relax_tile(G, Kp, R, tiles_i[t], tiles_j[t], h)
-                    changed[tiles_i[t], tiles_j[t]] = ch
-                    edge[tiles_i[t], tiles_j[t]] = ed
+    order, rows, colours = tile_schedule(tiles_i, 2)
+    for k in range(colours.shape[0] - 1):
+        for q in nb.prange(colours[k], colours[k + 1]):
+            for o in range(rows[q], rows[q + 1]):
+                ti = tiles_i[order[o]]
+                tj = tiles_j[order[o]]
+                changed[ti, tj], edge[ti, tj] = _relax_tile(G, Kp, R, ti, tj, h)
 
 
 @nb.njit(cache=True)
