@@ -248,15 +248,10 @@ def test_tile_kernels_do_not_depend_on_the_order_of_tiles(kernel):
     try:
         for args in calls:
             ti, tj = args[ti_at], args[ti_at + 1]
-            a, b = list(args), list(args)
-            a[field], b[field] = args[field].copy(), args[field].copy()
+            # each run on its own copies of the arrays (the field, the outer flags)
+            a, b = ([v.copy() if isinstance(v, np.ndarray) else v for v in args] for _ in range(2))
             rev = np.lexsort((tj, -ti))  # rows backwards, each row in order
-            b[ti_at], b[ti_at + 1] = ti[rev].copy(), tj[rev].copy()
-            for x in (a, b):
-                for q, v in enumerate(x):
-                    if isinstance(v, np.ndarray) and q not in (field, ti_at, ti_at + 1) \
-                            and v.dtype == bool and v.ndim == 2 and kernel == "outer_relax":
-                        x[q] = v.copy()  # changed / edge flags
+            b[ti_at], b[ti_at + 1] = ti[rev], tj[rev]
             orig(*a)
             orig(*b)
             np.testing.assert_array_equal(a[field], b[field])
