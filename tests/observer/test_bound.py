@@ -5,6 +5,7 @@ leaves the secure zone S(t) = disk(a, d - vbar (t - t0)) (eq. 2 with F = D(0, vb
 whatever the grid; with position error E it is disk(a, d - E - vbar t).
 """
 
+import copy
 import math
 
 import numpy as np
@@ -231,6 +232,55 @@ def _sweep_calls(kernel_name):
     return orig, calls
 
 
+def test_the_lazy_pass_keeps_the_statistics_of_its_tiles(monkeypatch):
+    """Tiles at risk where no cell falls into X are not counted again after a step: the
+    lazy pass keeps their block minima, smallest and largest bound, and their secure
+    area does not change. After every step of a barrier sweeping a sea with an island
+    (coastal cells, land blocks), every tile's statistics are those of its cells,
+    counted here with numpy."""
+    from securezone.observer import kernels as K
+
+    world = shapely.box(0, 0, 640 * H, 256 * H).difference(
+        shapely.Point(4300.0, 1270.0).buffer(380.0))
+    wr = rasterize(Grid.covering(world.bounds, H), world)
+    model = ObserverModel.build(wr, ObserverSettings(detection_range=120, intruder_speed=1.0))
+    kept = []
+    orig = K.retighten
+
+    def spy(E, R, r, ti, tj, *rest):
+        orig(E, R, r, ti, tj, *rest)
+        kept.append(int((~rest[-1][0][ti, tj]).sum()))
+
+    monkeypatch.setattr(K, "retighten", spy)
+    ys = np.linspace(60, 256 * H - 60, 40)
+    s = init(model, 0.0, np.column_stack([np.full(len(ys), 60.0), ys]))
+    T, B = K.TILE, K.BLOCK
+    ny, nx = model.grid.shape
+    weight = np.where(wr.inner, 1.0, wr.boundary_fraction)
+    for k in range(1, 90):
+        x = min(60.0 + 55.0 * k, 0.6 * 640 * H)
+        step(model, s, 20.0 * k, np.column_stack([np.full(len(ys), x), ys]), inplace=True)
+        E = np.asarray(s.inner_field)
+        pad = np.full((-(-ny // T) * T, -(-nx // T) * T), np.inf, np.float32)
+        pad[:ny, :nx] = E
+        bmin = pad.reshape(pad.shape[0] // B, B, pad.shape[1] // B, B).min(axis=(1, 3))
+        tiles = pad.reshape(pad.shape[0] // T, T, pad.shape[1] // T, T)
+        sea = np.isfinite(tiles)
+        tmin = np.where(sea, tiles, np.inf).min(axis=(1, 3))
+        tmax = np.where(sea, tiles, -np.inf).max(axis=(1, 3))
+        wpad = np.zeros(pad.shape)
+        wpad[:ny, :nx] = np.where(E.astype(np.float64) > s.inner_reach, weight, 0.0)
+        area = wpad.reshape(tiles.shape).sum(axis=(1, 3))
+        has = model.n_outer > 0
+        np.testing.assert_array_equal(s.tile_inner_min[has], tmin[has])
+        np.testing.assert_array_equal(s.tile_inner_max[has], tmax[has])
+        np.testing.assert_allclose(s.tile_area_inner[has], area[has], rtol=1e-12, atol=1e-9)
+        nb_i, nb_j = s.block_min.shape
+        np.testing.assert_array_equal(s.block_min, bmin[:nb_i, :nb_j])
+    # the far sea behind the barrier came due and was kept, not counted again
+    assert sum(kept) > 50
+
+
 @pytest.mark.parametrize("kernel", ["retighten", "outer_relax"])
 def test_tile_kernels_do_not_depend_on_the_order_of_tiles(kernel):
     """The lazy re-tightening and the outer relaxation run rows of tiles in parallel one
@@ -248,8 +298,9 @@ def test_tile_kernels_do_not_depend_on_the_order_of_tiles(kernel):
     try:
         for args in calls:
             ti, tj = args[ti_at], args[ti_at + 1]
-            # each run on its own copies of the arrays (the field, the outer flags)
-            a, b = ([v.copy() if isinstance(v, np.ndarray) else v for v in args] for _ in range(2))
+            # each run on its own copies of the arrays (the field, the outer flags, the
+            # block minima and per-tile outputs of the lazy pass inside tuples)
+            a, b = (list(copy.deepcopy(args)) for _ in range(2))
             rev = np.lexsort((tj, -ti))  # rows backwards, each row in order
             b[ti_at], b[ti_at + 1] = ti[rev], tj[rev]
             orig(*a)

@@ -77,7 +77,8 @@ def test_retightened_bounds_stay_below_the_true_distance(seed):
         assert b <= true[i, j] + 1e-4, f"eager search: cell {i, j} bound {b:.4f} > {true[i, j]:.4f}"
     # the lazy pass: every live cell (r covers all bounds), no tile shortcut
     no_block_gap = np.zeros((nt * K.TILE // K.BLOCK,) * 2, np.int32)
-    K.retighten(E, R, 1e9, ti, tj, np.zeros((nt, nt)), no_block_gap, tables, H, coast)
+    K.retighten(E, R, 1e9, ti, tj, np.zeros((nt, nt)), no_block_gap, tables, H, coast,
+                _lazy_stats(nt))
     got = E.astype(np.float64) - R
     live = ~outside & near
     over = got[live] - true[live]
@@ -86,6 +87,11 @@ def test_retightened_bounds_stay_below_the_true_distance(seed):
     # than kernels.FAR cells the lazy pass trades a cell per step along a row for speed)
     near_x = live & (true < K.FAR * H)
     assert np.mean(true[near_x] - got[near_x] < H) > 0.9
+
+
+def _lazy_stats(nt):
+    """The per-tile outputs of ``kernels.retighten``: (fell, smallest E, largest raise)."""
+    return np.zeros((nt, nt), bool), np.full((nt, nt), np.inf), np.full((nt, nt), -np.inf)
 
 
 @pytest.mark.parametrize("seed", range(20))
@@ -199,10 +205,12 @@ def test_the_lazy_pass_skips_only_searches_that_find_nothing(seed):
     coast = CoastCells.empty(E.shape).tables
     r = 40.0  # every live cell is a candidate
     searched, skipped = E.copy(), E.copy()
-    K.retighten(searched, R, r, ti, tj, np.zeros((nt, nt)), np.zeros((nb_, nb_), np.int32), tables,
-                h, coast)
+    # (each run on its own block minima: the pass keeps those of the blocks it raises)
+    K.retighten(searched, R, r, ti, tj, np.zeros((nt, nt)), np.zeros((nb_, nb_), np.int32),
+                tables._replace(bmin=bmin.copy()), h, coast, _lazy_stats(nt))
     gaps = block_gaps(bmin, R)
-    K.retighten(skipped, R, r, ti, tj, np.zeros((nt, nt)), gaps, tables, h, coast)
+    K.retighten(skipped, R, r, ti, tj, np.zeros((nt, nt)), gaps, tables._replace(bmin=bmin.copy()),
+                h, coast, _lazy_stats(nt))
     assert np.array_equal(searched, skipped)
     # the transform near the tiles only, capped at the radius: the same field again
     from securezone.observer.eager import block_gaps_near
@@ -210,8 +218,10 @@ def test_the_lazy_pass_skips_only_searches_that_find_nothing(seed):
     near_only = E.copy()
     cap = K.radius_blocks(bcomplete)
     K.retighten(near_only, R, r, ti[::2], tj[::2], np.zeros((nt, nt)),
-                block_gaps_near(bmin, R, ti[::2], tj[::2], cap), tables, h, coast)
+                block_gaps_near(bmin, R, ti[::2], tj[::2], cap), tables._replace(bmin=bmin.copy()),
+                h, coast, _lazy_stats(nt))
     alone = E.copy()
-    K.retighten(alone, R, r, ti[::2], tj[::2], np.zeros((nt, nt)), gaps, tables, h, coast)
+    K.retighten(alone, R, r, ti[::2], tj[::2], np.zeros((nt, nt)), gaps,
+                tables._replace(bmin=bmin.copy()), h, coast, _lazy_stats(nt))
     assert np.array_equal(near_only, alone)
     assert (gaps >= (bcomplete / K.BLOCK) ** 2).mean() > 0.3

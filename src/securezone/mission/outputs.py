@@ -109,15 +109,24 @@ def _write_pictures(result, world, wr, strategy, fwd) -> None:
                         open_boundary=sc.open_boundary)
     vm.save_area_plot(out / "area.png", times, summ["secure_area_km2"], summ["secure_area_outer_km2"],
                       summ["secure_area_smoothed_km2"], summ["world_area_km2"], title=_title(sc, summ))
+    # the frames' titles say the summary's fractions (not summed again from each frame's
+    # masks: two passes over the grid a frame, 7 s of the 100 m animation)
+    causal_km2 = np.asarray(summ["secure_area_km2"], float)
+    smooth_km2 = (np.asarray(summ["secure_area_smoothed_km2"], float)
+                  if result.backward is not None else causal_km2)
+    world_km2 = float(summ["world_area_km2"])
+
+    def fractions(k: int) -> tuple[float, float]:
+        return causal_km2[k] / world_km2, max(smooth_km2[k] - causal_km2[k], 0.0) / world_km2
     if sc.outputs.animation:
         path = vm.save_mission_animation(out / "animation.gif", world, wr, times, positions, masks,
                                          curve=strategy.curve, frames=sc.outputs.animation_frames,
                                          fps=sc.outputs.animation_fps, open_boundary=sc.open_boundary,
-                                         title=sc.name)
+                                         title=sc.name, fractions=fractions)
         summ["animation"] = path.name
     ks = sorted({int(round(f * (K - 1))) for f in (0.1, 0.35, 0.6, 0.85)})
     vm.save_frame_strip(out / "frames.png", world, wr, times, positions, masks, ks, curve=strategy.curve,
-                        open_boundary=sc.open_boundary, title=sc.name)
+                        open_boundary=sc.open_boundary, title=sc.name, fractions=fractions)
 
 
 def outside_distance(geom, pts: Array, outside: Array) -> Array:

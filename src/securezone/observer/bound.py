@@ -674,6 +674,18 @@ def _recount(model: ObserverModel, state: ObserverState, tiles: np.ndarray) -> N
         )
 
 
+def _initial_block_min(outer: np.ndarray) -> np.ndarray:
+    """The smallest ``E`` of each block at ``X(t0) = O``: 0 where a cell meets O, ``+inf``
+    where none does (exact from the start: the lazy pass keeps the minima of the blocks
+    it raises and reads the others as they are)."""
+    ny, nx = outer.shape
+    b = K.BLOCK
+    pad = np.zeros((-(-ny // b) * b, -(-nx // b) * b), bool)
+    pad[:ny, :nx] = outer
+    meets = pad.reshape(pad.shape[0] // b, b, pad.shape[1] // b, b).any(axis=(1, 3))
+    return np.where(meets, np.float32(0.0), K.INF32).astype(np.float32)
+
+
 def init(model: ObserverModel, t0: float, positions, footprints=None, *, errors=None) -> ObserverState:
     """The observer at the first sample: ``X(t0) = O`` minus what is seen at ``t0``.
 
@@ -703,8 +715,7 @@ def init(model: ObserverModel, t0: float, positions, footprints=None, *, errors=
         tile_cells_in_x=np.zeros(nt, np.int64),
         left_x=left,
         dirty=np.zeros(nt, bool),
-        # 0 is below every E (E >= 0): valid until the tiles are first counted
-        block_min=np.zeros((-(-model.grid.ny // K.BLOCK), -(-model.grid.nx // K.BLOCK)), np.float32),
+        block_min=_initial_block_min(w.outer),
         stamp=lazy_zeros(model.grid.shape, np.uint16),
     )
     # tile statistics of X(t0) = O before detections, without reading the cells
@@ -771,12 +782,16 @@ def step(
     ro = s.outer_speed * dt
     # 1. re-tighten the cells that this dilation would bring into X (lazy step 3)
     risky = (st.tile_inner_min - st.inner_reach <= r) & (st.tile_inner_max > st.inner_reach)
+    kept = None  # tiles at risk whose statistics the lazy pass kept (none of their cells fell)
     if risky.any():
         tg = st.tile_gap if st.tile_gap is not None else _tile_gap(model, st.tile_inner_min, st.inner_reach)
         ti, tj = _tiles(risky)
         tables = model.search_tables(st.block_min)
         # retighten reads a block's gap only against the search radius (in blocks)
         cap = K.radius_blocks(tables.complete)
+        fell = np.zeros(model.ntiles, bool)
+        lo = np.full(model.ntiles, np.inf)
+        hi = np.full(model.ntiles, -np.inf)
         K.retighten(
             st.inner_field,
             st.inner_reach,
@@ -788,7 +803,9 @@ def step(
             tables,
             g.h,
             model.coast,
+            (fell, lo, hi),
         )
+        kept = risky & ~fell
     # 2. the dilation itself is free: only the cumulative reach moves
     st.inner_reach += r
     st.outer_reach += ro
@@ -804,7 +821,12 @@ def step(
     changed = _relax(model, st, dirty, passes)
     # 4. tiles where the outer front crosses cells during this step
     crossing = st.tile_outer_min - st.outer_reach < -model.xin_threshold
-    recount = risky | touched | changed | dirty | crossing
+    recount = touched | changed | dirty | crossing
+    if kept is not None:
+        # what the lazy pass kept; a tile also raised or changed since is counted again
+        st.tile_inner_min[kept] = lo[kept]
+        st.tile_inner_max[kept] = np.maximum(st.tile_inner_max[kept], hi[kept])
+        recount |= risky & ~kept
     if flip:
         recount |= model.coastal_tiles
     if max(st.inner_reach, st.outer_reach) > REBASE_CELLS * g.h:
@@ -820,8 +842,9 @@ def _rebase(model: ObserverModel, state: ObserverState) -> None:
     mission's length: float32 against a reach of 1e7 cells keeps no sub-cell digit)."""
     ti, tj = _tiles(model.n_outer > 0)
     K.rebase(state.inner_field, state.outer_field, state.inner_reach, state.outer_reach, ti, tj)
-    # block minima may only be low: E moved down by R, so start them from zero
-    state.block_min[:] = 0.0
+    # block minima may only be low: E moved down by R, so start them from zero (blocks
+    # with no cell in O stay +inf: their cells never change), then count them again
+    state.block_min[state.block_min != K.INF32] = 0.0
     state.inner_reach = 0.0
     state.outer_reach = 0.0
     state.tile_gap = None

@@ -809,11 +809,22 @@ def radius_blocks(complete: float) -> int:
 
 
 @nb.njit(cache=True, parallel=True)
-def retighten(E, R, r, tiles_i, tiles_j, tile_gap, block_gap, tables, h, coast):
+def retighten(E, R, r, tiles_i, tiles_j, tile_gap, block_gap, tables, h, coast, stats):
     """Raise the cells this step would bring into X (``0 < T <= r``) to their distance
     to X (see :func:`_search`; ``bmin`` must be current on the tiles around these),
     and at least the gap between their tile and the
     nearest tile holding such a cell (``tile_gap``, metres).
+
+    The blocks whose smallest bound is above ``R + r`` hold no such cell and are passed
+    over, and the pass keeps the statistics of its tiles as :func:`tile_stats_inner`
+    would find them: ``bmin`` of the blocks it raised is recomputed, and ``stats =
+    (fell, lo, hi)`` (per tile, written for the listed tiles) says whether a cell of the
+    tile falls into X at this step's dilation (``E <= R + r``, where it was ``> R``),
+    the tile's smallest ``E`` (over its blocks) and its largest raise. A tile where no
+    cell fell keeps its secure area (the same cells are above ``R + r`` as were above
+    ``R``), so only the tiles where one fell need counting again: far behind a sweep,
+    where the whole secure zone comes due every few steps, that was most of a step's
+    bookkeeping.
 
     ``block_gap``: the squared gap (blocks) from each block to the nearest block that
     may hold X (:func:`securezone.observer.eager.block_gaps`, or
@@ -843,8 +854,11 @@ def retighten(E, R, r, tiles_i, tiles_j, tile_gap, block_gap, tables, h, coast):
             for o in range(rows[q], rows[q + 1]):
                 ti = tiles_i[order[o]]
                 tj = tiles_j[order[o]]
-                _retighten_tile(E, R, r, ti, tj, tile_gap[ti, tj], block_gap, tables, h, coast, far,
-                                reach, far_blocks)
+                fell, lo, hi = _retighten_tile(E, R, r, ti, tj, tile_gap[ti, tj], block_gap, tables,
+                                               h, coast, far, reach, far_blocks)
+                stats[0][ti, tj] = fell
+                stats[1][ti, tj] = lo
+                stats[2][ti, tj] = hi
 
 
 @nb.njit(cache=True)
@@ -880,28 +894,69 @@ def tile_schedule(tiles_i, reach_cells: int):
 
 @nb.njit(cache=True)
 def _retighten_tile(E, R, r, ti, tj, tg, block_gap, tables, h, coast, far, reach, far_blocks):
-    """:func:`retighten` on the cells of tile (ti, tj)."""
+    """:func:`retighten` on the cells of tile (ti, tj), in rows (the order matters: a
+    raise changes what the next searches read); returns whether a cell fell into X, the
+    tile's smallest ``E`` and its largest raise (``-inf``: none)."""
     ny, nx = E.shape
     cid = coast[0]
-    for i in range(ti * TILE, min((ti + 1) * TILE, ny)):
-        prev_j = -2
-        prev_b = 0.0
-        for j in range(tj * TILE, min((tj + 1) * TILE, nx)):
-            e = E[i, j]
-            if not (e > R and e <= R + r):
-                continue
-            T = e - R
-            if prev_j == j - 1 and prev_b - h >= far and prev_b - h > T:
-                best = max(prev_b - h, tg)
-            elif tg <= T and block_gap[i // BLOCK, j // BLOCK] >= far_blocks:
-                best = reach  # what the search finds when no block within it may hold X
-            else:
-                best = _search(E, R, i, j, T, tg, tables, h, coast)
-            if best > T:
-                E[i, j] = down32(R + best)
-            # a coastal cell's bound is about its sea part only: no shortcut from it
-            prev_j = j if cid[i, j] == 0 else -2
-            prev_b = max(best, T)
+    bmin = tables.bmin
+    top = R + r  # (as the caller adds the reach after this pass)
+    nb_ = TILE // BLOCK
+    bi0 = ti * nb_
+    bj0 = tj * nb_
+    nbi = min(nb_, bmin.shape[0] - bi0)
+    nbj = min(nb_, bmin.shape[1] - bj0)
+    raised = np.zeros(nb_, np.int64)  # per row of blocks, a bit per raised block
+    fell = False
+    hi = -np.inf
+    for a in range(nbi):
+        due = False  # a block of this row of blocks may hold a cell due now
+        for b in range(nbj):
+            if bmin[bi0 + a, bj0 + b] <= top:
+                due = True
+                break
+        if not due:
+            continue
+        for i in range((bi0 + a) * BLOCK, min((bi0 + a + 1) * BLOCK, ny)):
+            prev_j = -2
+            prev_b = 0.0
+            for b in range(nbj):
+                if bmin[bi0 + a, bj0 + b] > top:
+                    continue  # no cell of the block is due: none would pass the test below
+                for j in range((bj0 + b) * BLOCK, min((bj0 + b + 1) * BLOCK, nx)):
+                    e = E[i, j]
+                    if not (e > R and e <= top):
+                        continue
+                    T = e - R
+                    if prev_j == j - 1 and prev_b - h >= far and prev_b - h > T:
+                        best = max(prev_b - h, tg)
+                    elif tg <= T and block_gap[i // BLOCK, j // BLOCK] >= far_blocks:
+                        best = reach  # what the search finds when no block within it may hold X
+                    else:
+                        best = _search(E, R, i, j, T, tg, tables, h, coast)
+                    if best > T:
+                        E[i, j] = down32(R + best)
+                        raised[a] |= np.int64(1) << b
+                        if E[i, j] > hi:
+                            hi = E[i, j]
+                    if E[i, j] <= top:
+                        fell = True
+                    # a coastal cell's bound is about its sea part only: no shortcut from it
+                    prev_j = j if cid[i, j] == 0 else -2
+                    prev_b = max(best, T)
+    lo = np.inf
+    for a in range(nbi):
+        for b in range(nbj):
+            if (raised[a] >> b) & 1:
+                m = INF32
+                for i in range((bi0 + a) * BLOCK, min((bi0 + a + 1) * BLOCK, ny)):
+                    for j in range((bj0 + b) * BLOCK, min((bj0 + b + 1) * BLOCK, nx)):
+                        if E[i, j] < m:
+                            m = E[i, j]
+                bmin[bi0 + a, bj0 + b] = m
+            if bmin[bi0 + a, bj0 + b] < lo:
+                lo = bmin[bi0 + a, bj0 + b]
+    return fell, lo, hi
 
 
 @nb.njit(cache=True, parallel=True)

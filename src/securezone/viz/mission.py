@@ -80,7 +80,9 @@ def _ocean_mask(world: World, wr: WorldRaster) -> Array:
     if nrm @ (cen - a) < 0:
         nrm = -nrm
     xc, yc = g.centers()
-    X, Y = np.meshgrid(xc - a[0], yc - a[1])
+    # broadcast rows against columns (the same products as a meshgrid, without its two
+    # full-grid copies: 0.5 GB at 100 m cells)
+    X, Y = (xc - a[0])[None, :], (yc - a[1])[:, None]
     along = X * u[0] + Y * u[1]
     across = X * nrm[0] + Y * nrm[1]
     return (~wr.outer) & (across < 0) & (along > 0) & (along < L)
@@ -271,8 +273,13 @@ def save_area_plot(path: str | Path, times: Array, causal_km2, outer_km2, smooth
 def _render_frames(world: World, wr: WorldRaster, times: Array, positions: Array,
                    masks: Callable[[int], tuple[Array, Array | None]], idx: Array, *,
                    curve: Callable[[float], Array | None] | None, open_boundary: bool, title: str,
-                   size: float = 5.0, dpi: int = 88, blit: bool = True) -> list[Array]:
+                   size: float = 5.0, dpi: int = 88, blit: bool = True,
+                   fractions: Callable[[int], tuple[float, float]] | None = None) -> list[Array]:
     """Frames of the mission as RGB arrays.
+
+    ``fractions(k)``: the causal and anticausal-only secured fractions of sample ``k``
+    for the titles, when the caller has them (a mission's summary); otherwise they are
+    summed from the masks (two passes over the grid a frame).
 
     With ``blit``, what no frame changes (tick labels, the legend under the map: most of
     a frame's text) is drawn once and each frame redraws only the axes' own artists over
@@ -318,8 +325,11 @@ def _render_frames(world: World, wr: WorldRaster, times: Array, positions: Array
             if c is not None:
                 line.set_data(c[:, 0], c[:, 1])
             dots.set_data(positions[k, :, 0], positions[k, :, 1])
-            fc = wr.area_of(causal) / wr.area
-            fa = (wr.area_of(anti) / wr.area) if anti is not None else 0.0
+            if fractions is not None:
+                fc, fa = fractions(k)
+            else:
+                fc = wr.area_of(causal) / wr.area
+                fa = (wr.area_of(anti) / wr.area) if anti is not None else 0.0
             txt = f"{title}   t = {_days(float(times[k]))}   secure {100 * fc:.1f}%"
             if anti is not None:
                 txt += f" (+{100 * fa:.1f}% anticausal)"
@@ -339,11 +349,13 @@ def _render_frames(world: World, wr: WorldRaster, times: Array, positions: Array
 def save_mission_animation(path: str | Path, world: World, wr: WorldRaster, times: Array,
                            positions: Array, masks: Callable[[int], tuple[Array, Array | None]], *,
                            curve: Callable[[float], Array | None] | None = None, frames: int = 120,
-                           fps: int = 12, open_boundary: bool = False, title: str = "") -> Path:
+                           fps: int = 12, open_boundary: bool = False, title: str = "",
+                           fractions: Callable[[int], tuple[float, float]] | None = None) -> Path:
     """The whole mission as an MP4 (with ffmpeg) or an animated GIF; returns the file written.
 
-    ``masks(k)`` gives the causal secure cells and the anticausal-only cells at sample ``k``.
-    At most ``frames`` evenly spaced samples are drawn (the last one always).
+    ``masks(k)`` gives the causal secure cells and the anticausal-only cells at sample ``k``
+    (``fractions(k)``, optional: their secured fractions, for the titles). At most
+    ``frames`` evenly spaced samples are drawn (the last one always).
     """
     from .fleet import write_movie
 
@@ -351,7 +363,7 @@ def save_mission_animation(path: str | Path, world: World, wr: WorldRaster, time
     K = len(times)
     idx = np.unique(np.round(np.linspace(0, K - 1, min(frames, K))).astype(int))
     images = _render_frames(world, wr, times, positions, masks, idx, curve=curve,
-                            open_boundary=open_boundary, title=title)
+                            open_boundary=open_boundary, title=title, fractions=fractions)
     images += [images[-1]] * max(1, fps)  # rest on the last frame for a second
     return write_movie(path, images, fps)
 
@@ -359,12 +371,14 @@ def save_mission_animation(path: str | Path, world: World, wr: WorldRaster, time
 def save_frame_strip(path: str | Path, world: World, wr: WorldRaster, times: Array, positions: Array,
                      masks: Callable[[int], tuple[Array, Array | None]], ks: Sequence[int], *,
                      curve: Callable[[float], Array | None] | None = None, open_boundary: bool = False,
-                     title: str = "", size: float = 3.8, dpi: int = 90) -> None:
+                     title: str = "", size: float = 3.8, dpi: int = 90,
+                     fractions: Callable[[int], tuple[float, float]] | None = None) -> None:
     """A row of animation frames at samples ``ks`` (a small picture for the docs)."""
     from PIL import Image
 
     imgs = _render_frames(world, wr, times, positions, masks, np.asarray(ks), curve=curve,
-                          open_boundary=open_boundary, title=title, size=size, dpi=dpi)
+                          open_boundary=open_boundary, title=title, size=size, dpi=dpi,
+                          fractions=fractions)
     h = max(i.shape[0] for i in imgs)
     strip = np.concatenate([np.pad(i, ((0, h - i.shape[0]), (0, 4), (0, 0)), constant_values=255)
                             for i in imgs], axis=1)
