@@ -16,7 +16,7 @@
 # docs/sweep.md "Finer cells buy a smaller fleet"): with plain disks 54 robots prove
 # 99.73% of the bay and 95% after 3.99 days at 250 m, as the default's 100 do at 1 km;
 # at 1 km the fewest that do it are 76. The price is time: 3-4x the default's run
-# (95-108 s against 29-30 s with plain disks, this 2-core machine, 2026-12-25).
+# (95-108 s against 29-32 s with plain disks, this 2-core machine, 2026-12-25).
 # With line of sight (the default of `securezone run`) this barrier fails on the rias as
 # the default's does (README).
 name: biscay-fine
