@@ -297,7 +297,7 @@ class ObserverState:
     tile_cells_in_x: np.ndarray
     left_x: np.ndarray  # uint8: 0 while the cell's sea part is known wholly in X, 1 once touched
     dirty: np.ndarray
-    block_min: np.ndarray | None = None  # smallest E per block (<= the truth; see kernels)
+    block_min: np.ndarray | None = None  # smallest E per block (exact: counted, or kept by the lazy pass)
     tile_gap: np.ndarray | None = None  # tile gaps to X at the end of the last step
     #: uint16 scratch: cells already visited at this step (stamped ``2 k + 1`` and
     #: ``2 k + 2`` at sample k; values recycle every 32,767 samples: a stale match only
