@@ -99,18 +99,8 @@ def _write_pictures(result, world, wr, strategy, fwd) -> None:
     masks = result.masks
     summ = result.summary
     mid = (K - 1) // 2
-    panels = []
-    for k, outer in ((mid, fwd.kept.get(mid, (None, None))[1]), (K - 1, fwd.outer)):
-        causal, anti = masks(k)
-        panels.append(vm.Panel(t=float(times[k]), secure=causal, outer=outer, anticausal=anti,
-                               positions=positions[k], curve=strategy.curve(float(times[k])),
-                               fraction=float(wr.area_of(causal) / wr.area)))
-    vm.save_mission_map(out / "map.png", world, wr, panels, title=_title(sc, summ), dpi=sc.outputs.map_dpi,
-                        open_boundary=sc.open_boundary)
-    vm.save_area_plot(out / "area.png", times, summ["secure_area_km2"], summ["secure_area_outer_km2"],
-                      summ["secure_area_smoothed_km2"], summ["world_area_km2"], title=_title(sc, summ))
-    # the frames' titles say the summary's fractions (not summed again from each frame's
-    # masks: two passes over the grid a frame, 7 s of the 100 m animation)
+    # the panels and frames say the summary's fractions (not summed again from each
+    # frame's masks: two passes over the grid a frame, 7 s of the 100 m animation)
     causal_km2 = np.asarray(summ["secure_area_km2"], float)
     smooth_km2 = (np.asarray(summ["secure_area_smoothed_km2"], float)
                   if result.backward is not None else causal_km2)
@@ -118,6 +108,17 @@ def _write_pictures(result, world, wr, strategy, fwd) -> None:
 
     def fractions(k: int) -> tuple[float, float]:
         return causal_km2[k] / world_km2, max(smooth_km2[k] - causal_km2[k], 0.0) / world_km2
+
+    panels = []
+    for k, outer in ((mid, fwd.kept.get(mid, (None, None))[1]), (K - 1, fwd.outer)):
+        causal, anti = masks(k)
+        panels.append(vm.Panel(t=float(times[k]), secure=causal, outer=outer, anticausal=anti,
+                               positions=positions[k], curve=strategy.curve(float(times[k])),
+                               fraction=float(fractions(k)[0])))
+    vm.save_mission_map(out / "map.png", world, wr, panels, title=_title(sc, summ), dpi=sc.outputs.map_dpi,
+                        open_boundary=sc.open_boundary)
+    vm.save_area_plot(out / "area.png", times, summ["secure_area_km2"], summ["secure_area_outer_km2"],
+                      summ["secure_area_smoothed_km2"], summ["world_area_km2"], title=_title(sc, summ))
     if sc.outputs.animation:
         path = vm.save_mission_animation(out / "animation.gif", world, wr, times, positions, masks,
                                          curve=strategy.curve, frames=sc.outputs.animation_frames,

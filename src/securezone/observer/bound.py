@@ -805,7 +805,7 @@ def step(
             model.coast,
             (fell, lo, hi),
         )
-        kept = risky & ~fell
+        kept = risky & ~fell  # (fell is only written for the tiles at risk)
     # 2. the dilation itself is free: only the cumulative reach moves
     st.inner_reach += r
     st.outer_reach += ro
@@ -826,7 +826,7 @@ def step(
         # what the lazy pass kept; a tile also raised or changed since is counted again
         st.tile_inner_min[kept] = lo[kept]
         st.tile_inner_max[kept] = np.maximum(st.tile_inner_max[kept], hi[kept])
-        recount |= risky & ~kept
+        recount |= fell
     if flip:
         recount |= model.coastal_tiles
     if max(st.inner_reach, st.outer_reach) > REBASE_CELLS * g.h:

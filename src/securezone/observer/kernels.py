@@ -623,12 +623,19 @@ def _tile_block_min(E, ti, tj, bmin):
             bj = tj * nb_ + b
             if bj * BLOCK >= nx:
                 break
-            lo = INF32
-            for i in range(bi * BLOCK, min((bi + 1) * BLOCK, ny)):
-                for j in range(bj * BLOCK, min((bj + 1) * BLOCK, nx)):
-                    if E[i, j] < lo:
-                        lo = E[i, j]
-            bmin[bi, bj] = lo
+            bmin[bi, bj] = _block_min(E, bi, bj)
+
+
+@nb.njit(cache=True, inline="always")
+def _block_min(E, bi, bj):
+    """The smallest ``E`` of block (bi, bj)."""
+    ny, nx = E.shape
+    lo = INF32
+    for i in range(bi * BLOCK, min((bi + 1) * BLOCK, ny)):
+        for j in range(bj * BLOCK, min((bj + 1) * BLOCK, nx)):
+            if E[i, j] < lo:
+                lo = E[i, j]
+    return lo
 
 
 class SearchTables(NamedTuple):
@@ -948,12 +955,7 @@ def _retighten_tile(E, R, r, ti, tj, tg, block_gap, tables, h, coast, far, reach
     for a in range(nbi):
         for b in range(nbj):
             if (raised[a] >> b) & 1:
-                m = INF32
-                for i in range((bi0 + a) * BLOCK, min((bi0 + a + 1) * BLOCK, ny)):
-                    for j in range((bj0 + b) * BLOCK, min((bj0 + b + 1) * BLOCK, nx)):
-                        if E[i, j] < m:
-                            m = E[i, j]
-                bmin[bi0 + a, bj0 + b] = m
+                bmin[bi0 + a, bj0 + b] = _block_min(E, bi0 + a, bj0 + b)
             if bmin[bi0 + a, bj0 + b] < lo:
                 lo = bmin[bi0 + a, bj0 + b]
     return fell, lo, hi
