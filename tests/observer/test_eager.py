@@ -70,6 +70,56 @@ def test_gap_transform_is_exact(seed):
     assert np.array_equal(np.rint(edt[wi0 - ri0 : wi1 - ri0 + 1]).astype(np.int64), got)
 
 
+@pytest.mark.parametrize("seed", range(12))
+def test_union_transform_is_exact(seed):
+    """The parallel pass's transform over the union of the windows' regions: on every row
+    a window crosses, the squared gap from each cell of the union to the nearest possible
+    cell of the union or cell of the grid outside it (brute force); zero everywhere again
+    once cleared."""
+    rng = np.random.default_rng(100 + seed)
+    ny, nx = rng.integers(5, 60, 2)
+    E = rng.uniform(0.5, 2.0, (ny, nx)).astype(np.float32)
+    possible = rng.random((ny, nx)) < rng.choice([0.0, 0.002, 0.02, 0.2])
+    E[possible] = 0.0
+    R = 0.25
+    n = int(rng.integers(1, 6))
+    wins = np.zeros((n, 4), np.int64)
+    regs = np.zeros((n, 4), np.int64)
+    for k in range(n):
+        i0, j0 = rng.integers(0, ny), rng.integers(0, nx)
+        i1, j1 = rng.integers(i0, min(i0 + 8, ny)), rng.integers(j0, min(j0 + 8, nx))
+        m = int(rng.integers(0, 12))
+        wins[k] = (i0, i1, j0, j1)
+        regs[k] = (max(i0 - m, 0), min(i1 + m, ny - 1), max(j0 - m, 0), min(j1 + m, nx - 1))
+    regs[rng.random(n) < 0.2, 0] = -1  # windows with nothing to search
+    union = np.zeros((ny, nx), bool)
+    rows = np.zeros(ny, bool)
+    for k in range(n):
+        if regs[k, 0] >= 0:
+            union[regs[k, 0] : regs[k, 1] + 1, regs[k, 2] : regs[k, 3] + 1] = True
+            rows[wins[k, 0] : wins[k, 1] + 1] = True
+    r0, r1, ptr, iv, want = EG._union_rows(regs, wins, ny)
+    got_union = np.zeros((ny, nx), bool)
+    for a in range(r0, r1 + 1):
+        for c0, c1 in iv[ptr[a - r0] : ptr[a - r0 + 1]]:
+            got_union[a, c0 : c1 + 1] = True
+    assert np.array_equal(got_union, union)
+    out = np.zeros((ny, nx), np.int32)
+    EG._union_columns(E, R, r0, r1, ptr, iv, int(rng.integers(1, 4)), out)
+    EG._union_row_pass(r0, r1, ptr, iv, want, out)
+    assert (out[~union] == 0).all() and (out[union] > 0).all()
+    feature = (possible & union) | ~union
+    read = union & rows[:, None]
+    if read.any():
+        if feature.any():
+            want_gap = _brute_gap2(feature)[read]
+            assert np.array_equal(out[read] - 1, want_gap)
+        else:
+            assert (out[read] - 1 >= 1 << 28).all()
+    EG._union_clear(r0, r1, ptr, iv, out)
+    assert not out.any()
+
+
 def _random_x(rng):
     """A union of random disks and thin slanted bars (fronts at every angle)."""
     parts = []
@@ -145,9 +195,17 @@ def test_eager_pass_bounds(seed):
     par = E.copy()
     EG.retighten_near_parallel(par, *args, EG.ring_offsets(complete), complete, slack, margin,
                                np.zeros((nt, nt), bool), np.zeros(E.shape, np.uint16),
-                               np.uint16(2), coast)
+                               np.uint16(2), coast, np.zeros(E.shape, np.int32))
     over = (par.astype(np.float64) - R)[live] - true[live]
     assert over.max() <= 1e-4, f"parallel: bound above the true distance by {over.max():.3g} m"
+    # the transform's regions only speed the searches: other margins, the same bits
+    other = E.copy()
+    scratch = np.zeros(E.shape, np.int32)
+    EG.retighten_near_parallel(other, *args, EG.ring_offsets(complete), complete, slack,
+                               int(complete) + 1 - margin, np.zeros((nt, nt), bool),
+                               np.zeros(E.shape, np.uint16), np.uint16(2), coast, scratch)
+    assert np.array_equal(other, par)
+    assert not scratch.any()
     fin = np.isfinite(old)
     assert (par[fin].astype(np.float64) >= old[fin] - 0.05 * H).all()
     assert np.array_equal(np.isinf(par), np.isinf(old))

@@ -310,6 +310,9 @@ class ObserverState:
     #: the sample index it was written at plus one (0: never written).
     subcell_mask: np.ndarray | None = None
     subcell_sample: np.ndarray | None = None
+    #: int32 scratch of the parallel eager pass's gap transform (zero between steps:
+    #: :func:`securezone.observer.eager.retighten_near_parallel`).
+    gap_scratch: np.ndarray | None = None
 
     def copy(self) -> ObserverState:
         return replace(
@@ -328,6 +331,7 @@ class ObserverState:
             stamp=None if self.stamp is None else self.stamp.copy(),
             subcell_mask=None if self.subcell_mask is None else self.subcell_mask.copy(),
             subcell_sample=None if self.subcell_sample is None else self.subcell_sample.copy(),
+            gap_scratch=None,  # (zero between steps: made again when needed)
         )
 
 
@@ -353,6 +357,11 @@ def _retighten_near(model: ObserverModel, state: ObserverState, px, py, touched)
     sval = 2 * (state.k % 32767) + 2
     # the search from each cell's exact gap to X (the same bounds as the cell-by-cell
     # K.retighten_near); optionally the searches no other one reads in parallel
+    extra = ()
+    if s.eager_parallel:
+        if state.gap_scratch is None:
+            state.gap_scratch = lazy_zeros(g.shape, np.int32)
+        extra = (state.gap_scratch,)
     eager = EG.retighten_near_parallel if s.eager_parallel else EG.retighten_near
     eager(
         state.inner_field,
@@ -372,6 +381,7 @@ def _retighten_near(model: ObserverModel, state: ObserverState, px, py, touched)
         state.stamp,
         np.uint16(sval),
         model.coast,
+        *extra,
     )
 
 

@@ -68,6 +68,7 @@ def edt_margin(reach_cells: float, complete_cells: float) -> int:
 
 _BIG = 1 << 28  # "no feature" in the integer column distances
 _NO_LOC = np.zeros((1, 1), np.float32)  # the parallel pass reads strips from E itself
+_NO_MASK = np.zeros((1, 1), np.uint8)  # ... and which cells are possible
 
 
 @lru_cache(maxsize=8)
@@ -393,45 +394,14 @@ def _lower_gap(i, j, ri0, ri1, rj0, rj1, out, ny, nx):
 
 
 @nb.njit(cache=True, parallel=True)
-def _window_gaps(E, R, wins, regs, lim, h, margin, stamp, masks, outs):
-    """:func:`_gap_transform` of every robot's region (read-only on ``E``: in parallel;
-    ``stamp`` is not read: no cell holds stamp 0 at the start of a pass... see below)."""
-    for k in nb.prange(wins.shape[0]):
-        i0, i1, j0, j1 = wins[k, 0], wins[k, 1], wins[k, 2], wins[k, 3]
-        if i0 > i1 or j0 > j1:
-            continue
-        # (65535 is no step's stamp: every live cell counts, as cells stamped by an
-        # earlier robot this step are not known yet)
-        tmax = _largest_bound(E, R, i0, i1, j0, j1, lim, stamp, np.uint16(65535))
-        if tmax < 0.0:
-            continue
-        m = _region_margin(tmax, h, margin)
-        regs[k, 0] = max(i0 - m, 0)
-        regs[k, 1] = min(i1 + m, E.shape[0] - 1)
-        regs[k, 2] = max(j0 - m, 0)
-        regs[k, 3] = min(j1 + m, E.shape[1] - 1)
-        side = masks.shape[1]
-        col = np.empty((side, side), np.uint8)
-        v = np.empty(side, np.int64)
-        fv = np.empty(side, np.int64)
-        z = np.empty(side + 1, np.float64)
-        _gap_transform(E, R, regs[k, 0], regs[k, 1], regs[k, 2], regs[k, 3], i0, i1, masks[k],
-                       col, outs[k], v, fv, z)
-
-
-@nb.njit(cache=True, parallel=True)
-def _raise_listed(E, R, cells, lbs, T, wk, regs, ring, complete, h, coast, masks, tile_gap,
-                  touched, n):
-    """The searches of the cells listed by :func:`retighten_near_parallel`, in parallel."""
+def _raise_listed(E, R, cells, lbs, T, ring, complete, h, coast, tile_gap, touched, n):
+    """The searches of the cells listed by :func:`retighten_near_parallel`, in parallel
+    (which cells are possible is read from ``E``)."""
     for c in nb.prange(n):
         i = cells[c, 0]
         j = cells[c, 1]
-        k = wk[c]
-        ri0 = regs[k, 0]
-        rj0 = regs[k, 2]
-        best = _ring_search(E, R, i, j, T[c], lbs[c], ring, complete, h, coast, masks[k], ri0,
-                            rj0, regs[k, 1] - ri0 + 1, regs[k, 3] - rj0 + 1, _NO_LOC, masks[k],
-                            False, _sea_box(i, j, h, coast[0], coast[1]))
+        best = _ring_search(E, R, i, j, T[c], lbs[c], ring, complete, h, coast, _NO_MASK, 0, 0,
+                            0, 0, _NO_LOC, _NO_MASK, False, _sea_box(i, j, h, coast[0], coast[1]))
         tg = tile_gap[i // TILE, j // TILE]
         if best < tg:
             best = tg
@@ -451,7 +421,7 @@ def _possible_next(E, R, i, j, ny, nx):
 
 
 def retighten_near_parallel(E, R, px, py, reach, x0, y0, h, tile_gap, ring, complete, slack,
-                            margin, touched, stamp, sval, coast):
+                            margin, touched, stamp, sval, coast, scratch):
     """:func:`retighten_near` with the searches that cannot change one another in parallel.
 
     A raise changes what another search reads only through the strips
@@ -463,34 +433,37 @@ def retighten_near_parallel(E, R, px, py, reach, x0, y0, h, tile_gap, ring, comp
     them, each seeing every strip already raised (a bound at least as large, but for
     the sub-box discretization of a possible cell's part, and valid either way: every
     input is a valid bound at the same time). The possible cells do not change during
-    the pass, so every window's gap transform is computed first, in parallel.
+    the pass, so the gap transform is computed first, once over the union of the
+    windows' regions (:func:`_union_rows`; every cell outside the union counts as
+    possible there), in parallel.
+
+    ``scratch``: int32, the grid's shape, zero (the transform's values during the pass;
+    zero again after it).
     """
     ny, nx = E.shape
     n = px.shape[0]
     lim = complete * h - slack
     wins = np.zeros((n, 4), np.int64)
-    regs = np.zeros((n, 4), np.int64)
-    half = int(reach / h) + 2
     for k in range(n):
-        i0, i1, j0, j1 = _window(px[k], py[k], reach, x0, y0, h, ny, nx)
-        wins[k] = (i0, i1, j0, j1)
-        regs[k] = (max(i0 - margin, 0), min(i1 + margin, ny - 1), max(j0 - margin, 0),
-                   min(j1 + margin, nx - 1))
-    side = 2 * (half + margin) + 1
-    masks = np.empty((n, side, side), np.uint8)
-    outs = np.empty((n, side, side), np.int32)
-    _window_gaps(E, R, wins, regs, lim, h, margin, stamp, masks, outs)
-    cells, lbs, T, wk, m = _sweep(E, R, wins, regs, lim, tile_gap, ring, complete, h, coast, masks,
-                                  outs, touched, stamp, sval)
-    _raise_listed(E, R, cells, lbs, T, wk, regs, ring, complete, h, coast, masks, tile_gap, touched,
-                  m)
+        wins[k] = _window(px[k], py[k], reach, x0, y0, h, ny, nx)
+    regs = np.zeros((n, 4), np.int64)
+    _window_regions(E, R, wins, lim, h, margin, stamp, regs)
+    r0, r1, ptr, iv, want = _union_rows(regs, wins, ny)
+    _union_columns(E, R, r0, r1, ptr, iv, nb.get_num_threads(), scratch)
+    _union_row_pass(r0, r1, ptr, iv, want, scratch)
+    try:
+        cells, lbs, T, m = _sweep(E, R, wins, regs, lim, tile_gap, ring, complete, h, coast,
+                                  scratch, touched, stamp, sval)
+    finally:
+        _union_clear(r0, r1, ptr, iv, scratch)
+    _raise_listed(E, R, cells, lbs, T, ring, complete, h, coast, tile_gap, touched, m)
 
 
 @nb.njit(cache=True)
-def _sweep(E, R, wins, regs, lim, tile_gap, ring, complete, h, coast, masks, outs, touched, stamp,
-           sval):
+def _sweep(E, R, wins, regs, lim, tile_gap, ring, complete, h, coast, gaps, touched, stamp, sval):
     """The serial part of :func:`retighten_near_parallel`: visits the windows in order,
-    raises the cells whose raise others may read, lists the others' searches."""
+    raises the cells whose raise others may read, lists the others' searches (with
+    their lower gaps, read from the union's transform ``gaps``)."""
     ny, nx = E.shape
     total = 0
     for k in range(wins.shape[0]):
@@ -498,11 +471,11 @@ def _sweep(E, R, wins, regs, lim, tile_gap, ring, complete, h, coast, masks, out
     cells = np.empty((total, 2), np.int64)
     lbs = np.empty(total, np.float64)
     T = np.empty(total, np.float64)
-    wk = np.empty(total, np.int64)
     m = 0
     for k in range(wins.shape[0]):
+        if regs[k, 0] < 0:
+            continue  # no cell of the window to search (_window_regions)
         i0, i1, j0, j1 = wins[k, 0], wins[k, 1], wins[k, 2], wins[k, 3]
-        ri0, ri1, rj0, rj1 = regs[k, 0], regs[k, 1], regs[k, 2], regs[k, 3]
         for i in range(i0, i1 + 1):
             for j in range(j0, j1 + 1):
                 t = eager_candidate(E, R, stamp, sval, i, j, lim)
@@ -510,23 +483,219 @@ def _sweep(E, R, wins, regs, lim, tile_gap, ring, complete, h, coast, masks, out
                     continue
                 best = tile_gap[i // TILE, j // TILE]
                 if best <= t:
-                    lb = _lower_gap(i, j, ri0, ri1, rj0, rj1, outs[k], ny, nx)
+                    lb = _union_gap(gaps, i, j)
                     if t >= h or not _possible_next(E, R, i, j, ny, nx):
                         # its strip is h before and after, or nobody reads it: later
                         cells[m, 0] = i
                         cells[m, 1] = j
                         lbs[m] = lb
                         T[m] = t
-                        wk[m] = k
                         m += 1
                         continue
                     tg = best
-                    best = _ring_search(E, R, i, j, t, lb, ring, complete, h, coast, masks[k],
-                                        ri0, rj0, ri1 - ri0 + 1, rj1 - rj0 + 1, _NO_LOC, masks[k],
-                                        False, _sea_box(i, j, h, coast[0], coast[1]))
+                    best = _ring_search(E, R, i, j, t, lb, ring, complete, h, coast, _NO_MASK, 0,
+                                        0, 0, 0, _NO_LOC, _NO_MASK, False,
+                                        _sea_box(i, j, h, coast[0], coast[1]))
                     if best < tg:
                         best = tg
                 if best > t:
                     E[i, j] = down32(R + best)
                     touched[i // TILE, j // TILE] = True
-    return cells, lbs, T, wk, m
+    return cells, lbs, T, m
+
+
+# The parallel pass's gap transform over the union of the robots' regions. Robots along a
+# barrier are a few cells apart and their regions (the window grown by up to the search
+# radius) overlap many times over (3.4 M cells a step in 100 regions on the Bay of Biscay
+# at 250 m, 0.3-0.6 M in their union), so the union is transformed once. Its cells are
+# listed as intervals along each row; every cell of the grid outside it counts as a
+# possible cell (as the edges of a window's region did): the result is the exact gap to
+# the possible cells of the union or to its outside, a lower bound of the gap to X, and
+# never below what each window's own region gave (its outside holds the union's).
+# The transform's values live in a grid-sized int32 scratch, ``value + 1`` on the union's
+# cells during the pass and 0 everywhere else (so "0" says "outside the union").
+
+
+@nb.njit(cache=True, parallel=True)
+def _window_regions(E, R, wins, lim, h, margin, stamp, regs):
+    """Each window's region (``regs[k]``: rows and columns, inclusive): the window grown
+    by :func:`_region_margin`; ``regs[k, 0] = -1`` where the window has no cell to search
+    (read-only on ``E``: in parallel)."""
+    ny, nx = E.shape
+    for k in nb.prange(wins.shape[0]):
+        regs[k, 0] = -1
+        i0, i1, j0, j1 = wins[k, 0], wins[k, 1], wins[k, 2], wins[k, 3]
+        if i0 > i1 or j0 > j1:
+            continue
+        # (65535 is no step's stamp: every live cell counts, as cells stamped by an
+        # earlier robot this step are not known yet)
+        tmax = _largest_bound(E, R, i0, i1, j0, j1, lim, stamp, np.uint16(65535))
+        if tmax < 0.0:
+            continue
+        m = _region_margin(tmax, h, margin)
+        regs[k, 0] = max(i0 - m, 0)
+        regs[k, 1] = min(i1 + m, ny - 1)
+        regs[k, 2] = max(j0 - m, 0)
+        regs[k, 3] = min(j1 + m, nx - 1)
+
+
+@nb.njit(cache=True)
+def _union_rows(regs, wins, ny):
+    """The union of the regions as intervals along its rows: ``(r0, r1, ptr, iv, want)``,
+    row ``a`` (``r0 <= a <= r1``) holding intervals ``iv[ptr[a - r0]:ptr[a - r0 + 1]]``
+    (columns, inclusive, sorted, apart by at least one cell), and ``want[a - r0]`` whether
+    a window with a region has cells on that row (the rows whose gaps are read)."""
+    n = regs.shape[0]
+    r0 = ny
+    r1 = -1
+    cap = 0
+    for k in range(n):
+        if regs[k, 0] >= 0:
+            r0 = min(r0, regs[k, 0])
+            r1 = max(r1, regs[k, 1])
+            cap += regs[k, 1] - regs[k, 0] + 1
+    nr = max(r1 - r0 + 1, 0)
+    ptr = np.zeros(nr + 1, np.int64)
+    iv = np.empty((cap, 2), np.int64)
+    want = np.zeros(nr, np.uint8)
+    order = np.argsort(regs[:, 2])
+    m = 0
+    for a in range(r0, r1 + 1):
+        ptr[a - r0] = m
+        c0 = -1
+        c1 = -2
+        for t in range(n):
+            k = order[t]
+            if regs[k, 0] < 0 or a < regs[k, 0] or a > regs[k, 1]:
+                continue
+            if a >= wins[k, 0] and a <= wins[k, 1]:
+                want[a - r0] = 1
+            if c0 >= 0 and regs[k, 2] <= c1 + 1:
+                c1 = max(c1, regs[k, 3])
+            else:
+                if c0 >= 0:
+                    iv[m, 0] = c0
+                    iv[m, 1] = c1
+                    m += 1
+                c0 = regs[k, 2]
+                c1 = regs[k, 3]
+        if c0 >= 0:
+            iv[m, 0] = c0
+            iv[m, 1] = c1
+            m += 1
+    ptr[nr] = m
+    return r0, r1, ptr, iv[:m], want
+
+
+@nb.njit(cache=True, inline="always")
+def _feature(E, R, a, b, s0, s1, nx):
+    """Whether cell (a, b) counts as possible for the union's transform: a possible cell
+    of the union's interval ``[s0, s1]`` of row ``a``, or any cell of the grid outside it
+    (``b`` next to the interval)."""
+    if b < 0 or b >= nx:
+        return False
+    if b < s0 or b > s1:
+        return True
+    return E[a, b] <= R
+
+
+@nb.njit(cache=True, parallel=True)
+def _union_columns(E, R, r0, r1, ptr, iv, nc, out):
+    """The transform's column distances over the union (:func:`_gap_transform`'s first
+    half: the possible set dilated by one cell along the rows, distances along the
+    columns, less one, squared), in parallel over ``nc`` stripes of columns."""
+    ny, nx = E.shape
+    for c in nb.prange(nc):
+        lo = c * nx // nc
+        hi = (c + 1) * nx // nc - 1
+        for a in range(r0, r1 + 1):  # down the columns
+            for t in range(ptr[a - r0], ptr[a - r0 + 1]):
+                s0 = iv[t, 0]
+                s1 = iv[t, 1]
+                for b in range(max(s0, lo), min(s1, hi) + 1):
+                    if (_feature(E, R, a, b, s0, s1, nx) or _feature(E, R, a, b - 1, s0, s1, nx)
+                            or _feature(E, R, a, b + 1, s0, s1, nx)):
+                        v = 0
+                    elif a == 0:
+                        v = _BIG
+                    else:
+                        u = out[a - 1, b]  # 0: outside the union, a possible cell
+                        v = min(u, _BIG) if u > 0 else 1
+                    out[a, b] = v + 1
+        for a in range(r1, r0 - 1, -1):  # up the columns
+            for t in range(ptr[a - r0], ptr[a - r0 + 1]):
+                for b in range(max(iv[t, 0], lo), min(iv[t, 1], hi) + 1):
+                    if a + 1 < ny:
+                        u = out[a + 1, b]
+                        v = min(u, _BIG) if u > 0 else 1
+                        if v + 1 < out[a, b]:
+                            out[a, b] = v + 1
+        for a in range(r0, r1 + 1):
+            for t in range(ptr[a - r0], ptr[a - r0 + 1]):
+                for b in range(max(iv[t, 0], lo), min(iv[t, 1], hi) + 1):
+                    v = out[a, b] - 1
+                    if v < _BIG:
+                        v = max(v - 1, 0)
+                        out[a, b] = v * v + 1
+
+
+@nb.njit(cache=True, parallel=True)
+def _union_row_pass(r0, r1, ptr, iv, want, out):
+    """The transform's second half along the rows that are read: the lower envelope of
+    the parabolas ``(b - q)^2 + f(q)`` over each interval, in parallel over the rows. (A
+    cell outside the union on the row is nearer than any beyond it, and the dilation
+    along the rows has already made the interval's end cell next to it ``f = 0``.)"""
+    for a in nb.prange(r0, r1 + 1):
+        if not want[a - r0]:
+            continue
+        for t in range(ptr[a - r0], ptr[a - r0 + 1]):
+            s0 = iv[t, 0]
+            w = iv[t, 1] - s0 + 1
+            v = np.empty(w, np.int64)
+            fv = np.empty(w, np.int64)
+            z = np.empty(w + 1, np.float64)
+            k = -1
+            for q in range(w):
+                fq = out[a, s0 + q] - 1
+                if fq >= _BIG:
+                    continue
+                while k >= 0:
+                    p = v[k]
+                    s = ((fq + q * q) - (fv[k] + p * p)) / (2.0 * (q - p))
+                    if s <= z[k]:
+                        k -= 1
+                    else:
+                        break
+                if k < 0:
+                    k = 0
+                    z[0] = -np.inf
+                else:
+                    k += 1
+                    z[k] = s
+                v[k] = q
+                fv[k] = fq
+                z[k + 1] = np.inf
+            if k < 0:
+                continue  # no possible cell on the row's interval, nor outside it
+            k = 0
+            for q in range(w):
+                while z[k + 1] < q:
+                    k += 1
+                p = v[k]
+                out[a, s0 + q] = (q - p) * (q - p) + fv[k] + 1
+
+
+@nb.njit(cache=True, parallel=True)
+def _union_clear(r0, r1, ptr, iv, out):
+    """Zeros back on the union's cells (the scratch's state between passes)."""
+    for a in nb.prange(r0, r1 + 1):
+        for t in range(ptr[a - r0], ptr[a - r0 + 1]):
+            for b in range(iv[t, 0], iv[t, 1] + 1):
+                out[a, b] = 0
+
+
+@nb.njit(cache=True, inline="always")
+def _union_gap(out, i, j):
+    """Lower bound (cells) of the gap from cell (i, j), a cell of the union, to X."""
+    q = out[i, j] - 1
+    return math.sqrt(q) if q < _BIG else np.inf
