@@ -17,6 +17,8 @@ from securezone.viz.maps import (  # noqa: E402
     SECURE,
     X_BLUE,
     ClassLayer,
+    classify,
+    classify_blocks,
     draw_classes,
     least_secure_blocks,
 )
@@ -41,6 +43,26 @@ def _brute(classes: np.ndarray, f: int) -> np.ndarray:
 def test_blocks_show_their_least_secure_class(classes, f):
     got = least_secure_blocks(classes, f)
     np.testing.assert_array_equal(got, _brute(classes, f))
+
+
+class _World:  # what classify reads of a world raster
+    def __init__(self, outer):
+        self.outer = outer
+
+
+@settings(max_examples=80, deadline=None)
+@given(st.integers(0, 2**32 - 1), st.integers(1, 30), st.integers(1, 30), st.integers(1, 9),
+       st.tuples(st.booleans(), st.booleans(), st.booleans()))
+def test_classes_reduced_in_one_pass_are_the_blocks_of_the_class_raster(seed, ny, nx, f, given_):
+    """The animation's one-pass reduction (``classify_blocks``) draws what the class raster
+    reduced to blocks draws, with or without the band, the anticausal set and the ocean."""
+    rng = np.random.default_rng(seed)
+    p = rng.uniform(0.05, 0.95, 5)
+    world = _World(rng.random((ny, nx)) < p[0])
+    inner = rng.random((ny, nx)) < p[1]
+    extra = [rng.random((ny, nx)) < q if g else None for q, g in zip(p[2:], given_, strict=True)]
+    want = _brute(classify(world, inner, *extra), f)
+    np.testing.assert_array_equal(classify_blocks(world, inner, *extra, factor=f), want)
 
 
 def _rgb(hexcolour: str) -> np.ndarray:

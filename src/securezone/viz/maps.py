@@ -10,6 +10,7 @@ from __future__ import annotations
 from pathlib import Path
 
 import matplotlib.pyplot as plt  # noqa: E402
+import numba as nb  # noqa: E402
 import numpy as np  # noqa: E402
 from matplotlib.colors import ListedColormap  # noqa: E402
 
@@ -79,6 +80,60 @@ def least_secure_blocks(classes: np.ndarray, factor: int) -> np.ndarray:
     return _RANK_CODE[rows.reshape(by, bx, factor).max(axis=2)]
 
 
+@nb.njit(cache=True, parallel=True)
+def _class_blocks(outer, inner, band, anti, ocean, has, factor, rank, out):
+    """Rank of the least secure class of each block (``out``, zeros on entry), the
+    classes of :func:`classify` computed cell by cell; rows of blocks in parallel."""
+    ny, nx = outer.shape
+    for bi in nb.prange(out.shape[0]):
+        for i in range(bi * factor, min((bi + 1) * factor, ny)):
+            for bj in range(out.shape[1]):
+                r = out[bi, bj]
+                for j in range(bj * factor, min((bj + 1) * factor, nx)):
+                    if outer[i, j]:
+                        if inner[i, j]:
+                            c = 3
+                        elif has[1] and anti[i, j]:
+                            c = 4
+                        elif has[0] and band[i, j]:
+                            c = 2
+                        else:
+                            c = 1
+                    elif has[2] and ocean[i, j]:
+                        c = 5
+                    else:
+                        c = 0
+                    if rank[c] > r:
+                        r = rank[c]
+                out[bi, bj] = r
+
+
+def classify_blocks(
+    world: WorldRaster,
+    inner: np.ndarray,
+    outer: np.ndarray | None = None,
+    anticausal: np.ndarray | None = None,
+    ocean: np.ndarray | None = None,
+    factor: int = 1,
+) -> np.ndarray:
+    """``least_secure_blocks(classify(world, inner, outer, anticausal, ocean), factor)`` in
+    one pass over the cells, without the class raster (an animation's frames on a fine
+    grid: 30 M cells a frame at 100 m)."""
+    o = np.ascontiguousarray(world.outer, bool)
+    ny, nx = o.shape
+    f = max(int(factor), 1)
+    none = np.zeros((1, 1), bool)
+
+    def arr(a):
+        return none if a is None else np.ascontiguousarray(a, bool)
+
+    rank = np.zeros((-(-ny // f), -(-nx // f)), np.uint8)
+    has = np.array([outer is not None, anticausal is not None, ocean is not None])
+    _class_blocks(o, np.ascontiguousarray(inner, bool), arr(outer), arr(anticausal), arr(ocean),
+                  has, f, _DRAW_RANK, rank)
+    return _RANK_CODE[rank]
+
+
 class ClassLayer:
     """A class raster (:func:`classify`) drawn on ``ax`` with at least a pixel a block.
 
@@ -94,6 +149,7 @@ class ClassLayer:
                                vmax=vmax, interpolation="nearest", zorder=zorder)
         self.shape = classes.shape
         self._classes = classes
+        self._masks = None  # (what :meth:`update_masks` drew last)
 
     def fit(self, dpi: float) -> int:
         """Choose the block factor for drawing at ``dpi``; returns it."""
@@ -108,14 +164,26 @@ class ClassLayer:
         cell_px = min(box.width * scale * (x1 - x0) / nx / abs(xb - xa),
                       box.height * scale * (y1 - y0) / ny / abs(yb - ya))
         self.factor = max(1, int(np.ceil(1.0 / cell_px - 1e-9))) if cell_px > 0 else 1
-        self.update(self._classes)
+        if self._classes is not None:
+            self.update(self._classes)
+        else:
+            self.update_masks(*self._masks)
         return self.factor
 
     def update(self, classes: np.ndarray) -> None:
         """Draw ``classes`` (same shape) with the factor of the last :meth:`fit`."""
         self._classes = classes
+        self._show(least_secure_blocks(classes, self.factor))
+
+    def update_masks(self, world: WorldRaster, inner: np.ndarray, outer=None, anticausal=None,
+                     ocean=None) -> None:
+        """:meth:`update` with ``classify(world, inner, outer, anticausal, ocean)``, reduced
+        to blocks in one pass (:func:`classify_blocks`)."""
+        self._classes, self._masks = None, (world, inner, outer, anticausal, ocean)
+        self._show(classify_blocks(world, inner, outer, anticausal, ocean, self.factor))
+
+    def _show(self, shown: np.ndarray) -> None:
         f = self.factor
-        shown = least_secure_blocks(classes, f)
         x0, x1, y0, y1 = self.extent
         ny, nx = self.shape
         # padded blocks reach past the grid; the axes' limits clip them

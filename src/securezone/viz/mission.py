@@ -320,7 +320,7 @@ def _render_frames(world: World, wr: WorldRaster, times: Array, positions: Array
         for k in idx:
             k = int(k)
             causal, anti = masks(k)
-            layer.update(class_raster(wr, causal, None, anti, ocean))
+            layer.update_masks(wr, causal, None, anti, ocean)
             c = curve(float(times[k])) if curve is not None else None
             if c is not None:
                 line.set_data(c[:, 0], c[:, 1])
