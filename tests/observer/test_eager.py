@@ -82,7 +82,7 @@ def test_union_transform_is_exact(seed):
     possible = rng.random((ny, nx)) < rng.choice([0.0, 0.002, 0.02, 0.2])
     E[possible] = 0.0
     R = 0.25
-    n = int(rng.integers(1, 6))
+    n = int(rng.integers(1, 6) if seed % 3 else rng.integers(17, 40))  # (many on a row: sorted)
     wins = np.zeros((n, 4), np.int64)
     regs = np.zeros((n, 4), np.int64)
     for k in range(n):

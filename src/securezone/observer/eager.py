@@ -544,45 +544,61 @@ def _union_rows(regs, wins, ny):
     """The union of the regions as intervals along its rows: ``(r0, r1, ptr, iv, want)``,
     row ``a`` (``r0 <= a <= r1``) holding intervals ``iv[ptr[a - r0]:ptr[a - r0 + 1]]``
     (columns, inclusive, sorted, apart by at least one cell), and ``want[a - r0]`` whether
-    a window with a region has cells on that row (the rows whose gaps are read)."""
+    a window with a region has cells on that row (the rows whose gaps are read). Time in
+    the regions' rows, not in rows times regions (a thousand robots on a large grid)."""
     n = regs.shape[0]
     r0 = ny
     r1 = -1
-    cap = 0
     for k in range(n):
         if regs[k, 0] >= 0:
             r0 = min(r0, regs[k, 0])
             r1 = max(r1, regs[k, 1])
-            cap += regs[k, 1] - regs[k, 0] + 1
     nr = max(r1 - r0 + 1, 0)
-    ptr = np.zeros(nr + 1, np.int64)
-    iv = np.empty((cap, 2), np.int64)
+    # each region's column interval on each of its rows, bucketed by row (counting sort)
+    cnt = np.zeros(nr + 1, np.int64)
     want = np.zeros(nr, np.uint8)
-    order = np.argsort(regs[:, 2])
-    m = 0
-    for a in range(r0, r1 + 1):
-        ptr[a - r0] = m
-        c0 = -1
-        c1 = -2
-        for t in range(n):
-            k = order[t]
-            if regs[k, 0] < 0 or a < regs[k, 0] or a > regs[k, 1]:
-                continue
-            if a >= wins[k, 0] and a <= wins[k, 1]:
+    for k in range(n):
+        if regs[k, 0] >= 0:
+            for a in range(regs[k, 0], regs[k, 1] + 1):
+                cnt[a - r0 + 1] += 1
+            for a in range(wins[k, 0], wins[k, 1] + 1):
                 want[a - r0] = 1
-            if c0 >= 0 and regs[k, 2] <= c1 + 1:
-                c1 = max(c1, regs[k, 3])
+    for a in range(nr):
+        cnt[a + 1] += cnt[a]
+    fill = cnt[:-1].copy()
+    raw = np.empty((cnt[nr], 2), np.int64)
+    for k in range(n):
+        if regs[k, 0] >= 0:
+            for a in range(regs[k, 0], regs[k, 1] + 1):
+                raw[fill[a - r0], 0] = regs[k, 2]
+                raw[fill[a - r0], 1] = regs[k, 3]
+                fill[a - r0] += 1
+    # per row: sort by first column (few a row: insertion), merge overlapping or touching
+    ptr = np.zeros(nr + 1, np.int64)
+    iv = np.empty((cnt[nr], 2), np.int64)
+    m = 0
+    for a in range(nr):
+        lo, hi = cnt[a], cnt[a + 1]
+        if hi - lo > 16:
+            srt = raw[lo:hi][np.argsort(raw[lo:hi, 0])]
+            raw[lo:hi] = srt
+        for x in range(lo + 1, hi):
+            c0, c1 = raw[x, 0], raw[x, 1]
+            y = x - 1
+            while y >= lo and raw[y, 0] > c0:
+                raw[y + 1, 0] = raw[y, 0]
+                raw[y + 1, 1] = raw[y, 1]
+                y -= 1
+            raw[y + 1, 0] = c0
+            raw[y + 1, 1] = c1
+        ptr[a] = m
+        for x in range(lo, hi):
+            if m > ptr[a] and raw[x, 0] <= iv[m - 1, 1] + 1:
+                iv[m - 1, 1] = max(iv[m - 1, 1], raw[x, 1])
             else:
-                if c0 >= 0:
-                    iv[m, 0] = c0
-                    iv[m, 1] = c1
-                    m += 1
-                c0 = regs[k, 2]
-                c1 = regs[k, 3]
-        if c0 >= 0:
-            iv[m, 0] = c0
-            iv[m, 1] = c1
-            m += 1
+                iv[m, 0] = raw[x, 0]
+                iv[m, 1] = raw[x, 1]
+                m += 1
     ptr[nr] = m
     return r0, r1, ptr, iv[:m], want
 
