@@ -9,6 +9,7 @@ matplotlib.use("Agg")
 import matplotlib.colors as mcolors  # noqa: E402
 import matplotlib.pyplot as plt  # noqa: E402
 import numpy as np  # noqa: E402
+import pytest  # noqa: E402
 from hypothesis import given, settings  # noqa: E402
 from hypothesis import strategies as st  # noqa: E402
 from hypothesis.extra.numpy import arrays  # noqa: E402
@@ -63,6 +64,12 @@ def test_classes_reduced_in_one_pass_are_the_blocks_of_the_class_raster(seed, ny
     extra = [rng.random((ny, nx)) < q if g else None for q, g in zip(p[2:], given_, strict=True)]
     want = _brute(classify(world, inner, *extra), f)
     np.testing.assert_array_equal(classify_blocks(world, inner, *extra, factor=f), want)
+
+
+def test_classes_reduced_in_one_pass_refuse_a_mask_of_another_shape():
+    world = _World(np.ones((4, 5), bool))
+    with pytest.raises(ValueError, match="shape"):
+        classify_blocks(world, np.ones((5, 4), bool), factor=2)
 
 
 def _rgb(hexcolour: str) -> np.ndarray:

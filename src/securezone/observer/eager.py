@@ -565,34 +565,34 @@ def _union_rows(regs, wins, ny):
                 want[a - r0] = 1
     for a in range(nr):
         cnt[a + 1] += cnt[a]
+    # the regions by first column (insertion: a hundred or a thousand, once a step), so
+    # that filling the rows' buckets in that order leaves each bucket sorted
+    order = np.empty(n, np.int64)
+    nv = 0
+    for k in range(n):
+        if regs[k, 0] < 0:
+            continue
+        y = nv - 1
+        while y >= 0 and regs[order[y], 2] > regs[k, 2]:
+            order[y + 1] = order[y]
+            y -= 1
+        order[y + 1] = k
+        nv += 1
     fill = cnt[:-1].copy()
     raw = np.empty((cnt[nr], 2), np.int64)
-    for k in range(n):
-        if regs[k, 0] >= 0:
-            for a in range(regs[k, 0], regs[k, 1] + 1):
-                raw[fill[a - r0], 0] = regs[k, 2]
-                raw[fill[a - r0], 1] = regs[k, 3]
-                fill[a - r0] += 1
-    # per row: sort by first column (few a row: insertion), merge overlapping or touching
+    for t in range(nv):
+        k = order[t]
+        for a in range(regs[k, 0], regs[k, 1] + 1):
+            raw[fill[a - r0], 0] = regs[k, 2]
+            raw[fill[a - r0], 1] = regs[k, 3]
+            fill[a - r0] += 1
+    # per row: merge the intervals that overlap or touch
     ptr = np.zeros(nr + 1, np.int64)
     iv = np.empty((cnt[nr], 2), np.int64)
     m = 0
     for a in range(nr):
-        lo, hi = cnt[a], cnt[a + 1]
-        if hi - lo > 16:
-            srt = raw[lo:hi][np.argsort(raw[lo:hi, 0])]
-            raw[lo:hi] = srt
-        for x in range(lo + 1, hi):
-            c0, c1 = raw[x, 0], raw[x, 1]
-            y = x - 1
-            while y >= lo and raw[y, 0] > c0:
-                raw[y + 1, 0] = raw[y, 0]
-                raw[y + 1, 1] = raw[y, 1]
-                y -= 1
-            raw[y + 1, 0] = c0
-            raw[y + 1, 1] = c1
         ptr[a] = m
-        for x in range(lo, hi):
+        for x in range(cnt[a], cnt[a + 1]):
             if m > ptr[a] and raw[x, 0] <= iv[m - 1, 1] + 1:
                 iv[m - 1, 1] = max(iv[m - 1, 1], raw[x, 1])
             else:

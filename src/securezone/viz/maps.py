@@ -125,12 +125,16 @@ def classify_blocks(
     none = np.zeros((1, 1), bool)
 
     def arr(a):
-        return none if a is None else np.ascontiguousarray(a, bool)
+        if a is None:
+            return none
+        if np.shape(a) != (ny, nx):  # (the kernel reads without bounds checks)
+            raise ValueError(f"a mask of shape {np.shape(a)} on a world of {ny} x {nx} cells")
+        return np.ascontiguousarray(a, bool)
 
     rank = np.zeros((-(-ny // f), -(-nx // f)), np.uint8)
     has = np.array([outer is not None, anticausal is not None, ocean is not None])
-    _class_blocks(o, np.ascontiguousarray(inner, bool), arr(outer), arr(anticausal), arr(ocean),
-                  has, f, _DRAW_RANK, rank)
+    _class_blocks(o, arr(inner), arr(outer), arr(anticausal), arr(ocean), has, f, _DRAW_RANK,
+                  rank)
     return _RANK_CODE[rank]
 
 
