@@ -122,35 +122,46 @@ def _gap_transform(E, R, ri0, ri1, rj0, rj1, wi0, wi1, mask, col, out, v, fv, z)
                 out[a, b] = o * o
     # along the rows asked for: the lower envelope of the parabolas (b - q)^2 + f(q)
     for a in range(wi0 - ri0, wi1 - ri0 + 1):
-        k = -1
-        for q in range(W):
-            fq = out[a, q]
-            if fq >= _BIG:
-                continue
-            while k >= 0:
-                p = v[k]
-                s = ((fq + q * q) - (fv[k] + p * p)) / (2.0 * (q - p))
-                if s <= z[k]:
-                    k -= 1
-                else:
-                    break
-            if k < 0:
-                k = 0
-                z[0] = -np.inf
-            else:
-                k += 1
-                z[k] = s
-            v[k] = q
-            fv[k] = fq
-            z[k + 1] = np.inf
-        if k < 0:
-            continue  # no cell of X in this row's columns
-        k = 0
-        for q in range(W):
-            while z[k + 1] < q:
-                k += 1
+        _envelope(out[a, :W], 0, v, fv, z)
+
+
+@nb.njit(cache=True)
+def _envelope(f, bias, v, fv, z):
+    """In place along one row: ``f[b] <- min over q of (b - q)^2 + (f[q] - bias)``, plus
+    ``bias`` (values of ``_BIG`` or more, less the bias, are no feature; a row with none
+    is left as it is). The lower envelope of the parabolas (Felzenszwalb and Huttenlocher
+    2012); ``v``, ``fv`` (int64) and ``z`` (float64, one more) are scratch of the row's
+    length."""
+    w = f.shape[0]
+    k = -1
+    for q in range(w):
+        fq = f[q] - bias
+        if fq >= _BIG:
+            continue
+        while k >= 0:
             p = v[k]
-            out[a, q] = (q - p) * (q - p) + fv[k]
+            s = ((fq + q * q) - (fv[k] + p * p)) / (2.0 * (q - p))
+            if s <= z[k]:
+                k -= 1
+            else:
+                break
+        if k < 0:
+            k = 0
+            z[0] = -np.inf
+        else:
+            k += 1
+            z[k] = s
+        v[k] = q
+        fv[k] = fq
+        z[k + 1] = np.inf
+    if k < 0:
+        return  # no feature on this row
+    k = 0
+    for q in range(w):
+        while z[k + 1] < q:
+            k += 1
+        p = v[k]
+        f[q] = (q - p) * (q - p) + fv[k] + bias
 
 
 def block_gaps(bmin: np.ndarray, R: float) -> np.ndarray:
@@ -665,40 +676,9 @@ def _union_row_pass(r0, r1, ptr, iv, want, out):
         if not want[a - r0]:
             continue
         for t in range(ptr[a - r0], ptr[a - r0 + 1]):
-            s0 = iv[t, 0]
-            w = iv[t, 1] - s0 + 1
-            v = np.empty(w, np.int64)
-            fv = np.empty(w, np.int64)
-            z = np.empty(w + 1, np.float64)
-            k = -1
-            for q in range(w):
-                fq = out[a, s0 + q] - 1
-                if fq >= _BIG:
-                    continue
-                while k >= 0:
-                    p = v[k]
-                    s = ((fq + q * q) - (fv[k] + p * p)) / (2.0 * (q - p))
-                    if s <= z[k]:
-                        k -= 1
-                    else:
-                        break
-                if k < 0:
-                    k = 0
-                    z[0] = -np.inf
-                else:
-                    k += 1
-                    z[k] = s
-                v[k] = q
-                fv[k] = fq
-                z[k + 1] = np.inf
-            if k < 0:
-                continue  # no possible cell on the row's interval, nor outside it
-            k = 0
-            for q in range(w):
-                while z[k + 1] < q:
-                    k += 1
-                p = v[k]
-                out[a, s0 + q] = (q - p) * (q - p) + fv[k] + 1
+            w = iv[t, 1] - iv[t, 0] + 1
+            _envelope(out[a, iv[t, 0] : iv[t, 1] + 1], 1, np.empty(w, np.int64),
+                      np.empty(w, np.int64), np.empty(w + 1, np.float64))
 
 
 @nb.njit(cache=True, parallel=True)
