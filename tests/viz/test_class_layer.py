@@ -51,19 +51,35 @@ class _World:  # what classify reads of a world raster
         self.outer = outer
 
 
+def _classes_by_masks(world, inner, outer=None, anticausal=None, ocean=None):
+    """The class rule written with whole-grid masks (the oracle of the kernel)."""
+    c = np.zeros(world.outer.shape, np.uint8)
+    if ocean is not None:
+        c[ocean] = 5
+    c[world.outer] = 1
+    if outer is not None:
+        c[world.outer & outer & ~inner] = 2
+    if anticausal is not None:
+        c[world.outer & anticausal & ~inner] = 4
+    c[world.outer & inner] = 3
+    return c
+
+
 @settings(max_examples=80, deadline=None)
 @given(st.integers(0, 2**32 - 1), st.integers(1, 30), st.integers(1, 30), st.integers(1, 9),
        st.tuples(st.booleans(), st.booleans(), st.booleans()))
 def test_classes_reduced_in_one_pass_are_the_blocks_of_the_class_raster(seed, ny, nx, f, given_):
-    """The animation's one-pass reduction (``classify_blocks``) draws what the class raster
-    reduced to blocks draws, with or without the band, the anticausal set and the ocean."""
+    """The class raster, and the animation's one-pass reduction of it (``classify_blocks``),
+    against the class rule on whole-grid masks and its blocks by brute force, with or
+    without the band, the anticausal set and the ocean."""
     rng = np.random.default_rng(seed)
     p = rng.uniform(0.05, 0.95, 5)
     world = _World(rng.random((ny, nx)) < p[0])
     inner = rng.random((ny, nx)) < p[1]
     extra = [rng.random((ny, nx)) < q if g else None for q, g in zip(p[2:], given_, strict=True)]
-    want = _brute(classify(world, inner, *extra), f)
-    np.testing.assert_array_equal(classify_blocks(world, inner, *extra, factor=f), want)
+    classes = _classes_by_masks(world, inner, *extra)
+    np.testing.assert_array_equal(classify(world, inner, *extra), classes)
+    np.testing.assert_array_equal(classify_blocks(world, inner, *extra, factor=f), _brute(classes, f))
 
 
 def test_classes_reduced_in_one_pass_refuse_a_mask_of_another_shape():

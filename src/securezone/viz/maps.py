@@ -37,17 +37,10 @@ def classify(
     ocean: np.ndarray | None = None,
 ) -> np.ndarray:
     """Per cell: 0 outside O, 1 possible (X), 2 band, 3 secure (causal), 4 anticausal only,
-    5 sea outside O (``ocean``, drawn by the mission maps)."""
-    c = np.zeros(world.outer.shape, np.uint8)
-    if ocean is not None:
-        c[ocean] = 5
-    c[world.outer] = 1
-    if outer is not None:
-        c[world.outer & outer & ~inner] = 2
-    if anticausal is not None:
-        c[world.outer & anticausal & ~inner] = 4
-    c[world.outer & inner] = 3
-    return c
+    5 sea outside O (``ocean``, drawn by the mission maps): on ``world.outer``, secure
+    wins, then anticausal only, then the band (``outer & ~inner``), else X; elsewhere the
+    ocean, else land. One rule, the kernel of :func:`classify_blocks` (blocks of one cell)."""
+    return classify_blocks(world, inner, outer, anticausal, ocean, factor=1)
 
 
 #: the order in which a block of cells drawn as one pixel shows its classes: the least
