@@ -6,6 +6,7 @@ whatever the grid; with position error E it is disk(a, d - E - vbar t).
 """
 
 import copy
+import functools
 import math
 
 import numpy as np
@@ -334,3 +335,118 @@ def test_tile_schedule_runs_rows_of_one_colour_far_apart(rows, reach):
             for b in row_ids:
                 if a != b:  # the nearest cells of two such rows of tiles
                     assert (abs(a - b) - 1) * TILE + 1 > reach
+
+
+@functools.cache
+def _plain_relax_pass():
+    """The outer relaxation as first written (every cell of every listed tile, in the
+    order of ``tile_schedule`` on one thread): the oracle of ``kernels.outer_relax``."""
+    import numba
+
+    from securezone.observer.kernels import INF32, TILE, kp_of, tile_schedule, up32
+
+    @numba.njit(cache=False)
+    def run(G, Kp, R, tiles_i, tiles_j, h):
+        ny, nx = G.shape
+        order, _, _ = tile_schedule(tiles_i, 2)
+        for o in range(order.shape[0]):
+            ti, tj = tiles_i[order[o]], tiles_j[order[o]]
+            for i in range(ti * TILE, min((ti + 1) * TILE, ny)):
+                for j in range(tj * TILE, min((tj + 1) * TILE, nx)):
+                    if Kp[i, j] == 0:
+                        continue
+                    kp = kp_of(Kp[i, j], h)
+                    g = G[i, j]
+                    u = (np.inf if g == INF32 else np.float64(g) - kp) - R
+                    if u < -kp:
+                        continue
+                    best = u
+                    for a in range(-2, 3):
+                        for b in range(-2, 3):
+                            ii, jj = i + a, j + b
+                            if (a == 0 and b == 0) or ii < 0 or jj < 0 or ii >= ny or jj >= nx:
+                                continue
+                            if G[ii, jj] == INF32 or Kp[ii, jj] == 0:
+                                continue
+                            kq = kp_of(Kp[ii, jj], h)
+                            uq = max(np.float64(G[ii, jj]) - kq - R, -kq) + h * math.sqrt(a * a + b * b)
+                            best = min(best, uq)
+                    if best < u and best < kp:
+                        v = up32(R + best + kp)
+                        if v < G[i, j]:
+                            G[i, j] = v
+
+    return run
+
+
+def _relax_scene(seed: int):
+    """A field of blobs (deep in X, bounds near the front, no bound) on a grid whose edges
+    cut tiles, clamp levels 0-3 with some land."""
+    rng = np.random.default_rng(seed)
+    ny, nx = int(rng.integers(70, 200)), int(rng.integers(70, 200))
+    h, R = 10.0, float(rng.uniform(0.0, 500.0))
+    # blobs of 12 x 12 cells: 0 deep in X, 1 near the front, 2 no bound
+    coarse = rng.choice(3, (ny // 12 + 2, nx // 12 + 2), p=[0.5, 0.3, 0.2])
+    kind = np.kron(coarse, np.ones((12, 12), int))[:ny, :nx]
+    G = np.where(kind == 0, R - rng.uniform(3 * h, 9 * h, (ny, nx)),
+                 R + rng.uniform(-3 * h, 4 * h, (ny, nx))).astype(np.float32)
+    G[kind == 2] = np.inf
+    Kp = rng.choice(np.array([0, 1, 2, 3], np.uint8), (ny, nx), p=[0.03, 0.1, 0.17, 0.7])
+    nti, ntj = -(-ny // 64), -(-nx // 64)
+    ti, tj = np.nonzero(rng.random((nti, ntj)) < 0.8)
+    return G, Kp, R, h, ti.astype(np.int64), tj.astype(np.int64), (nti, ntj)
+
+
+@given(seed=st.integers(0, 2**32 - 1))
+@settings(max_examples=25, deadline=None)
+def test_outer_relax_is_the_plain_pass_and_its_deep_blocks_hold(seed):
+    """``kernels.outer_relax`` visits only the cells that can change (bit rows of sources,
+    blocks flagged deep): the same bits as the pass over every cell, flags or none; a
+    flagged block holds only cells of O at the clamp (``U < -Kp``), and flags left at a
+    smaller reach give the same bits at a larger one."""
+    import numba
+
+    from securezone.observer import kernels as K
+
+    plain = _plain_relax_pass()
+    G, Kp, R, h, ti, tj, shape = _relax_scene(seed)
+    n_threads = numba.get_num_threads()
+    numba.set_num_threads(1)  # (the plain pass's order: one thread)
+    try:
+        want = G.copy()
+        plain(want, Kp, R, ti, tj, h)
+        got, deep = G.copy(), np.zeros(shape, np.uint64)
+        K.outer_relax(got, Kp, R, ti, tj, h, np.zeros(shape, bool), np.zeros(shape, bool), deep)
+        np.testing.assert_array_equal(got.view(np.uint32), want.view(np.uint32))
+        # every flagged block: its cells of O as deep as the clamp allows
+        lev = Kp.astype(np.float64)
+        kp = np.where(Kp > 0, (lev - 0.5) * h, 0.0)
+        at_clamp = (Kp == 0) | ((got.astype(np.float64) - kp) - R < -kp)
+        flagged = 0
+        for a, b in zip(ti, tj, strict=True):
+            for bit in range(64):
+                if int(deep[a, b]) >> bit & 1:
+                    i0, j0 = a * 64 + (bit // 8) * 8, b * 64 + (bit % 8) * 8
+                    assert at_clamp[i0 : i0 + 8, j0 : j0 + 8].all()
+                    flagged += int(i0 < G.shape[0] and j0 < G.shape[1])
+        # the flags at this reach, reused further on (the field relaxed again, deeper),
+        # with bounds outside the flagged blocks dropped (the kernel reads flags as no
+        # more than "these blocks are deep": their cells still bound their neighbours)
+        R2 = R + 25.0
+        rng = np.random.default_rng(seed + 1)
+        in_flagged = np.zeros(G.shape, bool)
+        for a, b in zip(ti, tj, strict=True):
+            for bit in range(64):
+                if int(deep[a, b]) >> bit & 1:
+                    i0, j0 = a * 64 + (bit // 8) * 8, b * 64 + (bit % 8) * 8
+                    in_flagged[i0 : i0 + 8, j0 : j0 + 8] = True
+        drop = np.kron(rng.random((G.shape[0] // 8 + 1, G.shape[1] // 8 + 1)) < 0.3,
+                       np.ones((8, 8), bool))[: G.shape[0], : G.shape[1]]
+        got[~in_flagged & drop] = np.inf  # (whole blocks: their edges see only their neighbours)
+        want2 = got.copy()
+        plain(want2, Kp, R2, ti, tj, h)
+        K.outer_relax(got, Kp, R2, ti, tj, h, np.zeros(shape, bool), np.zeros(shape, bool), deep)
+        np.testing.assert_array_equal(got.view(np.uint32), want2.view(np.uint32))
+    finally:
+        numba.set_num_threads(n_threads)
+    assert flagged > 0  # (half the blobs are deep: some blocks are flagged and skipped)

@@ -313,6 +313,9 @@ class ObserverState:
     #: int32 scratch of the parallel eager pass's gap transform (zero between steps:
     #: :func:`securezone.observer.eager.retighten_near_parallel`).
     gap_scratch: np.ndarray | None = None
+    #: uint64 a tile: the 8 x 8 blocks where no outer bound can change until a raise
+    #: (:func:`securezone.observer.kernels.outer_relax`; None: none known)
+    outer_deep: np.ndarray | None = None
 
     def copy(self) -> ObserverState:
         return replace(
@@ -332,6 +335,7 @@ class ObserverState:
             subcell_mask=None if self.subcell_mask is None else self.subcell_mask.copy(),
             subcell_sample=None if self.subcell_sample is None else self.subcell_sample.copy(),
             gap_scratch=None,  # (zero between steps: made again when needed)
+            outer_deep=None if self.outer_deep is None else self.outer_deep.copy(),
         )
 
 
@@ -639,12 +643,16 @@ def _relax(
     edge = np.zeros(model.ntiles, bool)
     foot = np.ones((3, 3), bool)
     nxt = cur
+    if state.outer_deep is None:
+        state.outer_deep = np.zeros(model.ntiles, np.uint64)
+    # a block stays deep until a bound in its tile is raised: the disks' cuts of this step
+    state.outer_deep[dirty] = 0
     for _ in range(passes):
         if not cur.any():
             break
         ti, tj = _tiles(cur)
         K.outer_relax(state.outer_field, model.clamp_level, state.outer_reach, ti, tj, model.grid.h,
-            changed, edge)
+            changed, edge, state.outer_deep)
         changed &= cur
         edge &= cur
         changed_any |= changed
@@ -858,6 +866,7 @@ def _rebase(model: ObserverModel, state: ObserverState) -> None:
     state.inner_reach = 0.0
     state.outer_reach = 0.0
     state.tile_gap = None
+    state.outer_deep = None  # (F moved by R with rounding: the deep test must be made again)
 
 
 def secure_masks(model: ObserverModel, state: ObserverState) -> tuple[np.ndarray, np.ndarray]:

@@ -1055,8 +1055,16 @@ def outer_sources(G, Kp, R, sx, sy, x0, y0, h, dirty):
                     dirty[i // TILE, j // TILE] = True
 
 
+#: Cells per side of the blocks whose "deep" flags :func:`outer_relax` keeps (8 x 8 blocks
+#: of a tile: one uint64 per tile, bit ``8 * bi + bj``).
+DEEP_BLOCK = 8
+_U0 = np.uint64(0)
+_U1 = np.uint64(1)
+_BYTE = np.uint64(0xFF)
+
+
 @nb.njit(cache=True, parallel=True)
-def outer_relax(G, Kp, R, tiles_i, tiles_j, h, changed, edge):
+def outer_relax(G, Kp, R, tiles_i, tiles_j, h, changed, edge, deep):
     """One Lipschitz pass on 5 x 5 neighbourhoods: ``U(p) <= U(q) + |p - q|``.
 
     Valid between any two points (the signed distance is 1-Lipschitz), so chains
@@ -1064,20 +1072,60 @@ def outer_relax(G, Kp, R, tiles_i, tiles_j, h, changed, edge):
     two cells of their border, whose neighbours must be relaxed next. Rows of tiles are
     relaxed in parallel, one colour at a time (:func:`tile_schedule`: a cell reads two
     cells around it), so the result does not depend on the threads.
+
+    ``deep`` (uint64 a tile, kept by the caller between passes and steps): bit
+    ``8 * bi + bj`` set when no cell of the tile's 8 x 8 block ``(bi, bj)`` can change,
+    every cell of O in it being as deep in X as the clamp allows (``U < -Kp``, skipped
+    below). That lasts while the reach grows, until a bound in the tile is raised (a
+    disk's cut): the caller clears the tile's word then, and every word at a rebase. A
+    pass writes the words of the tiles it relaxes; the blocks flagged are not read
+    (their cells count as sources for their neighbours, which are then searched in full,
+    so the result is the same to the bit).
     """
     order, rows, colours = tile_schedule(tiles_i, 2)
     for k in range(colours.shape[0] - 1):
         for q in nb.prange(colours[k], colours[k + 1]):
+            rowbits = np.empty((4, TILE + 4), np.uint64)  # sources, to relax, INF, halo
             for o in range(rows[q], rows[q + 1]):
                 ti = tiles_i[order[o]]
                 tj = tiles_j[order[o]]
-                changed[ti, tj], edge[ti, tj] = _relax_tile(G, Kp, R, ti, tj, h)
+                changed[ti, tj], edge[ti, tj] = _relax_tile(G, Kp, R, ti, tj, h, deep, rowbits)
+
+
+@nb.njit(cache=True, inline="always")
+def _is_source(G, Kp, i, j):
+    """Whether cell (i, j) bounds its neighbours in :func:`_relax_tile` (a finite ``G`` in O)."""
+    return G[i, j] != INF32 and Kp[i, j] != 0
+
+
+@nb.njit(cache=True, inline="always")
+def _near_sources(s, halo, w):
+    """Columns (bit ``k``: the tile's column ``k`` of ``w``) within two cells of a source of
+    the row: ``s`` the tile's columns, ``halo`` bits 0-1 the columns 1-2 to the left, bits
+    2-3 the columns 1-2 to the right."""
+    d = s | (s << _U1) | (s << np.uint64(2)) | (s >> _U1) | (s >> np.uint64(2))
+    if halo & _U1:
+        d |= np.uint64(3)
+    if halo & np.uint64(2):
+        d |= _U1
+    # (columns to the right exist only beside a whole tile: w = TILE there)
+    if halo & np.uint64(4):
+        d |= (_U1 << np.uint64(w - 1)) | (_U1 << np.uint64(w - 2))
+    if halo & np.uint64(8):
+        d |= _U1 << np.uint64(w - 1)
+    return d
 
 
 @nb.njit(cache=True)
-def _relax_tile(G, Kp, R, ti, tj, h):
+def _relax_tile(G, Kp, R, ti, tj, h, deep, rowbits):
     """:func:`outer_relax` on tile (ti, tj): whether it changed, and within two cells of
-    its border."""
+    its border.
+
+    The cells are visited in rows as before (a lowered bound is read by the cells after
+    it), but only those that can change: a cell with a finite bound not yet at the clamp,
+    or a cell without a bound (``INF``) with a source within two cells. Which is which is
+    read once into bit rows (``rowbits``, the tile's rows and two of halo above and below).
+    """
     ny, nx = G.shape
     ch = False
     ed = False
@@ -1085,10 +1133,67 @@ def _relax_tile(G, Kp, R, ti, tj, h):
     ib = min((ti + 1) * TILE, ny)
     ja = tj * TILE
     jb = min((tj + 1) * TILE, nx)
-    for i in range(ia, ib):
-        for j in range(ja, jb):
-            if Kp[i, j] == 0:
+    w = jb - ja
+    nblk = (w + DEEP_BLOCK - 1) // DEEP_BLOCK
+    src, todo, inf, halo = rowbits[0], rowbits[1], rowbits[2], rowbits[3]
+    dm = deep[ti, tj]
+    for r in range(ib - ia + 4):
+        i = ia - 2 + r
+        s = _U0
+        t = _U0
+        f = _U0
+        hb = _U0
+        if 0 <= i < ny:
+            inside = ia <= i < ib
+            flagged = (dm >> np.uint64(((i - ia) // DEEP_BLOCK) * DEEP_BLOCK)) & _BYTE if inside else _U0
+            for bj in range(nblk):
+                if (flagged >> np.uint64(bj)) & _U1:
+                    s |= _BYTE << np.uint64(bj * DEEP_BLOCK)  # (a superset of its sources)
+                    continue
+                for k in range(bj * DEEP_BLOCK, min((bj + 1) * DEEP_BLOCK, w)):
+                    j = ja + k
+                    lv = Kp[i, j]
+                    if lv == 0:
+                        continue
+                    g = G[i, j]
+                    if g == INF32:
+                        if inside:
+                            f |= _U1 << np.uint64(k)
+                        continue
+                    s |= _U1 << np.uint64(k)
+                    if inside:
+                        kp = kp_of(lv, h)
+                        if not (np.float64(g) - kp - R < -kp):  # (the test below)
+                            t |= _U1 << np.uint64(k)
+            for m in range(2):
+                if ja - 1 - m >= 0 and _is_source(G, Kp, i, ja - 1 - m):
+                    hb |= np.uint64(1 << m)
+                if jb + m < nx and _is_source(G, Kp, i, jb + m):
+                    hb |= np.uint64(4 << m)
+        src[r] = s
+        todo[r] = t
+        inf[r] = f
+        halo[r] = hb
+    # blocks with nothing to relax stay so until a raise in the tile (see outer_relax)
+    busy = _U0
+    for r in range(ib - ia):
+        x = todo[r + 2] | inf[r + 2]
+        for bj in range(nblk):
+            if (x >> np.uint64(bj * DEEP_BLOCK)) & _BYTE:
+                busy |= _U1 << np.uint64((r // DEEP_BLOCK) * DEEP_BLOCK + bj)
+    deep[ti, tj] = ~busy
+    for r in range(ib - ia):
+        near = _U0
+        for q in range(r, r + 5):
+            near |= _near_sources(src[q], halo[q], w)
+        cand = todo[r + 2] | (inf[r + 2] & near)
+        if cand == _U0:
+            continue
+        i = ia + r
+        for k in range(w):
+            if not (cand >> np.uint64(k)) & _U1:
                 continue
+            j = ja + k
             kp = kp_of(Kp[i, j], h)
             u = _f(G, Kp, i, j, h) - R
             if u < -kp:
@@ -1114,6 +1219,10 @@ def _relax_tile(G, Kp, R, ti, tj, h):
             if best < u and (best < 0.0 or best < kp):
                 v = up32(R + best + kp)
                 if v < G[i, j]:
+                    if G[i, j] == INF32:  # a new source: the next two cells of the row see it
+                        for m in range(k + 1, min(k + 3, w)):
+                            cand |= inf[r + 2] & (_U1 << np.uint64(m))
+                        src[r + 2] |= _U1 << np.uint64(k)
                     G[i, j] = v
                     ch = True
                     if i < ia + 2 or i >= ib - 2 or j < ja + 2 or j >= jb - 2:
