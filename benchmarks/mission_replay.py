@@ -62,6 +62,7 @@ GROUPS = {
     "retighten_near": "eager pass around robots (retighten_near, _parallel)",
     "retighten_near_parallel": "eager pass around robots (retighten_near, _parallel)",
     "block_gaps": "lazy pass (retighten, block_gaps)",
+    "block_gaps_near": "lazy pass (retighten, block_gaps)",
     "seen_raise": "disk raise (seen_raise)",
     "los_raise": "line-of-sight raise (los_raise)",
     "apply_sources": "open-boundary sources",
@@ -170,7 +171,7 @@ class Timers:
 def profile(wr, settings, times, positions) -> tuple[dict[str, float], float, int]:
     """Per-group seconds over one forward pass (+ its packing), the pass's seconds, steps."""
     tm = Timers()
-    for name in ("retighten_near", "retighten_near_parallel", "block_gaps"):
+    for name in ("retighten_near", "retighten_near_parallel", "block_gaps", "block_gaps_near"):
         tm.wrap(EG, name)
     for name in ("retighten_near", "seen_raise", "apply_sources", "retighten", "outer_cut",
                  "outer_sources", "tile_stats_inner", "tile_stats_outer", "rebase"):

@@ -125,7 +125,8 @@ def run_case(c: Case, warmup: int, steps: int) -> dict:
     from securezone.observer import eager as EG
     from securezone.observer import kernels as K
 
-    tm.wrap(EG, "retighten_near")
+    for name in ("retighten_near", "retighten_near_parallel", "block_gaps_near"):
+        tm.wrap(EG, name)
     for name in ("retighten_near", "seen_raise", "retighten", "outer_cut", "tile_stats_inner",
                  "tile_stats_outer", "rebase"):
         tm.wrap(K, name)
@@ -212,10 +213,11 @@ def main(argv=None) -> int:
     print(f"(times: CPU time of the process (time.process_time, user + system, 1 thread), which "
           f"other engineers' runs on the shared cores do not inflate; ratio (wall): the same with "
           f"wall-clock medians. Per-kernel columns: CPU ms a step, means over the timed steps: "
-          f"eager = retighten_near; "
-          f"lazy = retighten; relax = outer bound relaxation and cut; bookkeeping = tile stats, "
-          f"tile gap and disk raise; other = the rest of bound.step; page faults: minor faults of "
-          f"the process a step, both observers, first touches of untouched memory included.) "
+          f"eager = retighten_near (serial or parallel); "
+          f"lazy = retighten and its block gaps; relax = outer bound relaxation and cut; "
+          f"bookkeeping = tile stats, tile gap and disk raise; other = the rest of bound.step; "
+          f"page faults: minor faults of the process a step, both observers, first touches of "
+          f"untouched memory included.) "
           f"peak RSS {max(r['rss_gb'] for r in rows):.2f} GB, load at the end {os.getloadavg()[0]:.1f}")
     return 0
 

@@ -508,7 +508,7 @@ def _observe_disks(
         if len(gx):
             K.outer_cut(
                 state.outer_field, model.clamp_level, state.left_x, state.outer_reach, gx, gy,
-                s.outer_range, model.clamp_max, g.x0, g.y0, g.h, dirty,
+                s.outer_range, model.clamp_max, g.x0, g.y0, g.h, dirty, _outer_deep(model, state),
             )
     for fp in footprints or ():
         _apply_footprint(model, state, fp, touched, dirty)
@@ -621,6 +621,8 @@ def _apply_footprint(model: ObserverModel, state: ObserverState, fp, touched, di
         upd = ring & (lb > Gs)
         Gs[upd] = lb[upd]
         dirty[pa // TILE : (pb - 1) // TILE + 1, qa // TILE : (qb - 1) // TILE + 1] = True
+        # bounds raised: the tiles' blocks are no longer known deep (kernels.outer_relax)
+        _outer_deep(model, state)[pa // TILE : (pb - 1) // TILE + 1, qa // TILE : (qb - 1) // TILE + 1] = 0
 
 
 def _window_mask(mi, mj, ia, ib, ja, jb):
@@ -628,6 +630,13 @@ def _window_mask(mi, mj, ia, ib, ja, jb):
     ok = (mi >= ia) & (mi < ib) & (mj >= ja) & (mj < jb)
     m[mi[ok] - ia, mj[ok] - ja] = True
     return m
+
+
+def _outer_deep(model: ObserverModel, state: ObserverState) -> np.ndarray:
+    """The state's deep flags of the outer bound (made, none set, when missing)."""
+    if state.outer_deep is None:
+        state.outer_deep = np.zeros(model.ntiles, np.uint64)
+    return state.outer_deep
 
 
 def _relax(
@@ -643,10 +652,7 @@ def _relax(
     edge = np.zeros(model.ntiles, bool)
     foot = np.ones((3, 3), bool)
     nxt = cur
-    if state.outer_deep is None:
-        state.outer_deep = np.zeros(model.ntiles, np.uint64)
-    # a block stays deep until a bound in its tile is raised: the disks' cuts of this step
-    state.outer_deep[dirty] = 0
+    _outer_deep(model, state)
     for _ in range(passes):
         if not cur.any():
             break
@@ -866,7 +872,7 @@ def _rebase(model: ObserverModel, state: ObserverState) -> None:
     state.inner_reach = 0.0
     state.outer_reach = 0.0
     state.tile_gap = None
-    state.outer_deep = None  # (F moved by R with rounding: the deep test must be made again)
+    state.outer_deep = None  # (F moved by R, rounded: the deep test must be made again)
 
 
 def secure_masks(model: ObserverModel, state: ObserverState) -> tuple[np.ndarray, np.ndarray]:

@@ -34,6 +34,12 @@ from ..world.grid import COAST_SUB
 TILE = 64
 BLOCK = 4  # cells per side of the blocks that the re-tightening search skips whole
 INF32 = np.float32(np.inf)
+#: Cells per side of the blocks whose "deep" flags :func:`outer_relax` keeps (8 x 8 blocks
+#: of a tile: one uint64 per tile, bit ``8 * bi + bj``).
+DEEP_BLOCK = 8
+_U0 = np.uint64(0)
+_U1 = np.uint64(1)
+_BYTE = np.uint64(0xFF)
 
 
 @nb.njit(cache=True, inline="always")
@@ -991,13 +997,14 @@ def tile_stats_inner(E, R, tiles_i, tiles_j, inner, bfrac, tmin, tmax, area, bmi
 
 # --- outer bound -------------------------------------------------------------------
 @nb.njit(cache=True)
-def outer_cut(G, Kp, left, R, px, py, radius, K, x0, y0, h, dirty):
+def outer_cut(G, Kp, left, R, px, py, radius, K, x0, y0, h, dirty, deep):
     """Remove the disks from X: centres inside get ``U = +inf`` (unknown, positive);
     centres within ``K`` outside get ``U >= -(distance to the disk)``, and a positive
     ``U`` (a point of X within ``U``) that reaches the disk is forgotten (``+inf``).
     Positive bounds are only ever stored below ``Kp <= K``, so ``K`` is reach enough.
     A cell whose square a disk touches has ``left`` set (no longer known wholly
-    inside X): X(t_k) contains X(t_{k-1}) minus what is seen at t_k."""
+    inside X): X(t_k) contains X(t_{k-1}) minus what is seen at t_k. A block holding a
+    raised bound is no longer deep (``deep``, see :func:`outer_relax`)."""
     ny, nx = G.shape
     reach = radius + K
     for k in range(px.shape[0]):
@@ -1019,17 +1026,27 @@ def outer_cut(G, Kp, left, R, px, py, radius, K, x0, y0, h, dirty):
                 if rho <= radius:
                     G[i, j] = INF32
                     dirty[i // TILE, j // TILE] = True
+                    _not_deep(deep, i, j)
                 elif rho < reach:
                     u = np.float64(G[i, j]) - kp - R
                     if u > 0.0 and u >= rho - radius:
                         # the nearest point of X within u may lie in the disk
                         G[i, j] = INF32
                         dirty[i // TILE, j // TILE] = True
+                        _not_deep(deep, i, j)
                         continue
                     v = up32(R - (rho - radius) + kp)
                     if v > G[i, j]:
                         G[i, j] = v
                         dirty[i // TILE, j // TILE] = True
+                        _not_deep(deep, i, j)
+
+
+@nb.njit(cache=True, inline="always")
+def _not_deep(deep, i, j):
+    """Clear the deep flag of the block of cell (i, j) (its bound was raised)."""
+    bit = ((i % TILE) // DEEP_BLOCK) * DEEP_BLOCK + (j % TILE) // DEEP_BLOCK
+    deep[i // TILE, j // TILE] &= ~(_U1 << np.uint64(bit))
 
 
 @nb.njit(cache=True)
@@ -1055,14 +1072,6 @@ def outer_sources(G, Kp, R, sx, sy, x0, y0, h, dirty):
                     dirty[i // TILE, j // TILE] = True
 
 
-#: Cells per side of the blocks whose "deep" flags :func:`outer_relax` keeps (8 x 8 blocks
-#: of a tile: one uint64 per tile, bit ``8 * bi + bj``).
-DEEP_BLOCK = 8
-_U0 = np.uint64(0)
-_U1 = np.uint64(1)
-_BYTE = np.uint64(0xFF)
-
-
 @nb.njit(cache=True, parallel=True)
 def outer_relax(G, Kp, R, tiles_i, tiles_j, h, changed, edge, deep):
     """One Lipschitz pass on 5 x 5 neighbourhoods: ``U(p) <= U(q) + |p - q|``.
@@ -1076,9 +1085,9 @@ def outer_relax(G, Kp, R, tiles_i, tiles_j, h, changed, edge, deep):
     ``deep`` (uint64 a tile, kept by the caller between passes and steps): bit
     ``8 * bi + bj`` set when no cell of the tile's 8 x 8 block ``(bi, bj)`` can change,
     every cell of O in it being as deep in X as the clamp allows (``U < -Kp``, skipped
-    below). That lasts while the reach grows, until a bound in the tile is raised (a
-    disk's cut): the caller clears the tile's word then, and every word at a rebase. A
-    pass writes the words of the tiles it relaxes; the blocks flagged are not read
+    below). That lasts while the reach grows, until a bound in the block is raised
+    (:func:`outer_cut` clears the block's bit; the caller clears every word at a
+    rebase). A pass writes the words of the tiles it relaxes; the blocks flagged are not read
     (their cells count as sources for their neighbours, which are then searched in full,
     so the result is the same to the bit).
     """
@@ -1116,6 +1125,50 @@ def _near_sources(s, halo, w):
     return d
 
 
+@nb.njit(cache=True, inline="always")
+def _row_bits(G, Kp, R, i, ja, w, flagged, inside, h):
+    """Bit rows of :func:`_relax_tile` for row ``i`` over the tile's ``w`` columns from
+    ``ja``: sources, cells to relax (a finite bound above the clamp) and cells without a
+    bound, in O (the last two only ``inside`` the tile). ``flagged``: the row's deep
+    blocks (bit ``bj``), not read: their cells count as sources (a superset)."""
+    s = _U0
+    t = _U0
+    f = _U0
+    for bj in range((w + DEEP_BLOCK - 1) // DEEP_BLOCK):
+        if (flagged >> np.uint64(bj)) & _U1:
+            s |= _BYTE << np.uint64(bj * DEEP_BLOCK)
+            continue
+        for k in range(bj * DEEP_BLOCK, min((bj + 1) * DEEP_BLOCK, w)):
+            j = ja + k
+            lv = Kp[i, j]
+            if lv == 0:
+                continue
+            g = G[i, j]
+            if g == INF32:
+                if inside:
+                    f |= _U1 << np.uint64(k)
+                continue
+            s |= _U1 << np.uint64(k)
+            if inside:
+                kp = kp_of(lv, h)
+                if not (np.float64(g) - kp - R < -kp):  # (the test of _relax_tile)
+                    t |= _U1 << np.uint64(k)
+    return s, t, f
+
+
+@nb.njit(cache=True, inline="always")
+def _halo_bits(G, Kp, i, ja, jb, nx):
+    """The sources of row ``i`` in the two columns on each side of a tile (the ``halo``
+    bits of :func:`_near_sources`)."""
+    hb = _U0
+    for m in range(2):
+        if ja - 1 - m >= 0 and _is_source(G, Kp, i, ja - 1 - m):
+            hb |= np.uint64(1 << m)
+        if jb + m < nx and _is_source(G, Kp, i, jb + m):
+            hb |= np.uint64(4 << m)
+    return hb
+
+
 @nb.njit(cache=True)
 def _relax_tile(G, Kp, R, ti, tj, h, deep, rowbits):
     """:func:`outer_relax` on tile (ti, tj): whether it changed, and within two cells of
@@ -1137,43 +1190,31 @@ def _relax_tile(G, Kp, R, ti, tj, h, deep, rowbits):
     nblk = (w + DEEP_BLOCK - 1) // DEEP_BLOCK
     src, todo, inf, halo = rowbits[0], rowbits[1], rowbits[2], rowbits[3]
     dm = deep[ti, tj]
-    for r in range(ib - ia + 4):
+    n = ib - ia
+    src[:n + 4] = 0
+    todo[:n + 4] = 0
+    inf[:n + 4] = 0
+    halo[:n + 4] = 0
+    for r in range(2, n + 2):
+        flagged = (dm >> np.uint64(((r - 2) // DEEP_BLOCK) * DEEP_BLOCK)) & _BYTE
+        src[r], todo[r], inf[r] = _row_bits(G, Kp, R, ia - 2 + r, ja, w, flagged, True, h)
+    # The halo is read only where a cell without a bound may see it: the two rows above
+    # and below the tile, the two columns beside it (whole rows of other tiles, read at
+    # random, would cost as much as the tile's own cells when its blocks are flagged).
+    left = np.uint64(3) if ja > 0 else _U0
+    right = np.uint64(3) << np.uint64(TILE - 2) if jb < nx else _U0  # (then w = TILE)
+    for r in (0, 1, n + 2, n + 3):
         i = ia - 2 + r
-        s = _U0
-        t = _U0
-        f = _U0
-        hb = _U0
-        if 0 <= i < ny:
-            inside = ia <= i < ib
-            flagged = (dm >> np.uint64(((i - ia) // DEEP_BLOCK) * DEEP_BLOCK)) & _BYTE if inside else _U0
-            for bj in range(nblk):
-                if (flagged >> np.uint64(bj)) & _U1:
-                    s |= _BYTE << np.uint64(bj * DEEP_BLOCK)  # (a superset of its sources)
-                    continue
-                for k in range(bj * DEEP_BLOCK, min((bj + 1) * DEEP_BLOCK, w)):
-                    j = ja + k
-                    lv = Kp[i, j]
-                    if lv == 0:
-                        continue
-                    g = G[i, j]
-                    if g == INF32:
-                        if inside:
-                            f |= _U1 << np.uint64(k)
-                        continue
-                    s |= _U1 << np.uint64(k)
-                    if inside:
-                        kp = kp_of(lv, h)
-                        if not (np.float64(g) - kp - R < -kp):  # (the test below)
-                            t |= _U1 << np.uint64(k)
-            for m in range(2):
-                if ja - 1 - m >= 0 and _is_source(G, Kp, i, ja - 1 - m):
-                    hb |= np.uint64(1 << m)
-                if jb + m < nx and _is_source(G, Kp, i, jb + m):
-                    hb |= np.uint64(4 << m)
-        src[r] = s
-        todo[r] = t
-        inf[r] = f
-        halo[r] = hb
+        near_row = inf[2] | inf[3] if r < 2 else inf[n] | inf[n + 1]
+        if 0 <= i < ny and near_row != _U0:
+            src[r], _, _ = _row_bits(G, Kp, R, i, ja, w, _U0, False, h)
+            halo[r] = _halo_bits(G, Kp, i, ja, jb, nx)
+    for r in range(2, n + 2):
+        seen = _U0
+        for q in range(max(r - 2, 2), min(r + 3, n + 2)):
+            seen |= inf[q]
+        if seen & (left | right):
+            halo[r] = _halo_bits(G, Kp, ia - 2 + r, ja, jb, nx)
     # blocks with nothing to relax stay so until a raise in the tile (see outer_relax)
     busy = _U0
     for r in range(ib - ia):
