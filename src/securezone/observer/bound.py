@@ -652,13 +652,13 @@ def _relax(
     edge = np.zeros(model.ntiles, bool)
     foot = np.ones((3, 3), bool)
     nxt = cur
-    _outer_deep(model, state)
+    deep = _outer_deep(model, state)
     for _ in range(passes):
         if not cur.any():
             break
         ti, tj = _tiles(cur)
         K.outer_relax(state.outer_field, model.clamp_level, state.outer_reach, ti, tj, model.grid.h,
-            changed, edge, state.outer_deep)
+            changed, edge, deep)
         changed &= cur
         edge &= cur
         changed_any |= changed

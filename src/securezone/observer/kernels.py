@@ -1215,7 +1215,7 @@ def _relax_tile(G, Kp, R, ti, tj, h, deep, rowbits):
             seen |= inf[q]
         if seen & (left | right):
             halo[r] = _halo_bits(G, Kp, ia - 2 + r, ja, jb, nx)
-    # blocks with nothing to relax stay so until a raise in the tile (see outer_relax)
+    # blocks with nothing to relax stay so until a bound in them is raised (see outer_relax)
     busy = _U0
     for r in range(ib - ia):
         x = todo[r + 2] | inf[r + 2]
