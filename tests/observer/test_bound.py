@@ -415,9 +415,12 @@ def test_outer_relax_is_the_plain_pass_and_its_deep_blocks_hold(seed):
     try:
         want = G.copy()
         plain(want, Kp, R, ti, tj, h)
-        got, deep = G.copy(), np.zeros(shape, np.uint64)
-        K.outer_relax(got, Kp, R, ti, tj, h, np.zeros(shape, bool), np.zeros(shape, bool), deep)
+        got, deep, changed = G.copy(), np.zeros(shape, np.uint64), np.zeros(shape, bool)
+        K.outer_relax(got, Kp, R, ti, tj, h, changed, np.zeros(shape, bool), deep)
         np.testing.assert_array_equal(got.view(np.uint32), want.view(np.uint32))
+        moved = np.zeros((shape[0] * 64, shape[1] * 64), bool)
+        moved[: G.shape[0], : G.shape[1]] = got.view(np.uint32) != G.view(np.uint32)
+        np.testing.assert_array_equal(changed, moved.reshape(shape[0], 64, shape[1], 64).any(axis=(1, 3)))
         # every flagged block: its cells of O as deep as the clamp allows
         lev = Kp.astype(np.float64)
         kp = np.where(Kp > 0, (lev - 0.5) * h, 0.0)
